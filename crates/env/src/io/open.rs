@@ -1,0 +1,175 @@
+//! Opening scenario files of any supported format as a stream of scenarios.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use super::gpudrive::{JsonFlavor, parse_json_scenario};
+use super::tfrecord::TfRecordReader;
+use super::womd::decode_scenario;
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+
+/// A scenario file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// WOMD `Scenario` protos in TFRecord framing, uncompressed or gzip.
+    Womd,
+    /// GPUDrive JSON, one scenario per file.
+    GpuDrive,
+    /// Nocturne JSON (degrees, 2-D), one scenario per file. Never inferred.
+    Nocturne,
+}
+
+impl Format {
+    /// Parses a format name: `womd` (or `tfrecord`), `gpudrive` (or `json`), `nocturne`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "womd" | "tfrecord" => Some(Format::Womd),
+            "gpudrive" | "json" => Some(Format::GpuDrive),
+            "nocturne" => Some(Format::Nocturne),
+            _ => None,
+        }
+    }
+
+    /// Infers the format from a file name: a name containing `.tfrecord`
+    /// (`x.tfrecord`, `x.tfrecord.gz`, WOMD's `training.tfrecord-00000-of-01000`)
+    /// is [`Format::Womd`]; `.json` is [`Format::GpuDrive`]. Nocturne JSON
+    /// cannot be told from GPUDrive JSON and must be asked for explicitly.
+    pub fn infer(path: &Path) -> Result<Self> {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        if name.contains(".tfrecord") {
+            Ok(Format::Womd)
+        } else if name.ends_with(".json") {
+            Ok(Format::GpuDrive)
+        } else {
+            Err(Error::Format {
+                file: path.display().to_string(),
+                detail: "cannot infer the format from the file name (expected *.tfrecord*, \
+                         *.json); pass the format explicitly: womd, gpudrive or nocturne"
+                    .into(),
+            })
+        }
+    }
+}
+
+enum Source {
+    Womd {
+        reader: TfRecordReader<Box<dyn Read + Send>>,
+        buf: Vec<u8>,
+    },
+    Json {
+        path: PathBuf,
+        flavor: JsonFlavor,
+        done: bool,
+    },
+}
+
+/// A stream of the scenarios in one file, read one at a time.
+pub struct ScenarioReader {
+    source: Source,
+}
+
+impl ScenarioReader {
+    /// Opens `path`; `format` `None` infers it from the file name.
+    pub fn open(path: impl AsRef<Path>, format: Option<Format>) -> Result<Self> {
+        let path = path.as_ref();
+        let format = match format {
+            Some(f) => f,
+            None => Format::infer(path)?,
+        };
+        let source = match format {
+            Format::Womd => Source::Womd {
+                reader: TfRecordReader::open(path)?,
+                buf: Vec::new(),
+            },
+            Format::GpuDrive | Format::Nocturne => {
+                std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+                Source::Json {
+                    path: path.to_path_buf(),
+                    flavor: if format == Format::Nocturne {
+                        JsonFlavor::Nocturne
+                    } else {
+                        JsonFlavor::GpuDrive
+                    },
+                    done: false,
+                }
+            }
+        };
+        Ok(Self { source })
+    }
+
+    /// Index of the next scenario to be read.
+    pub fn position(&self) -> usize {
+        match &self.source {
+            Source::Womd { reader, .. } => reader.position(),
+            Source::Json { done, .. } => usize::from(*done),
+        }
+    }
+
+    /// Skips the next scenario without decoding it; `Ok(false)` at the end.
+    pub fn skip_one(&mut self) -> Result<bool> {
+        match &mut self.source {
+            Source::Womd { reader, .. } => reader.skip_record(),
+            Source::Json { done, .. } => Ok(!std::mem::replace(done, true)),
+        }
+    }
+}
+
+impl Iterator for ScenarioReader {
+    type Item = Result<Scenario>;
+
+    fn next(&mut self) -> Option<Result<Scenario>> {
+        match &mut self.source {
+            Source::Womd { reader, buf } => {
+                let record = reader.position();
+                match reader.read_record(buf) {
+                    Ok(true) => Some(decode_scenario(buf, reader.file(), record)),
+                    Ok(false) => None,
+                    Err(e) => Some(Err(e)),
+                }
+            }
+            Source::Json { path, flavor, done } => {
+                if std::mem::replace(done, true) {
+                    return None;
+                }
+                let file = path.display().to_string();
+                Some(
+                    std::fs::read_to_string(&*path)
+                        .map_err(|e| Error::io(&*path, e))
+                        .and_then(|text| parse_json_scenario(&text, &file, *flavor)),
+                )
+            }
+        }
+    }
+}
+
+/// Loads the scenario at `index` (0-based) of a file, skipping the records
+/// before it without decoding them.
+pub fn load_scenario(
+    path: impl AsRef<Path>,
+    format: Option<Format>,
+    index: usize,
+) -> Result<Scenario> {
+    let path = path.as_ref();
+    let mut reader = ScenarioReader::open(path, format)?;
+    for skipped in 0..index {
+        if !reader.skip_one()? {
+            return Err(Error::IndexOutOfRange {
+                file: path.display().to_string(),
+                index,
+                available: skipped,
+            });
+        }
+    }
+    match reader.next() {
+        Some(s) => s,
+        None => Err(Error::IndexOutOfRange {
+            file: path.display().to_string(),
+            index,
+            available: index,
+        }),
+    }
+}

@@ -1,0 +1,141 @@
+//! The [`Scenario`] type.
+
+use super::map::RoadMap;
+use super::signals::DynamicMapState;
+use super::tracks::Track;
+use crate::error::{Error, Result};
+
+/// The translation from the source's global frame to the scenario frame:
+/// `global = local as f64 + origin` (metres).
+///
+/// Loaders pick the SDC's position at the current time index when it is
+/// valid, else the first valid state of any track, else the first map point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Origin {
+    /// Global x of the scenario frame's origin (m).
+    pub x: f64,
+    /// Global y (m).
+    pub y: f64,
+    /// Global z (m).
+    pub z: f64,
+}
+
+/// A track the benchmark asks to be predicted (WOMD `RequiredPrediction`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RequiredPrediction {
+    /// Index into [`Scenario::tracks`].
+    pub track_index: usize,
+    /// Difficulty level: 0 none, 1 level 1, 2 level 2.
+    pub difficulty: u8,
+}
+
+/// One recorded driving scene: tracks, map and signal states.
+///
+/// Invariants (checked by [`Scenario::validate`], which every loader calls):
+/// every track has `num_timesteps()` states; `current_time_index`,
+/// `sdc_track_index` and every `tracks_to_predict` index are in range;
+/// `dynamic_map_states` is empty or has one entry per timestep.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Scenario {
+    /// The source's scenario id (WOMD: 16 hex digits).
+    pub scenario_id: String,
+    /// Time of each step (s), `[num_timesteps]`; 0.1 s apart in WOMD.
+    pub timestamps: Vec<f64>,
+    /// Index of the "current" step: steps `0..=current_time_index` are history
+    /// (10 in WOMD: 11 history steps, 80 future).
+    pub current_time_index: usize,
+    /// Index into `tracks` of the self-driving car; `None` when the source
+    /// does not say (Nocturne JSON).
+    pub sdc_track_index: Option<usize>,
+    /// All recorded objects.
+    pub tracks: Vec<Track>,
+    /// Tracks to predict, with difficulty.
+    pub tracks_to_predict: Vec<RequiredPrediction>,
+    /// Ids ([`Track::id`]) of objects of interest (interacting agents).
+    pub objects_of_interest: Vec<i64>,
+    /// The static map.
+    pub map: RoadMap,
+    /// Signal states per timestep, `[num_timesteps]` or empty when the
+    /// source records none.
+    pub dynamic_map_states: Vec<DynamicMapState>,
+    /// The global position of the scenario frame's origin.
+    pub origin: Origin,
+}
+
+impl Scenario {
+    /// Number of timesteps.
+    pub fn num_timesteps(&self) -> usize {
+        self.timestamps.len()
+    }
+
+    /// The SDC's track, when known.
+    pub fn sdc(&self) -> Option<&Track> {
+        self.sdc_track_index.and_then(|i| self.tracks.get(i))
+    }
+
+    /// Index of the track with this id.
+    pub fn track_index(&self, id: i64) -> Option<usize> {
+        self.tracks.iter().position(|t| t.id == id)
+    }
+
+    /// Checks the invariants listed on [`Scenario`]; `file` and `record`
+    /// name the source in the error.
+    pub fn validate(&self, file: &str, record: usize) -> Result<()> {
+        let t = self.num_timesteps();
+        let err = |field: String, detail: String| Err(Error::schema(file, record, field, detail));
+        if t == 0 {
+            return err("timestamps".into(), "the scenario has no timesteps".into());
+        }
+        if self.current_time_index >= t {
+            return err(
+                "current_time_index".into(),
+                format!(
+                    "{} is out of range for {t} timesteps",
+                    self.current_time_index
+                ),
+            );
+        }
+        for (i, track) in self.tracks.iter().enumerate() {
+            if track.states.len() != t {
+                return err(
+                    format!("tracks[{i}].states"),
+                    format!(
+                        "track id {} has {} states, expected one per timestep ({t})",
+                        track.id,
+                        track.states.len()
+                    ),
+                );
+            }
+        }
+        if let Some(sdc) = self.sdc_track_index
+            && sdc >= self.tracks.len()
+        {
+            return err(
+                "sdc_track_index".into(),
+                format!("{sdc} is out of range for {} tracks", self.tracks.len()),
+            );
+        }
+        for (i, p) in self.tracks_to_predict.iter().enumerate() {
+            if p.track_index >= self.tracks.len() {
+                return err(
+                    format!("tracks_to_predict[{i}].track_index"),
+                    format!(
+                        "{} is out of range for {} tracks",
+                        p.track_index,
+                        self.tracks.len()
+                    ),
+                );
+            }
+        }
+        if !self.dynamic_map_states.is_empty() && self.dynamic_map_states.len() != t {
+            return err(
+                "dynamic_map_states".into(),
+                format!(
+                    "{} entries, expected none or one per timestep ({t})",
+                    self.dynamic_map_states.len()
+                ),
+            );
+        }
+        Ok(())
+    }
+}
