@@ -1,1 +1,22 @@
+//! `mdgsim._core`: thin pyo3 bindings over `mdgsim-env`.
+//!
+//! Arguments are converted while attached to the interpreter, the Rust work
+//! runs with the GIL released (`py.detach`), and arrays are handed to NumPy
+//! without copying. Errors map onto the exception tree of `mdgsim.errors`.
 
+use pyo3::prelude::*;
+
+mod errors;
+mod loading;
+mod scenario;
+
+/// The native module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<scenario::Scenario>()?;
+    m.add_class::<loading::ScenarioReader>()?;
+    m.add_function(wrap_pyfunction!(loading::load_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(loading::save_scenarios, m)?)?;
+    Ok(())
+}

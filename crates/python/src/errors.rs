@@ -1,0 +1,105 @@
+//! Mapping `mdgsim_env::Error` onto the Python exception tree defined in
+//! `python/mdgsim/errors.py` (one base class, `MdgsimError`).
+
+use mdgsim_env::Error;
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyType};
+
+/// Builds an instance of `mdgsim.errors.<class>` with `message`; `attrs`
+/// become keyword arguments, which the classes store as attributes.
+pub fn raise(class: &str, message: String, attrs: &[(&str, Py<PyAny>)]) -> PyErr {
+    Python::attach(|py| {
+        let build = || -> PyResult<PyErr> {
+            let cls = py
+                .import("mdgsim.errors")?
+                .getattr(class)?
+                .cast_into::<PyType>()?;
+            let kwargs = PyDict::new(py);
+            for (k, v) in attrs {
+                kwargs.set_item(*k, v.bind(py))?;
+            }
+            Ok(PyErr::from_value(
+                cls.call((message.clone(),), Some(&kwargs))?,
+            ))
+        };
+        build().unwrap_or_else(|e| {
+            PyRuntimeError::new_err(format!(
+                "{message} (mdgsim.errors.{class} could not be raised: {e})"
+            ))
+        })
+    })
+}
+
+/// Converts a core error into the matching Python exception.
+pub fn to_py(err: Error) -> PyErr {
+    let message = err.to_string();
+    Python::attach(|py| {
+        let s = |v: &str| v.into_pyobject(py).unwrap().into_any().unbind();
+        let n = |v: usize| v.into_pyobject(py).unwrap().into_any().unbind();
+        match &err {
+            Error::FileNotFound { path } => raise(
+                "ScenarioFileNotFoundError",
+                message,
+                &[("filename", s(&path.display().to_string()))],
+            ),
+            Error::Io { path, .. } => raise(
+                "MdgsimIOError",
+                message,
+                &[("filename", s(&path.display().to_string()))],
+            ),
+            Error::Format { file, .. } => raise("FormatError", message, &[("file", s(file))]),
+            Error::CorruptRecord {
+                file,
+                record,
+                which,
+                ..
+            } => raise(
+                "CorruptRecordError",
+                message,
+                &[
+                    ("file", s(file)),
+                    ("record", n(*record)),
+                    ("crc", s(&which.to_string())),
+                ],
+            ),
+            Error::Truncated { file, record, .. } => raise(
+                "TruncatedFileError",
+                message,
+                &[("file", s(file)), ("record", n(*record))],
+            ),
+            Error::Decode { file, record, .. } => raise(
+                "DecodeError",
+                message,
+                &[("file", s(file)), ("record", n(*record))],
+            ),
+            Error::Schema {
+                file,
+                record,
+                field,
+                ..
+            } => raise(
+                "SchemaError",
+                message,
+                &[
+                    ("file", s(file)),
+                    ("record", n(*record)),
+                    ("field", s(field)),
+                ],
+            ),
+            Error::IndexOutOfRange {
+                file,
+                index,
+                available,
+            } => raise(
+                "ScenarioIndexError",
+                message,
+                &[
+                    ("file", s(file)),
+                    ("index", n(*index)),
+                    ("available", n(*available)),
+                ],
+            ),
+        }
+    })
+}
