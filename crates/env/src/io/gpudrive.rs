@@ -69,6 +69,29 @@ struct RawObject {
     size: (f32, f32, f32),
 }
 
+/// Parses the array `key` of `n` element by element; when `steps` is given,
+/// its length must equal it.
+fn per_step<T>(
+    n: &Node<'_>,
+    key: &str,
+    steps: Option<usize>,
+    parse: impl Fn(&Node<'_>) -> Result<T>,
+) -> Result<Vec<T>> {
+    let node = n.get(key)?;
+    let out = node
+        .items()?
+        .iter()
+        .map(parse)
+        .collect::<Result<Vec<_>>>()?;
+    match steps {
+        Some(t) if out.len() != t => Err(node.error(format!(
+            "{} entries, expected {t} (one per step)",
+            out.len()
+        ))),
+        _ => Ok(out),
+    }
+}
+
 fn parse_object(n: &Node<'_>, flavor: JsonFlavor, steps: Option<usize>) -> Result<RawObject> {
     let type_node = n.get("type")?;
     let object_type = match type_node.str()? {
@@ -82,42 +105,13 @@ fn parse_object(n: &Node<'_>, flavor: JsonFlavor, steps: Option<usize>) -> Resul
             )));
         }
     };
-    let position_node = n.get("position")?;
-    let position = position_node
-        .items()?
-        .iter()
-        .map(|p| point(p, flavor))
-        .collect::<Result<Vec<_>>>()?;
-    let t = steps.unwrap_or(position.len());
-    let check_len = |node: &Node<'_>, len: usize| {
-        if len == t {
-            Ok(())
-        } else {
-            Err(node.error(format!("{len} entries, expected {t} (one per step)")))
-        }
-    };
-    check_len(&position_node, position.len())?;
-    let heading_node = n.get("heading")?;
-    let heading = heading_node
-        .items()?
-        .iter()
-        .map(|h| h.f64())
-        .collect::<Result<Vec<_>>>()?;
-    check_len(&heading_node, heading.len())?;
-    let velocity_node = n.get("velocity")?;
-    let velocity = velocity_node
-        .items()?
-        .iter()
-        .map(|v| Ok((v.get("x")?.f64()?, v.get("y")?.f64()?)))
-        .collect::<Result<Vec<_>>>()?;
-    check_len(&velocity_node, velocity.len())?;
-    let valid_node = n.get("valid")?;
-    let valid = valid_node
-        .items()?
-        .iter()
-        .map(|v| v.bool())
-        .collect::<Result<Vec<_>>>()?;
-    check_len(&valid_node, valid.len())?;
+    let position = per_step(n, "position", steps, |p| point(p, flavor))?;
+    let steps = Some(position.len());
+    let heading = per_step(n, "heading", steps, |h| h.f64())?;
+    let velocity = per_step(n, "velocity", steps, |v| {
+        Ok((v.get("x")?.f64()?, v.get("y")?.f64()?))
+    })?;
+    let valid = per_step(n, "valid", steps, |v| v.bool())?;
     let height = match flavor {
         JsonFlavor::GpuDrive => n.get("height")?.f64()?,
         JsonFlavor::Nocturne => n
