@@ -17,7 +17,9 @@
 //! # }
 //! ```
 
+pub mod dynamics;
 pub mod error;
+pub mod geometry;
 pub mod io;
 pub mod scenario;
 

@@ -1,0 +1,214 @@
+//! A polyline parameterised by arc length, for routes and lane centrelines.
+
+use super::angle::wrap_angle;
+
+/// A point on a path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathPoint {
+    /// x (m).
+    pub x: f32,
+    /// y (m).
+    pub y: f32,
+    /// Direction of travel (rad).
+    pub heading: f32,
+}
+
+/// Where a point projects onto a path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    /// Arc length of the foot point (m), clamped to `[0, length]`.
+    pub s: f32,
+    /// Signed lateral offset (m), positive to the left of the direction of travel.
+    pub lateral: f32,
+    /// Index of the segment the foot point lies on.
+    pub segment: usize,
+}
+
+/// A polyline with cumulative arc lengths. Consecutive duplicate points are
+/// dropped at construction; a path has at least one point.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Path {
+    xy: Vec<[f32; 2]>,
+    /// Arc length at each point, `[num_points]`, starting at 0.
+    s: Vec<f32>,
+}
+
+impl Path {
+    /// Builds a path from points (m); `None` when `points` is empty.
+    pub fn new(points: impl IntoIterator<Item = [f32; 2]>) -> Option<Self> {
+        let mut xy: Vec<[f32; 2]> = Vec::new();
+        for p in points {
+            if xy
+                .last()
+                .is_none_or(|q| (p[0] - q[0]).hypot(p[1] - q[1]) > 1e-3)
+            {
+                xy.push(p);
+            }
+        }
+        if xy.is_empty() {
+            return None;
+        }
+        let mut s = Vec::with_capacity(xy.len());
+        let mut acc = 0.0f32;
+        s.push(0.0);
+        for w in xy.windows(2) {
+            acc += (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            s.push(acc);
+        }
+        Some(Self { xy, s })
+    }
+
+    /// Total length (m).
+    pub fn length(&self) -> f32 {
+        *self.s.last().unwrap_or(&0.0)
+    }
+
+    /// The points, `[num_points][x, y]`.
+    pub fn points(&self) -> &[[f32; 2]] {
+        &self.xy
+    }
+
+    /// Arc length at each point, `[num_points]`.
+    pub fn arc_lengths(&self) -> &[f32] {
+        &self.s
+    }
+
+    fn segment_heading(&self, i: usize) -> f32 {
+        if self.xy.len() < 2 {
+            return 0.0;
+        }
+        let i = i.min(self.xy.len() - 2);
+        let (a, b) = (self.xy[i], self.xy[i + 1]);
+        (b[1] - a[1]).atan2(b[0] - a[0])
+    }
+
+    /// The point at arc length `s`, clamped to the path; past either end the
+    /// path is extended straight along its end segment when `extrapolate`.
+    pub fn at(&self, s: f32, extrapolate: bool) -> PathPoint {
+        let n = self.xy.len();
+        if n == 1 {
+            return PathPoint {
+                x: self.xy[0][0],
+                y: self.xy[0][1],
+                heading: 0.0,
+            };
+        }
+        let i = match self.s.binary_search_by(|v| v.total_cmp(&s)) {
+            Ok(i) => i.min(n - 2),
+            Err(i) => i.saturating_sub(1).min(n - 2),
+        };
+        let (a, b) = (self.xy[i], self.xy[i + 1]);
+        let seg = self.s[i + 1] - self.s[i];
+        let mut t = (s - self.s[i]) / seg;
+        if !extrapolate {
+            t = t.clamp(0.0, 1.0);
+        }
+        PathPoint {
+            x: a[0] + t * (b[0] - a[0]),
+            y: a[1] + t * (b[1] - a[1]),
+            heading: self.heading_at(s),
+        }
+    }
+
+    /// Heading (rad) at arc length `s`, blended across vertices over 1 m so
+    /// that followers turn smoothly.
+    pub fn heading_at(&self, s: f32) -> f32 {
+        let n = self.xy.len();
+        if n < 2 {
+            return 0.0;
+        }
+        let i = match self.s.binary_search_by(|v| v.total_cmp(&s)) {
+            Ok(i) => i.min(n - 2),
+            Err(i) => i.saturating_sub(1).min(n - 2),
+        };
+        let h = self.segment_heading(i);
+        const BLEND: f32 = 0.5;
+        let to_end = self.s[i + 1] - s;
+        let from_start = s - self.s[i];
+        if to_end < BLEND && i + 2 < n {
+            let next = self.segment_heading(i + 1);
+            let w = 0.5 * (1.0 - to_end / BLEND);
+            return wrap_angle(h + w * wrap_angle(next - h));
+        }
+        if from_start < BLEND && i > 0 {
+            let prev = self.segment_heading(i - 1);
+            let w = 0.5 * (1.0 - from_start / BLEND);
+            return wrap_angle(h + w * wrap_angle(prev - h));
+        }
+        h
+    }
+
+    /// Projects `(x, y)` onto the segments `first..last` (point indices,
+    /// clamped); the whole path when `range` is `None`.
+    pub fn project(&self, x: f32, y: f32, range: Option<(usize, usize)>) -> Projection {
+        let n = self.xy.len();
+        if n == 1 {
+            let p = self.xy[0];
+            return Projection {
+                s: 0.0,
+                lateral: (x - p[0]).hypot(y - p[1]),
+                segment: 0,
+            };
+        }
+        let (lo, hi) = range.map_or((0, n - 2), |(a, b)| (a.min(n - 2), b.min(n - 2)));
+        let mut best = (f32::INFINITY, 0.0f32, 0.0f32, lo);
+        for i in lo..=hi {
+            let (a, b) = (self.xy[i], self.xy[i + 1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            let t = (((x - a[0]) * dx + (y - a[1]) * dy) / len2).clamp(0.0, 1.0);
+            let (fx, fy) = (a[0] + t * dx, a[1] + t * dy);
+            let d2 = (x - fx).powi(2) + (y - fy).powi(2);
+            if d2 < best.0 {
+                let cross = dx * (y - a[1]) - dy * (x - a[0]);
+                best = (
+                    d2,
+                    self.s[i] + t * len2.sqrt(),
+                    d2.sqrt().copysign(cross),
+                    i,
+                );
+            }
+        }
+        Projection {
+            s: best.1,
+            lateral: best.2,
+            segment: best.3,
+        }
+    }
+
+    /// Index of the segment containing arc length `s`.
+    pub fn segment_at(&self, s: f32) -> usize {
+        let n = self.xy.len();
+        if n < 2 {
+            return 0;
+        }
+        match self.s.binary_search_by(|v| v.total_cmp(&s)) {
+            Ok(i) => i.min(n - 2),
+            Err(i) => i.saturating_sub(1).min(n - 2),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arc_length_sampling_and_projection() {
+        let p = Path::new([[0.0, 0.0], [10.0, 0.0], [10.0, 0.0], [10.0, 10.0]]).unwrap();
+        assert_eq!(p.points().len(), 3, "duplicate dropped");
+        assert_eq!(p.length(), 20.0);
+        let q = p.at(15.0, false);
+        assert!((q.x - 10.0).abs() < 1e-6 && (q.y - 5.0).abs() < 1e-6);
+        assert!((q.heading - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+        let pr = p.project(4.0, 1.5, None);
+        assert!((pr.s - 4.0).abs() < 1e-6 && (pr.lateral - 1.5).abs() < 1e-6);
+        let pr = p.project(11.0, 3.0, None);
+        assert!(
+            (pr.s - 13.0).abs() < 1e-6 && (pr.lateral + 1.0).abs() < 1e-6,
+            "right is negative"
+        );
+        let e = p.at(25.0, true);
+        assert!((e.y - 15.0).abs() < 1e-5, "extrapolated straight");
+    }
+}
