@@ -110,6 +110,39 @@ pub enum Error {
         /// How many records the file holds.
         available: usize,
     },
+    /// An agent selector that matched nothing or named an unknown track.
+    #[error("selector {selector}: {detail}")]
+    Selection {
+        /// The selector, as written.
+        selector: String,
+        /// What went wrong.
+        detail: String,
+    },
+    /// An action that cannot be applied; the simulator state is unchanged.
+    #[error("action for agent {agent}: {detail}")]
+    InvalidAction {
+        /// The agent's track id (or the offending index when it names no track).
+        agent: i64,
+        /// What is wrong with it.
+        detail: String,
+    },
+    /// IDM (or a goal) needs a lane graph the scenario does not provide.
+    #[error("scenario {scenario}: cannot route: {detail}")]
+    CannotRoute {
+        /// The scenario id.
+        scenario: String,
+        /// Why.
+        detail: String,
+    },
+    /// A configuration value that is out of range or inconsistent.
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    /// A call made in the wrong state (e.g. stepping a finished episode).
+    #[error("{0}")]
+    State(String),
+    /// A policy failed to plan.
+    #[error("policy: {0}")]
+    Policy(String),
 }
 
 /// `Result` with [`Error`].

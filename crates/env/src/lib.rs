@@ -20,8 +20,12 @@
 pub mod dynamics;
 pub mod error;
 pub mod geometry;
+pub mod idm;
 pub mod io;
+pub mod metrics;
 pub mod scenario;
+pub mod sim;
+pub mod spatial;
 
 pub use error::{CrcKind, Error, Result};
 pub use io::{Format, ScenarioReader, load_scenario};

@@ -1,0 +1,154 @@
+//! Finding what an IDM agent must follow: the nearest object whose footprint
+//! overlaps the corridor the agent will sweep along its route, or a stop line.
+//!
+//! The corridor is the route ahead, sampled every [`CORRIDOR_STEP_M`], as
+//! wide as the agent. An object counts when its centre lies ahead of the
+//! agent's centre along the route and any part of its box falls within the
+//! corridor's width; the gap runs from the agent's front bumper to the
+//! object's nearest corner along the route. Any kind of object counts:
+//! controlled, log-replayed and IDM agents, and crossing traffic inside an
+//! intersection (whose speed along the route is near zero, so the agent
+//! yields).
+
+use crate::geometry::{Path, box_corners};
+
+/// Spacing of corridor samples (m).
+pub const CORRIDOR_STEP_M: f32 = 1.0;
+/// Extra half-width around the agent's own width (m).
+pub const CORRIDOR_MARGIN_M: f32 = 0.2;
+
+/// What an obstacle is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObstacleKind {
+    /// Another agent (track index).
+    Agent(usize),
+    /// A red or yellow signal's stop point.
+    Signal,
+    /// A stop sign the agent has not yet stopped at.
+    StopSign,
+    /// The end of the route.
+    RouteEnd,
+}
+
+/// The nearest thing ahead.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle {
+    /// Bumper-to-bumper gap along the route (m).
+    pub gap: f32,
+    /// The obstacle's speed along the route (m/s, >= 0).
+    pub speed: f32,
+    /// What it is.
+    pub kind: ObstacleKind,
+}
+
+/// One corridor sample: arc length and a frame on the path.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample {
+    s: f32,
+    x: f32,
+    y: f32,
+    cos: f32,
+    sin: f32,
+}
+
+/// The route ahead of an agent, sampled.
+#[derive(Clone, Debug, Default)]
+pub struct Corridor {
+    samples: Vec<Sample>,
+    half_width: f32,
+    /// Arc length of the agent's centre.
+    s_center: f32,
+    /// Arc length of the agent's front bumper.
+    s_front: f32,
+    /// Bounding disc of the samples: centre and radius.
+    bound: (f32, f32, f32),
+}
+
+impl Corridor {
+    /// Samples `path` from `s_center` for `length` metres ahead, for an agent
+    /// of the given `agent_length` and `width`. Reuses the sample buffer.
+    pub fn rebuild(
+        &mut self,
+        path: &Path,
+        s_center: f32,
+        agent_length: f32,
+        width: f32,
+        length: f32,
+    ) {
+        self.samples.clear();
+        self.half_width = 0.5 * width + CORRIDOR_MARGIN_M;
+        self.s_center = s_center;
+        self.s_front = s_center + 0.5 * agent_length;
+        let n = (length / CORRIDOR_STEP_M).ceil() as usize + 1;
+        let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+        for k in 0..n {
+            let s = s_center + k as f32 * CORRIDOR_STEP_M;
+            let p = path.at(s, true);
+            let (sin, cos) = p.heading.sin_cos();
+            self.samples.push(Sample {
+                s,
+                x: p.x,
+                y: p.y,
+                cos,
+                sin,
+            });
+            x0 = x0.min(p.x);
+            y0 = y0.min(p.y);
+            x1 = x1.max(p.x);
+            y1 = y1.max(p.y);
+        }
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        self.bound = (cx, cy, 0.5 * (x1 - x0).hypot(y1 - y0) + self.half_width);
+    }
+
+    /// Centre and radius (m) of a disc holding the corridor.
+    pub fn bounding_disc(&self) -> (f32, f32, f32) {
+        self.bound
+    }
+
+    /// The gap to an object box `(x, y, heading, length, width)` moving at
+    /// `(vx, vy)`, when it lies in the corridor ahead: `(gap, speed along route)`.
+    pub fn gap_to(&self, b: [f32; 5], vx: f32, vy: f32) -> Option<(f32, f32)> {
+        let reach = self.half_width + 0.5 * b[3].hypot(b[4]);
+        let (bx, by, br) = self.bound;
+        if (b[0] - bx).hypot(b[1] - by) > br + reach {
+            return None;
+        }
+        let mut best = (f32::INFINITY, 0usize);
+        for (k, smp) in self.samples.iter().enumerate() {
+            let d2 = (b[0] - smp.x).powi(2) + (b[1] - smp.y).powi(2);
+            if d2 < best.0 {
+                best = (d2, k);
+            }
+        }
+        let k = best.1;
+        if best.0.sqrt() > reach + CORRIDOR_STEP_M {
+            return None;
+        }
+        let smp = self.samples[k];
+        let along_c = (b[0] - smp.x) * smp.cos + (b[1] - smp.y) * smp.sin;
+        if smp.s + along_c <= self.s_center {
+            return None;
+        }
+        let (mut lat_min, mut lat_max, mut along_min) = (f32::MAX, f32::MIN, f32::MAX);
+        for c in box_corners(b[0], b[1], b[2], b[3], b[4]) {
+            let (dx, dy) = (c[0] - smp.x, c[1] - smp.y);
+            let along = dx * smp.cos + dy * smp.sin;
+            let lat = -dx * smp.sin + dy * smp.cos;
+            lat_min = lat_min.min(lat);
+            lat_max = lat_max.max(lat);
+            along_min = along_min.min(along);
+        }
+        if lat_min > self.half_width || lat_max < -self.half_width {
+            return None;
+        }
+        let gap = smp.s + along_min - self.s_front;
+        let speed = (vx * smp.cos + vy * smp.sin).max(0.0);
+        Some((gap, speed))
+    }
+
+    /// Gap from the front bumper to a stop line at route arc length `s_line`.
+    pub fn gap_to_line(&self, s_line: f32) -> f32 {
+        s_line - self.s_front
+    }
+}

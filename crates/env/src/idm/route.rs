@@ -1,0 +1,460 @@
+//! Routes for IDM agents: map matching, lane-graph extension, goal routing.
+//!
+//! A logged trajectory is matched onto the lane graph sample by sample
+//! (every 2 m of travel): each sample takes the nearest lane within
+//! [`MATCH_DISTANCE_M`] whose direction is within [`MATCH_HEADING_RAD`] of
+//! the agent's heading, preferring the current lane and its successors so
+//! that overlapping lanes in intersections do not flip the match. Consecutive
+//! matches are joined through exit lanes (up to three lanes apart); where no
+//! such chain exists the agent changed lanes, and the path crosses over to
+//! the new lane over [`LANE_CHANGE_LENGTH_M`]. Past the log's end the route
+//! follows the straightest exit lane for [`EXTENSION_M`] when the agent was
+//! still moving (an agent that stops at the end of its log, e.g. a parked
+//! car, keeps that end as its destination). An agent whose first sample
+//! matches no lane follows its logged positions instead
+//! ([`RouteSource::Log`]).
+
+use std::collections::BinaryHeap;
+
+use crate::geometry::{Path, wrap_angle};
+use crate::scenario::{RoadMap, Track};
+use crate::spatial::SegmentGrid;
+
+/// Largest distance from a lane centreline for a match (m).
+pub const MATCH_DISTANCE_M: f32 = 2.5;
+/// Largest heading difference for a match (rad, 45 degrees).
+pub const MATCH_HEADING_RAD: f32 = std::f32::consts::FRAC_PI_4;
+/// Length of the cross-over path of a lane change (m).
+pub const LANE_CHANGE_LENGTH_M: f32 = 10.0;
+/// How far routes extend past the end of the log (m).
+pub const EXTENSION_M: f32 = 300.0;
+
+/// One lane of the index.
+#[derive(Clone, Debug)]
+pub struct IndexedLane {
+    /// The lane's feature id.
+    pub id: i64,
+    /// Centreline.
+    pub path: Path,
+    /// Indices of exit lanes.
+    pub exits: Vec<usize>,
+    /// Speed limit (m/s, 0 unknown).
+    pub speed_limit: f32,
+}
+
+/// The lane graph with a spatial index over centreline segments.
+#[derive(Clone, Debug, Default)]
+pub struct LaneIndex {
+    /// Lanes, in map order.
+    pub lanes: Vec<IndexedLane>,
+    /// `(lane index, segment index)` of every grid segment.
+    segs: Vec<(u32, u32)>,
+    grid: SegmentGrid,
+    /// `(lane id, lane index)` sorted by id.
+    by_id: Vec<(i64, usize)>,
+}
+
+/// How a route was made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RouteSource {
+    /// Map-matched onto the lane graph.
+    MapMatched,
+    /// Routed through the lane graph to a goal.
+    Goal,
+    /// The agent's logged positions (no lane matched its start).
+    Log,
+}
+
+/// A lane along a route: the route's arc lengths `[start, end]` on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneSpan {
+    /// Index into [`LaneIndex::lanes`].
+    pub lane: usize,
+    /// Route arc length where the lane begins (m).
+    pub start: f32,
+    /// Route arc length where the lane ends (m).
+    pub end: f32,
+}
+
+/// A path for an IDM agent and the lanes it runs through.
+#[derive(Clone, Debug)]
+pub struct Route {
+    /// The path, in driving direction.
+    pub path: Path,
+    /// Lanes along the path, in order (empty for [`RouteSource::Log`]).
+    pub spans: Vec<LaneSpan>,
+    /// How the route was made.
+    pub source: RouteSource,
+}
+
+impl LaneIndex {
+    /// Indexes the lanes of `map`.
+    pub fn new(map: &RoadMap) -> Self {
+        let mut by_id: Vec<(i64, usize)> = map
+            .lanes
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.id, i))
+            .collect();
+        by_id.sort_unstable();
+        let find = |id: i64| {
+            by_id
+                .binary_search_by_key(&id, |e| e.0)
+                .ok()
+                .map(|k| by_id[k].1)
+        };
+        let mut lanes = Vec::with_capacity(map.lanes.len());
+        let mut segs = Vec::new();
+        let mut seg_xy = Vec::new();
+        for (li, l) in map.lanes.iter().enumerate() {
+            let path = Path::new(l.polyline.iter().map(|p| [p.x, p.y])).unwrap_or_default();
+            for (si, w) in path.points().windows(2).enumerate() {
+                segs.push((li as u32, si as u32));
+                seg_xy.push([w[0][0], w[0][1], w[1][0], w[1][1]]);
+            }
+            lanes.push(IndexedLane {
+                id: l.id,
+                exits: l.exit_lanes.iter().filter_map(|&id| find(id)).collect(),
+                speed_limit: l.speed_limit_mps,
+                path,
+            });
+        }
+        Self {
+            lanes,
+            segs,
+            grid: SegmentGrid::new(&seg_xy, 10.0),
+            by_id,
+        }
+    }
+
+    /// Whether the map has no lanes.
+    pub fn is_empty(&self) -> bool {
+        self.lanes.is_empty()
+    }
+
+    /// Index of the lane with feature id `id`.
+    pub fn lane_by_id(&self, id: i64) -> Option<usize> {
+        self.by_id
+            .binary_search_by_key(&id, |e| e.0)
+            .ok()
+            .map(|k| self.by_id[k].1)
+    }
+
+    /// Matches a pose to `lane`: `(distance, s)` when within the match bounds.
+    fn match_lane(&self, lane: usize, x: f32, y: f32, heading: f32) -> Option<(f32, f32)> {
+        let p = &self.lanes[lane].path;
+        if p.points().len() < 2 {
+            return None;
+        }
+        let pr = p.project(x, y, None);
+        let dh = wrap_angle(p.heading_at(pr.s) - heading).abs();
+        // Off the ends of a lane does not count.
+        let inside = pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5;
+        (pr.lateral.abs() <= MATCH_DISTANCE_M && dh <= MATCH_HEADING_RAD && inside)
+            .then_some((pr.lateral.abs(), pr.s))
+    }
+
+    /// The nearest lane matching a pose (see the module docs).
+    pub fn nearest_lane(&self, x: f32, y: f32, heading: f32) -> Option<(usize, f32)> {
+        let mut best: Option<(f32, usize, f32)> = None;
+        let mut seen: Vec<usize> = Vec::new();
+        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |seg| {
+            let lane = self.segs[seg].0 as usize;
+            if !seen.contains(&lane) {
+                seen.push(lane);
+            }
+        });
+        seen.sort_unstable();
+        for lane in seen {
+            if let Some((d, s)) = self.match_lane(lane, x, y, heading)
+                && best.is_none_or(|b| d < b.0)
+            {
+                best = Some((d, lane, s));
+            }
+        }
+        best.map(|(_, l, s)| (l, s))
+    }
+
+    /// Lanes reachable from `from` through exits in at most `depth` steps
+    /// that lead to `to`: the chain of intermediate lanes (excluding both).
+    fn chain(&self, from: usize, to: usize, depth: usize) -> Option<Vec<usize>> {
+        let mut frontier = vec![(from, Vec::new())];
+        for _ in 0..depth {
+            let mut next = Vec::new();
+            for (lane, via) in frontier {
+                for &e in &self.lanes[lane].exits {
+                    if e == to {
+                        return Some(via);
+                    }
+                    let mut v = via.clone();
+                    v.push(e);
+                    next.push((e, v));
+                }
+            }
+            frontier = next;
+        }
+        None
+    }
+
+    /// The exit of `lane` whose start direction is closest to its end direction.
+    fn straightest_exit(&self, lane: usize) -> Option<usize> {
+        let p = &self.lanes[lane].path;
+        let end = p.heading_at(p.length());
+        self.lanes[lane].exits.iter().copied().min_by(|&a, &b| {
+            let da = wrap_angle(self.lanes[a].path.heading_at(0.0) - end).abs();
+            let db = wrap_angle(self.lanes[b].path.heading_at(0.0) - end).abs();
+            da.total_cmp(&db).then(a.cmp(&b))
+        })
+    }
+}
+
+/// Lane-sequence element: a lane and, for a lane change onto it, where.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    Follow(usize),
+    ChangeAt(usize, [f32; 2]),
+}
+
+impl Step {
+    fn lane(&self) -> usize {
+        match *self {
+            Step::Follow(l) | Step::ChangeAt(l, _) => l,
+        }
+    }
+}
+
+/// Builds the route path from a start point and a lane sequence.
+fn build(
+    index: &LaneIndex,
+    start: [f32; 2],
+    steps: &[Step],
+    end_at: Option<[f32; 2]>,
+) -> Option<Route> {
+    let mut pts: Vec<[f32; 2]> = Vec::new();
+    // (lane, index of its first point in `pts`, arc length on the lane where it was entered).
+    let mut lane_starts: Vec<(usize, usize, f32)> = Vec::new();
+    let push = |pts: &mut Vec<[f32; 2]>, p: [f32; 2]| {
+        if pts
+            .last()
+            .is_none_or(|q: &[f32; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) > 1e-3)
+        {
+            pts.push(p);
+        }
+    };
+    // Appends the lane's centreline between arc lengths `from` and `to`.
+    let append = |pts: &mut Vec<[f32; 2]>, lane: usize, from: f32, to: f32| {
+        let path = &index.lanes[lane].path;
+        let a = path.at(from, false);
+        push(pts, [a.x, a.y]);
+        for (p, &s) in path.points().iter().zip(path.arc_lengths()) {
+            if s > from + 1e-3 && s < to - 1e-3 {
+                push(pts, *p);
+            }
+        }
+        let b = path.at(to, false);
+        push(pts, [b.x, b.y]);
+    };
+    for (k, step) in steps.iter().enumerate() {
+        let lane = step.lane();
+        let path = &index.lanes[lane].path;
+        let from = match *step {
+            Step::Follow(_) if k == 0 => path.project(start[0], start[1], None).s,
+            Step::Follow(_) => 0.0,
+            Step::ChangeAt(_, c) => {
+                // Cut the previous lane at the change point, then cross over.
+                let &(prev, first, prev_from) = lane_starts.last()?;
+                let s_prev = index.lanes[prev]
+                    .path
+                    .project(c[0], c[1], None)
+                    .s
+                    .max(prev_from);
+                pts.truncate(first);
+                append(&mut pts, prev, prev_from, s_prev);
+                (path.project(c[0], c[1], None).s + LANE_CHANGE_LENGTH_M).min(path.length())
+            }
+        };
+        lane_starts.push((lane, pts.len(), from));
+        append(&mut pts, lane, from, path.length());
+    }
+    if let Some(goal) = end_at {
+        // Truncate at the goal's projection.
+        let tmp = Path::new(pts.iter().copied())?;
+        let pr = tmp.project(goal[0], goal[1], None);
+        let keep = tmp.arc_lengths().iter().take_while(|&&s| s < pr.s).count();
+        pts.truncate(keep.max(1));
+        let g = tmp.at(pr.s, false);
+        push(&mut pts, [g.x, g.y]);
+    }
+    let path = Path::new(pts.iter().copied())?;
+    let s = path.arc_lengths();
+    let mut spans = Vec::with_capacity(lane_starts.len());
+    for (k, &(lane, first, _)) in lane_starts.iter().enumerate() {
+        let start = s[first.min(s.len() - 1)];
+        let end = lane_starts
+            .get(k + 1)
+            .map_or(path.length(), |&(_, f, _)| s[f.min(s.len() - 1)]);
+        spans.push(LaneSpan { lane, start, end });
+    }
+    Some(Route {
+        path,
+        spans,
+        source: RouteSource::MapMatched,
+    })
+}
+
+impl Route {
+    /// A route along the logged positions of `track` from step `t0`.
+    pub fn from_log(track: &Track, t0: usize) -> Option<Route> {
+        let path = Path::new(
+            track.states[t0..]
+                .iter()
+                .filter(|s| s.valid)
+                .map(|s| [s.x, s.y]),
+        )?;
+        Some(Route {
+            path,
+            spans: Vec::new(),
+            source: RouteSource::Log,
+        })
+    }
+
+    /// Map-matches `track`'s log from step `t0` (see the module docs);
+    /// falls back to [`Route::from_log`] when its start matches no lane.
+    pub fn map_matched(index: &LaneIndex, track: &Track, t0: usize) -> Option<Route> {
+        let states: Vec<_> = track.states[t0..].iter().filter(|s| s.valid).collect();
+        let first = *states.first()?;
+        let Some((l0, _)) = index.nearest_lane(first.x, first.y, first.heading) else {
+            return Route::from_log(track, t0);
+        };
+        let mut steps = vec![Step::Follow(l0)];
+        let mut last_xy = [first.x, first.y];
+        for s in &states[1..] {
+            if (s.x - last_xy[0]).hypot(s.y - last_xy[1]) < 2.0 {
+                continue;
+            }
+            last_xy = [s.x, s.y];
+            let cur = steps.last().expect("non-empty").lane();
+            // Prefer the current lane, then its successors.
+            if index
+                .match_lane(cur, s.x, s.y, s.heading)
+                .is_some_and(|(_, sp)| sp < index.lanes[cur].path.length() - 1e-3)
+            {
+                continue;
+            }
+            let succ = index.lanes[cur]
+                .exits
+                .iter()
+                .copied()
+                .find(|&e| index.match_lane(e, s.x, s.y, s.heading).is_some());
+            let Some(next) = succ.or_else(|| index.nearest_lane(s.x, s.y, s.heading).map(|m| m.0))
+            else {
+                continue;
+            };
+            if next == cur {
+                continue;
+            }
+            if index.lanes[cur].exits.contains(&next) {
+                steps.push(Step::Follow(next));
+            } else if let Some(via) = index.chain(cur, next, 3) {
+                steps.extend(via.into_iter().map(Step::Follow));
+                steps.push(Step::Follow(next));
+            } else {
+                steps.push(Step::ChangeAt(next, [s.x, s.y]));
+            }
+        }
+        let last = *states.last().expect("non-empty");
+        let travelled = (last.x - first.x).hypot(last.y - first.y);
+        let moving = crate::dynamics::signed_speed(last) > 1.0
+            || travelled > 5.0 && track.states.last().is_some_and(|s| s.valid);
+        let mut route = if moving {
+            let mut extension = 0.0;
+            let mut lane = steps.last().expect("non-empty").lane();
+            let mut visited: Vec<usize> = steps.iter().map(|s| s.lane()).collect();
+            while extension < EXTENSION_M {
+                let Some(e) = index.straightest_exit(lane) else {
+                    break;
+                };
+                if visited.contains(&e) {
+                    break;
+                }
+                visited.push(e);
+                steps.push(Step::Follow(e));
+                extension += index.lanes[e].path.length();
+                lane = e;
+            }
+            build(index, [first.x, first.y], &steps, None)?
+        } else {
+            build(index, [first.x, first.y], &steps, Some([last.x, last.y]))?
+        };
+        route.source = RouteSource::MapMatched;
+        Some(route)
+    }
+
+    /// Routes from a pose to the lane point nearest `goal` along the
+    /// shortest lane-graph path; `None` when either end matches no lane or
+    /// the goal is unreachable.
+    pub fn to_goal(
+        index: &LaneIndex,
+        x: f32,
+        y: f32,
+        heading: f32,
+        goal: [f32; 2],
+    ) -> Option<Route> {
+        let (start, _) = index.nearest_lane(x, y, heading)?;
+        // Goal lane: nearest centreline to the goal, any direction.
+        let mut goal_lane: Option<(f32, usize)> = None;
+        for (i, l) in index.lanes.iter().enumerate() {
+            if l.path.points().len() < 2 {
+                continue;
+            }
+            let d = l.path.project(goal[0], goal[1], None).lateral.abs();
+            if goal_lane.is_none_or(|g| d < g.0) {
+                goal_lane = Some((d, i));
+            }
+        }
+        let (_, target) = goal_lane?;
+        // Dijkstra on lane lengths.
+        let n = index.lanes.len();
+        let mut dist = vec![f32::INFINITY; n];
+        let mut prev = vec![usize::MAX; n];
+        let mut heap = BinaryHeap::new();
+        dist[start] = 0.0;
+        heap.push(std::cmp::Reverse((ordered(0.0), start)));
+        while let Some(std::cmp::Reverse((d, u))) = heap.pop() {
+            let d = f32::from_bits(d);
+            if u == target || d > dist[u] {
+                continue;
+            }
+            for &v in &index.lanes[u].exits {
+                let nd = d + index.lanes[u].path.length();
+                if nd < dist[v] {
+                    dist[v] = nd;
+                    prev[v] = u;
+                    heap.push(std::cmp::Reverse((ordered(nd), v)));
+                }
+            }
+        }
+        if start != target && prev[target] == usize::MAX {
+            return None;
+        }
+        let mut chain = vec![target];
+        while *chain.last().expect("non-empty") != start {
+            chain.push(prev[*chain.last().expect("non-empty")]);
+        }
+        chain.reverse();
+        let steps: Vec<Step> = chain.into_iter().map(Step::Follow).collect();
+        let mut route = build(index, [x, y], &steps, Some(goal))?;
+        route.source = RouteSource::Goal;
+        Some(route)
+    }
+
+    /// The lane span containing arc length `s`.
+    pub fn span_at(&self, s: f32) -> Option<&LaneSpan> {
+        self.spans.iter().rev().find(|sp| sp.start <= s)
+    }
+}
+
+/// Non-negative f32 as sortable bits.
+fn ordered(v: f32) -> u32 {
+    v.max(0.0).to_bits()
+}

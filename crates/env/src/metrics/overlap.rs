@@ -1,0 +1,51 @@
+//! Collisions between agents' oriented boxes.
+//!
+//! Broad phase: agents' centres go into a [`PointGrid`]; each agent is tested
+//! only against agents whose centres lie within its circumradius plus the
+//! largest circumradius in the scene, so the
+//! cost grows with the number of nearby pairs, not agents squared. Narrow
+//! phase: parry2d's exact cuboid-cuboid test (touching counts).
+
+use crate::geometry::boxes_overlap;
+use crate::scenario::TrackState;
+use crate::spatial::PointGrid;
+
+/// For each agent, whether its box overlaps another valid agent's box
+/// (`false` for invalid agents). `grid` must hold the valid agents' centres.
+/// Writes the flags into `out` (`[num_agents]`) and returns the number of
+/// overlapping pairs.
+pub fn collision_flags(states: &[TrackState], grid: &PointGrid, out: &mut Vec<bool>) -> usize {
+    out.clear();
+    out.resize(states.len(), false);
+    let max_r = states
+        .iter()
+        .filter(|s| s.valid)
+        .map(|s| 0.5 * s.length.hypot(s.width))
+        .fold(0.0f32, f32::max);
+    let mut pairs = 0;
+    for (i, a) in states.iter().enumerate() {
+        if !a.valid {
+            continue;
+        }
+        let ra = 0.5 * a.length.hypot(a.width);
+        grid.for_each_near(a.x, a.y, ra + max_r, |j| {
+            if j <= i {
+                return;
+            }
+            let b = &states[j];
+            let rb = 0.5 * b.length.hypot(b.width);
+            if (a.x - b.x).hypot(a.y - b.y) > ra + rb {
+                return;
+            }
+            if boxes_overlap(
+                [a.x, a.y, a.heading, a.length, a.width],
+                [b.x, b.y, b.heading, b.length, b.width],
+            ) {
+                out[i] = true;
+                out[j] = true;
+                pairs += 1;
+            }
+        });
+    }
+    pairs
+}

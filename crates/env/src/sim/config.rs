@@ -1,0 +1,109 @@
+//! Simulator configuration.
+
+use crate::dynamics::DynamicsModel;
+use crate::idm::IdmParams;
+use crate::scenario::ObjectType;
+
+/// Which agents a config controls. Several selectors combine by union.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Selector {
+    /// The self-driving car.
+    Sdc,
+    /// The scenario's tracks to predict.
+    TracksToPredict,
+    /// The scenario's objects of interest.
+    ObjectsOfInterest,
+    /// Every track valid at the current time index.
+    AllValid,
+    /// Every vehicle valid at the current time index.
+    Vehicles,
+    /// Tracks with these ids.
+    TrackIds(Vec<i64>),
+    /// Tracks valid at the current time index within this distance (m) of the SDC.
+    WithinRadiusOfSdc(f32),
+}
+
+/// How agents that are not selected move.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BackgroundMode {
+    /// Replay the log (non-reactive).
+    #[default]
+    Log,
+    /// IDM along map-matched routes (reactive) for the types in
+    /// [`SimConfig::idm_types`]; other types replay their logs.
+    Idm,
+}
+
+/// What drives one agent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Controller {
+    /// Replays the log exactly (invalid where the log is).
+    Log,
+    /// Lane-aware IDM along its route.
+    Idm,
+    /// Keeps its velocity and heading from its last state.
+    ConstantVelocity,
+    /// Stays where it is.
+    Static,
+    /// Actions supplied by the caller each step.
+    External,
+    /// Actions from a [`super::Policy`].
+    Policy,
+}
+
+impl Controller {
+    /// Name used in configs and Python: `log`, `idm`, `constant_velocity`, `static`, `external`, `policy`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Controller::Log => "log",
+            Controller::Idm => "idm",
+            Controller::ConstantVelocity => "constant_velocity",
+            Controller::Static => "static",
+            Controller::External => "external",
+            Controller::Policy => "policy",
+        }
+    }
+}
+
+/// Simulator configuration; build with `..Default::default()`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Which agents are controlled (union of selectors); empty: none.
+    pub controlled: Vec<Selector>,
+    /// At most this many controlled agents, nearest to the SDC first.
+    pub max_controlled: Option<usize>,
+    /// What drives the controlled agents.
+    pub controller: Controller,
+    /// What drives everyone else.
+    pub background: BackgroundMode,
+    /// Types that IDM drives in [`BackgroundMode::Idm`] (vehicles by default).
+    pub idm_types: Vec<ObjectType>,
+    /// Per-track overrides `(track id, controller)`, applied last.
+    pub overrides: Vec<(i64, Controller)>,
+    /// Dynamics of [`Controller::External`] and [`Controller::Policy`] agents.
+    pub dynamics: DynamicsModel,
+    /// IDM parameters of every IDM agent.
+    pub idm: IdmParams,
+    /// Steps to simulate after the current time index; `None` runs to the
+    /// end of the log. IDM and policies can run past the log's end.
+    pub horizon: Option<usize>,
+    /// Per-track goals `(track id, [x, y])` for IDM agents (scenario frame, m).
+    pub goals: Vec<(i64, [f32; 2])>,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            controlled: vec![Selector::Sdc],
+            max_controlled: None,
+            controller: Controller::External,
+            background: BackgroundMode::Log,
+            idm_types: vec![ObjectType::Vehicle],
+            overrides: Vec::new(),
+            dynamics: DynamicsModel::default(),
+            idm: IdmParams::default(),
+            horizon: None,
+            goals: Vec::new(),
+        }
+    }
+}

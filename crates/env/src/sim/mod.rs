@@ -1,0 +1,16 @@
+//! The simulator: per-agent controllers over a scenario, stepped at 0.1 s.
+//!
+//! - [`config`]: [`SimConfig`], agent [`Selector`]s, [`BackgroundMode`], [`Controller`].
+//! - [`select`]: resolving selectors to track indices.
+//! - [`policy`]: the [`Policy`] trait a learned model implements.
+//! - [`simulator`]: [`Simulator`] (reset / step, metrics per step).
+
+pub mod config;
+pub mod policy;
+pub mod select;
+pub mod simulator;
+
+pub use config::{BackgroundMode, Controller, Selector, SimConfig};
+pub use policy::{Plan, Policy, SceneView};
+pub use select::select_agents;
+pub use simulator::{MapIndex, Simulator, StepMetrics};

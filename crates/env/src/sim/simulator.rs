@@ -1,0 +1,582 @@
+//! [`Simulator`]: reset and step one scenario with per-agent controllers.
+
+use std::sync::Arc;
+
+use super::config::{BackgroundMode, Controller, SimConfig};
+use super::policy::{Plan, Policy, SceneView};
+use super::select::select_agents;
+use crate::dynamics::{Action, DT};
+use crate::error::{Error, Result};
+use crate::idm::{IdmAgent, LaneIndex, Route, SignalTable, World};
+use crate::metrics::{collision_flags, offroad_flags};
+use crate::scenario::{ObjectType, Scenario, SignalState, TrackState};
+use crate::spatial::{EdgeIndex, PointGrid};
+
+/// Cell size of the per-step agent grid (m).
+const AGENT_GRID_CELL_M: f32 = 12.0;
+
+/// Static indexes of a scenario's map, built once and shared by every
+/// simulator of that scenario.
+#[derive(Debug, Default)]
+pub struct MapIndex {
+    /// Lane graph and centreline index.
+    pub lanes: LaneIndex,
+    /// Road-edge index for off-road checks.
+    pub edges: EdgeIndex,
+    /// Sorted lane indices controlled by stop signs.
+    pub stop_lanes: Vec<usize>,
+    /// Per logged step, signal states by lane index (sorted); empty past the log.
+    pub signals: Vec<Vec<(usize, SignalState, [f32; 2])>>,
+}
+
+impl MapIndex {
+    /// Builds the indexes of `s`.
+    pub fn new(s: &Scenario) -> Self {
+        let lanes = LaneIndex::new(&s.map);
+        let mut stop_lanes: Vec<usize> = s
+            .map
+            .stop_signs
+            .iter()
+            .flat_map(|st| {
+                st.controlled_lanes
+                    .iter()
+                    .filter_map(|&id| lanes.lane_by_id(id))
+            })
+            .collect();
+        stop_lanes.sort_unstable();
+        stop_lanes.dedup();
+        let signals = s
+            .dynamic_map_states
+            .iter()
+            .map(|d| {
+                let mut v: Vec<_> = d
+                    .lane_states
+                    .iter()
+                    .filter_map(|l| {
+                        lanes
+                            .lane_by_id(l.lane_id)
+                            .map(|i| (i, l.state, [l.stop_point.x, l.stop_point.y]))
+                    })
+                    .collect();
+                v.sort_by_key(|e| e.0);
+                v.dedup_by_key(|e| e.0);
+                v
+            })
+            .collect();
+        Self {
+            edges: EdgeIndex::new(&s.map, 10.0),
+            lanes,
+            stop_lanes,
+            signals,
+        }
+    }
+}
+
+/// Metrics of the latest step, `[num_tracks]` each.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepMetrics {
+    /// Box overlaps another valid agent's box.
+    pub collision: Vec<bool>,
+    /// A box corner is off-road.
+    pub offroad: Vec<bool>,
+    /// Whether `offroad` applies (valid vehicles and cyclists on a map with road edges).
+    pub offroad_valid: Vec<bool>,
+    /// Distance (m) from the logged position at this step.
+    pub log_displacement: Vec<f32>,
+    /// Whether `log_displacement` applies (agent and log valid).
+    pub log_displacement_valid: Vec<bool>,
+    /// Number of overlapping pairs.
+    pub collision_pairs: usize,
+}
+
+/// One running simulation of one scenario.
+pub struct Simulator {
+    scenario: Arc<Scenario>,
+    map: Arc<MapIndex>,
+    config: SimConfig,
+    controllers: Vec<Controller>,
+    start: usize,
+    end: usize,
+    t: usize,
+    states: Vec<TrackState>,
+    history: Vec<Vec<TrackState>>,
+    idm: Vec<Option<IdmAgent>>,
+    spawned: Vec<bool>,
+    grid: PointGrid,
+    metrics: StepMetrics,
+    types: Vec<ObjectType>,
+    plan: Option<(Plan, Vec<usize>, usize)>,
+    scratch_off: Vec<(bool, bool)>,
+}
+
+impl Simulator {
+    /// A simulator of `scenario` (indexes built here; see [`Simulator::with_index`]).
+    pub fn new(scenario: Arc<Scenario>, config: SimConfig) -> Result<Self> {
+        let map = Arc::new(MapIndex::new(&scenario));
+        Self::with_index(scenario, map, config)
+    }
+
+    /// A simulator sharing prebuilt map indexes; resolves the controllers and
+    /// resets to the scenario's current time index.
+    pub fn with_index(
+        scenario: Arc<Scenario>,
+        map: Arc<MapIndex>,
+        config: SimConfig,
+    ) -> Result<Self> {
+        let n = scenario.tracks.len();
+        let selected = if config.controlled.is_empty() {
+            Vec::new()
+        } else {
+            select_agents(&scenario, &config.controlled, config.max_controlled)?
+        };
+        let mut controllers: Vec<Controller> = scenario
+            .tracks
+            .iter()
+            .map(|t| match config.background {
+                BackgroundMode::Idm if config.idm_types.contains(&t.object_type) => Controller::Idm,
+                _ => Controller::Log,
+            })
+            .collect();
+        for &i in &selected {
+            controllers[i] = config.controller;
+        }
+        for &(id, c) in &config.overrides {
+            let i = scenario.track_index(id).ok_or_else(|| {
+                Error::Config(format!(
+                    "override names track id {id}, which does not exist"
+                ))
+            })?;
+            controllers[i] = c;
+        }
+        for &(id, _) in &config.goals {
+            if scenario.track_index(id).is_none() {
+                return Err(Error::Config(format!(
+                    "goal names track id {id}, which does not exist"
+                )));
+            }
+        }
+        if controllers.contains(&Controller::Idm) && map.lanes.is_empty() {
+            return Err(Error::CannotRoute {
+                scenario: scenario.scenario_id.clone(),
+                detail: "IDM agents need lanes and the map has none (log replay needs none)".into(),
+            });
+        }
+        let start = scenario.current_time_index;
+        let end = match config.horizon {
+            Some(h) => start + h,
+            None => scenario.num_timesteps() - 1,
+        };
+        if end <= start {
+            return Err(Error::Config(format!(
+                "nothing to simulate: the episode would end at step {end}, not after the current step {start}"
+            )));
+        }
+        let types = scenario.tracks.iter().map(|t| t.object_type).collect();
+        let mut sim = Self {
+            scenario,
+            map,
+            config,
+            controllers,
+            start,
+            end,
+            t: start,
+            states: Vec::with_capacity(n),
+            history: Vec::new(),
+            idm: vec![None; n],
+            spawned: vec![false; n],
+            grid: PointGrid::new(AGENT_GRID_CELL_M),
+            metrics: StepMetrics::default(),
+            types,
+            plan: None,
+            scratch_off: Vec::new(),
+        };
+        sim.reset()?;
+        Ok(sim)
+    }
+
+    /// Resets to the scenario's current time index, with the history steps
+    /// `0..=current_time_index` taken from the log.
+    pub fn reset(&mut self) -> Result<()> {
+        let s = self.scenario.clone();
+        self.t = self.start;
+        self.history = (0..=self.start)
+            .map(|t| s.tracks.iter().map(|tr| tr.states[t]).collect())
+            .collect();
+        self.states = self.history[self.start].clone();
+        self.plan = None;
+        for i in 0..s.tracks.len() {
+            self.idm[i] = None;
+            self.spawned[i] = self.states[i].valid;
+            if self.states[i].valid {
+                self.start_agent(i, self.start)?;
+            }
+        }
+        self.compute_metrics();
+        Ok(())
+    }
+
+    fn start_agent(&mut self, i: usize, t: usize) -> Result<()> {
+        if self.controllers[i] != Controller::Idm {
+            return Ok(());
+        }
+        let track = &self.scenario.tracks[i];
+        let st = &track.states[t];
+        let goal = self
+            .config
+            .goals
+            .iter()
+            .find(|g| g.0 == track.id)
+            .map(|g| g.1);
+        let route = match goal {
+            Some(g) => {
+                Route::to_goal(&self.map.lanes, st.x, st.y, st.heading, g).ok_or_else(|| {
+                    Error::CannotRoute {
+                        scenario: self.scenario.scenario_id.clone(),
+                        detail: format!("no lane route from track {} to its goal {g:?}", track.id),
+                    }
+                })?
+            }
+            None => {
+                Route::map_matched(&self.map.lanes, track, t).ok_or_else(|| Error::CannotRoute {
+                    scenario: self.scenario.scenario_id.clone(),
+                    detail: format!("track {} has no valid state to route from", track.id),
+                })?
+            }
+        };
+        self.idm[i] = Some(IdmAgent::new(route, st, self.config.idm.clone()));
+        Ok(())
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Arc<Scenario> {
+        &self.scenario
+    }
+
+    /// The shared map indexes.
+    pub fn map_index(&self) -> &Arc<MapIndex> {
+        &self.map
+    }
+
+    /// The config.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// Controller of every track, `[num_tracks]`.
+    pub fn controllers(&self) -> &[Controller] {
+        &self.controllers
+    }
+
+    /// Current step index (absolute, in the scenario's timeline).
+    pub fn t(&self) -> usize {
+        self.t
+    }
+
+    /// Step index at which the episode ends.
+    pub fn end(&self) -> usize {
+        self.end
+    }
+
+    /// Whether the episode has reached its end.
+    pub fn done(&self) -> bool {
+        self.t >= self.end
+    }
+
+    /// Current states of every track, `[num_tracks]`.
+    pub fn states(&self) -> &[TrackState] {
+        &self.states
+    }
+
+    /// States at every step so far, `[t + 1][num_tracks]`.
+    pub fn history(&self) -> &[Vec<TrackState>] {
+        &self.history
+    }
+
+    /// Metrics at the current step.
+    pub fn metrics(&self) -> &StepMetrics {
+        &self.metrics
+    }
+
+    /// The IDM agent driving track `i`, if any.
+    pub fn idm_agent(&self, i: usize) -> Option<&IdmAgent> {
+        self.idm[i].as_ref()
+    }
+
+    /// Tracks driven by `controller` and live now, in index order.
+    pub fn live_agents(&self, controller: Controller) -> Vec<usize> {
+        (0..self.states.len())
+            .filter(|&i| self.controllers[i] == controller && self.states[i].valid)
+            .collect()
+    }
+
+    fn log_state(&self, i: usize, t: usize) -> TrackState {
+        self.scenario.tracks[i]
+            .states
+            .get(t)
+            .copied()
+            .unwrap_or_default()
+    }
+
+    fn check_actions(&self, agents: &[usize], values: &[f32]) -> Result<()> {
+        let dim = self.config.dynamics.action_dim();
+        let id = |i: usize| self.scenario.tracks.get(i).map_or(i as i64, |t| t.id);
+        if values.len() != agents.len() * dim {
+            return Err(Error::InvalidAction {
+                agent: agents.first().map_or(-1, |&i| id(i)),
+                detail: format!(
+                    "expected {dim} values per agent for the {} model ({} for {} agents), got {}",
+                    self.config.dynamics.name(),
+                    agents.len() * dim,
+                    agents.len(),
+                    values.len()
+                ),
+            });
+        }
+        let mut seen = vec![false; self.states.len()];
+        for (k, &i) in agents.iter().enumerate() {
+            if i >= self.states.len() {
+                return Err(Error::InvalidAction {
+                    agent: i as i64,
+                    detail: format!("no agent has index {i} ({} tracks)", self.states.len()),
+                });
+            }
+            if self.controllers[i] != Controller::External {
+                return Err(Error::InvalidAction {
+                    agent: id(i),
+                    detail: format!(
+                        "the agent is driven by `{}`, not `external`",
+                        self.controllers[i].name()
+                    ),
+                });
+            }
+            if !self.states[i].valid {
+                return Err(Error::InvalidAction {
+                    agent: id(i),
+                    detail: "the agent is not live at this step".into(),
+                });
+            }
+            if std::mem::replace(&mut seen[i], true) {
+                return Err(Error::InvalidAction {
+                    agent: id(i),
+                    detail: "two actions for the same agent".into(),
+                });
+            }
+            let a = &values[k * dim..(k + 1) * dim];
+            if let Some(v) = a.iter().find(|v| !v.is_finite()) {
+                return Err(Error::InvalidAction {
+                    agent: id(i),
+                    detail: format!("non-finite value {v} in {a:?}"),
+                });
+            }
+        }
+        for i in self.live_agents(Controller::External) {
+            if !seen[i] {
+                return Err(Error::InvalidAction {
+                    agent: id(i),
+                    detail: "missing: every live external agent needs an action each step".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Advances one step of 0.1 s.
+    ///
+    /// `agents` lists the live [`Controller::External`] agents (track
+    /// indices) and `values` their actions, `[agents.len() * action_dim]`,
+    /// clipped to the dynamics model's bounds. `policy` drives the
+    /// [`Controller::Policy`] agents. On error nothing changes.
+    pub fn step(
+        &mut self,
+        agents: &[usize],
+        values: &[f32],
+        policy: Option<&mut dyn Policy>,
+    ) -> Result<()> {
+        if self.done() {
+            return Err(Error::State(format!(
+                "the episode ended at step {}: reset before stepping again",
+                self.end
+            )));
+        }
+        self.check_actions(agents, values)?;
+        let policy_actions = self.policy_actions(policy)?;
+        let dim = self.config.dynamics.action_dim();
+        let n = self.states.len();
+        let t1 = self.t + 1;
+        let mut next = self.states.clone();
+
+        self.grid.rebuild(
+            self.states
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.valid)
+                .map(|(i, s)| (i, s.x, s.y)),
+        );
+        let empty: Vec<(usize, SignalState, [f32; 2])> = Vec::new();
+        let signals: &SignalTable = self.map.signals.get(self.t).unwrap_or(&empty);
+        let world = World {
+            states: &self.states,
+            grid: &self.grid,
+            lanes: &self.map.lanes,
+            signals,
+            stop_lanes: &self.map.stop_lanes,
+        };
+        let in_log = t1 < self.scenario.num_timesteps();
+        for (i, out) in next.iter_mut().enumerate() {
+            let cur = &self.states[i];
+            *out = match self.controllers[i] {
+                Controller::Log => self.log_state(i, t1),
+                // IDM agents exist while their log does (Waymax's convention:
+                // occlusions and id switches do not leave phantoms behind);
+                // past the log's end they carry on.
+                Controller::Idm if in_log && !self.log_state(i, t1).valid => TrackState::default(),
+                _ if !cur.valid => TrackState::default(),
+                Controller::Static => TrackState {
+                    vx: 0.0,
+                    vy: 0.0,
+                    ..*cur
+                },
+                Controller::ConstantVelocity => TrackState {
+                    x: cur.x + cur.vx * DT,
+                    y: cur.y + cur.vy * DT,
+                    ..*cur
+                },
+                Controller::Idm => match self.idm[i].as_mut() {
+                    Some(agent) => agent.step(i, &world),
+                    None => *cur,
+                },
+                Controller::External => {
+                    let k = agents.iter().position(|&a| a == i).expect("checked");
+                    let mut a: Action = [0.0; 4];
+                    a[..dim].copy_from_slice(&values[k * dim..(k + 1) * dim]);
+                    self.config.dynamics.step(cur, &a)
+                }
+                Controller::Policy => {
+                    let a = policy_actions
+                        .iter()
+                        .find(|(j, _)| *j == i)
+                        .map_or([0.0; 4], |(_, a)| *a);
+                    self.config.dynamics.step(cur, &a)
+                }
+            };
+        }
+        self.t = t1;
+        self.states = next;
+        // Spawn agents that appear in the log now (IDM agents also when they reappear).
+        for i in 0..n {
+            let c = self.controllers[i];
+            let appears = match c {
+                Controller::Log => false,
+                Controller::Idm => !self.states[i].valid,
+                _ => !self.spawned[i],
+            };
+            if appears && in_log {
+                let logged = self.log_state(i, t1);
+                if logged.valid {
+                    self.states[i] = logged;
+                    self.spawned[i] = true;
+                    self.start_agent(i, t1)?;
+                }
+            }
+            self.spawned[i] |= self.states[i].valid;
+        }
+        self.history.push(self.states.clone());
+        self.compute_metrics();
+        Ok(())
+    }
+
+    fn policy_actions(&mut self, policy: Option<&mut dyn Policy>) -> Result<Vec<(usize, Action)>> {
+        let live = self.live_agents(Controller::Policy);
+        if live.is_empty() {
+            return Ok(Vec::new());
+        }
+        let Some(policy) = policy else {
+            return Err(Error::State(format!(
+                "{} agents are driven by a policy but none was given to step",
+                live.len()
+            )));
+        };
+        let stale = match &self.plan {
+            Some((plan, agents, k)) => {
+                *agents != live || *k >= plan.actions.len() || *k >= policy.replan_interval().max(1)
+            }
+            None => true,
+        };
+        if stale {
+            let view = SceneView {
+                scenario: &self.scenario,
+                history: &self.history,
+                t: self.t,
+                agents: &live,
+                dynamics: &self.config.dynamics,
+            };
+            let plan = policy.plan(&view)?;
+            if plan.actions.is_empty() || plan.actions.iter().any(|a| a.len() != live.len()) {
+                return Err(Error::Policy(format!(
+                    "plan must hold at least one step of {} actions",
+                    live.len()
+                )));
+            }
+            if let Some(v) = plan
+                .actions
+                .iter()
+                .flatten()
+                .flatten()
+                .find(|v| !v.is_finite())
+            {
+                return Err(Error::Policy(format!(
+                    "plan holds a non-finite action value {v}"
+                )));
+            }
+            self.plan = Some((plan, live.clone(), 0));
+        }
+        let (plan, agents, k) = self.plan.as_mut().expect("set above");
+        let out = agents
+            .iter()
+            .copied()
+            .zip(plan.actions[*k].iter().copied())
+            .collect();
+        *k += 1;
+        Ok(out)
+    }
+
+    fn compute_metrics(&mut self) {
+        let m = &mut self.metrics;
+        self.grid.rebuild(
+            self.states
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.valid)
+                .map(|(i, s)| (i, s.x, s.y)),
+        );
+        m.collision_pairs = collision_flags(&self.states, &self.grid, &mut m.collision);
+        offroad_flags(
+            &self.states,
+            &self.types,
+            &self.map.edges,
+            &mut self.scratch_off,
+        );
+        m.offroad.clear();
+        m.offroad_valid.clear();
+        for &(o, v) in &self.scratch_off {
+            m.offroad.push(o);
+            m.offroad_valid.push(v);
+        }
+        m.log_displacement.clear();
+        m.log_displacement_valid.clear();
+        for (i, s) in self.states.iter().enumerate() {
+            let log = self.scenario.tracks[i]
+                .states
+                .get(self.t)
+                .copied()
+                .unwrap_or_default();
+            let valid = s.valid && log.valid;
+            m.log_displacement_valid.push(valid);
+            m.log_displacement.push(if valid {
+                (s.x - log.x).hypot(s.y - log.y)
+            } else {
+                0.0
+            });
+        }
+    }
+}
