@@ -231,8 +231,14 @@ fn build(
     end_at: Option<[f32; 2]>,
 ) -> Option<Route> {
     let mut pts: Vec<[f32; 2]> = Vec::new();
-    // (lane, index of its first point in `pts`, arc length on the lane where it was entered).
-    let mut lane_starts: Vec<(usize, usize, f32)> = Vec::new();
+    // (lane, index of its first point in `pts`, arc length on the lane where
+    // it was entered, route arc length where it begins).
+    let mut lane_starts: Vec<(usize, usize, f32, f32)> = Vec::new();
+    let length = |pts: &[[f32; 2]]| -> f32 {
+        pts.windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .sum()
+    };
     let push = |pts: &mut Vec<[f32; 2]>, p: [f32; 2]| {
         if pts
             .last()
@@ -262,7 +268,7 @@ fn build(
             Step::Follow(_) => 0.0,
             Step::ChangeAt(_, c) => {
                 // Cut the previous lane at the change point, then cross over.
-                let &(prev, first, prev_from) = lane_starts.last()?;
+                let &(prev, first, prev_from, _) = lane_starts.last()?;
                 let s_prev = index.lanes[prev]
                     .path
                     .project(c[0], c[1], None)
@@ -273,7 +279,9 @@ fn build(
                 (path.project(c[0], c[1], None).s + LANE_CHANGE_LENGTH_M).min(path.length())
             }
         };
-        lane_starts.push((lane, pts.len(), from));
+        // A lane's first point may coincide with the previous lane's last one.
+        let first = pts.len().saturating_sub(1);
+        lane_starts.push((lane, first, from, length(&pts)));
         append(&mut pts, lane, from, path.length());
     }
     if let Some(goal) = end_at {
@@ -286,14 +294,17 @@ fn build(
         push(&mut pts, [g.x, g.y]);
     }
     let path = Path::new(pts.iter().copied())?;
-    let s = path.arc_lengths();
+    let total = path.length();
     let mut spans = Vec::with_capacity(lane_starts.len());
-    for (k, &(lane, first, _)) in lane_starts.iter().enumerate() {
-        let start = s[first.min(s.len() - 1)];
-        let end = lane_starts
-            .get(k + 1)
-            .map_or(path.length(), |&(_, f, _)| s[f.min(s.len() - 1)]);
-        spans.push(LaneSpan { lane, start, end });
+    for (k, &(lane, _, _, start)) in lane_starts.iter().enumerate() {
+        let end = lane_starts.get(k + 1).map_or(total, |next| next.3);
+        if start < total || k == 0 {
+            spans.push(LaneSpan {
+                lane,
+                start: start.min(total),
+                end: end.min(total),
+            });
+        }
     }
     Some(Route {
         path,

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod scenes;
+
 use mdgsim_env::scenario::*;
 
 /// Exactly representable coordinate.
