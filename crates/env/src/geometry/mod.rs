@@ -3,7 +3,9 @@
 mod angle;
 mod boxes;
 mod path;
+mod polygon;
 
 pub use angle::wrap_angle;
 pub use boxes::{box_corners, boxes_overlap};
 pub use path::{Path, PathPoint, Projection};
+pub use polygon::{distance_to_polygon, point_in_polygon};

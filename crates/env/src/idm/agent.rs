@@ -5,7 +5,8 @@ use super::leader::{Corridor, Obstacle, ObstacleKind};
 use super::model::{IdmParams, idm_acceleration};
 use super::route::{LaneIndex, Route};
 use crate::dynamics::{DT, signed_speed};
-use crate::scenario::{SignalState, TrackState};
+use crate::geometry::{distance_to_polygon, point_in_polygon};
+use crate::scenario::{ObjectType, SignalState, TrackState};
 use crate::spatial::PointGrid;
 
 /// Distance over which the lateral offset from the route decays by 1/e (m):
@@ -16,6 +17,18 @@ pub const LATERAL_DECAY_M: f32 = 12.0;
 pub const STOP_SPEED_MPS: f32 = 0.3;
 /// ... within this distance of its stop line (m).
 pub const STOP_DISTANCE_M: f32 = 4.0;
+
+/// After stopping at a stop sign, an agent goes only when no moving object is
+/// within this distance of its stop line (m) ...
+pub const JUNCTION_CLEAR_M: f32 = 10.0;
+/// ... nor due there within this time (s) ...
+pub const JUNCTION_GAP_S: f32 = 5.0;
+/// ... and no agent that began waiting earlier waits at a stop line within
+/// this distance (m): first come, first served.
+pub const WAITING_NEIGHBOURHOOD_M: f32 = 30.0;
+/// Pedestrians within this distance of a crosswalk on the route make the
+/// agent wait before it (m).
+pub const CROSSWALK_MARGIN_M: f32 = 1.5;
 
 /// Signal states of one step, by lane index, sorted: `(lane, state, stop point s on lane)`.
 pub type SignalTable = [(usize, SignalState, [f32; 2])];
@@ -32,6 +45,14 @@ pub struct World<'a> {
     pub signals: &'a SignalTable,
     /// Sorted lane indices controlled by a stop sign.
     pub stop_lanes: &'a [usize],
+    /// Every agent's type, `[num_agents]`.
+    pub types: &'a [ObjectType],
+    /// Crosswalk polygons of the map.
+    pub crosswalks: &'a [Vec<[f32; 2]>],
+    /// Per agent, the step at which it began waiting at a stop line (0: not waiting).
+    pub waiting: &'a [u32],
+    /// The current step (>= 1).
+    pub t: u32,
 }
 
 /// An agent driven by IDM along a route.
@@ -49,6 +70,10 @@ pub struct IdmAgent {
     pub params: IdmParams,
     /// Lanes whose stop sign it has stopped at.
     cleared: Vec<usize>,
+    /// Step at which it began waiting at a stop line (0: not waiting).
+    pub waiting_since: u32,
+    /// Crosswalks on the route: `(crosswalk index, s where the route enters, s where it leaves)`.
+    crosswalk_ranges: Option<Vec<(usize, f32, f32)>>,
     corridor: Corridor,
     /// What it followed at the last step.
     pub last_obstacle: Option<Obstacle>,
@@ -77,6 +102,8 @@ impl IdmAgent {
             route,
             params,
             cleared: Vec::new(),
+            waiting_since: 0,
+            crosswalk_ranges: None,
             corridor: Corridor::default(),
             last_obstacle: None,
         }
@@ -164,8 +191,14 @@ impl IdmAgent {
             if w.stop_lanes.binary_search(&sp.lane).is_ok() && !self.cleared.contains(&sp.lane) {
                 let gap = self.corridor.gap_to_line(sp.end);
                 if gap > -0.5 {
-                    if gap < STOP_DISTANCE_M && self.speed < STOP_SPEED_MPS {
+                    let line = self.route.path.at(sp.end, false);
+                    let stopped = gap < STOP_DISTANCE_M && self.speed < STOP_SPEED_MPS;
+                    if stopped && self.waiting_since == 0 {
+                        self.waiting_since = w.t.max(1);
+                    }
+                    if self.waiting_since > 0 && self.junction_clear(me, w, [line.x, line.y]) {
                         self.cleared.push(sp.lane);
+                        self.waiting_since = 0;
                     } else {
                         offer(Obstacle {
                             gap: gap.max(0.0),
@@ -174,6 +207,41 @@ impl IdmAgent {
                         });
                     }
                 }
+            }
+        }
+        let ranges = self
+            .crosswalk_ranges
+            .get_or_insert_with(|| crosswalks_on(&self.route, w.crosswalks));
+        for &(k, a, _) in ranges.iter() {
+            let gap = self.corridor.gap_to_line(a);
+            if gap < -0.5 || a > s_end {
+                continue;
+            }
+            let poly = &w.crosswalks[k];
+            let (cx, cy) = centroid(poly);
+            let r = poly
+                .iter()
+                .map(|p| (p[0] - cx).hypot(p[1] - cy))
+                .fold(0.0, f32::max)
+                + CROSSWALK_MARGIN_M;
+            let mut busy = false;
+            w.grid.for_each_near(cx, cy, r, |j| {
+                let o = &w.states[j];
+                if busy || j == me || w.types[j] != ObjectType::Pedestrian {
+                    return;
+                }
+                let p = [o.x, o.y];
+                let inside = point_in_polygon(p, poly);
+                let near =
+                    distance_to_polygon(p, poly) < CROSSWALK_MARGIN_M && o.vx.hypot(o.vy) > 0.3;
+                busy = inside || near;
+            });
+            if busy {
+                offer(Obstacle {
+                    gap: gap.max(0.0),
+                    speed: 0.0,
+                    kind: ObstacleKind::Crosswalk,
+                });
             }
         }
         let to_end = self.corridor.gap_to_line(self.route.path.length()) + self.params.min_gap;
@@ -223,5 +291,94 @@ impl IdmAgent {
             vy: v * sin,
             ..st
         }
+    }
+}
+
+fn centroid(poly: &[[f32; 2]]) -> (f32, f32) {
+    let n = poly.len().max(1) as f32;
+    let (sx, sy) = poly
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
+    (sx / n, sy / n)
+}
+
+/// Where `route` runs through each crosswalk: `(index, s_in, s_out)`, sampled every 0.5 m.
+fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32, f32)> {
+    let path = &route.path;
+    let pts = path.points();
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for p in pts {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    let mut out = Vec::new();
+    for (k, poly) in crosswalks.iter().enumerate() {
+        if poly.len() < 3
+            || !poly.iter().any(|p| {
+                p[0] >= x0 - 20.0 && p[0] <= x1 + 20.0 && p[1] >= y0 - 20.0 && p[1] <= y1 + 20.0
+            })
+        {
+            continue;
+        }
+        let mut inside: Option<f32> = None;
+        let n = (path.length() / 0.5).ceil() as usize;
+        for i in 0..=n {
+            let s = (i as f32 * 0.5).min(path.length());
+            let p = path.at(s, false);
+            let on = point_in_polygon([p.x, p.y], poly);
+            match (on, inside) {
+                (true, None) => inside = Some(s),
+                (false, Some(a)) => {
+                    out.push((k, a, s));
+                    inside = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(a) = inside {
+            out.push((k, a, path.length()));
+        }
+    }
+    out.sort_by(|a, b| a.1.total_cmp(&b.1));
+    out
+}
+
+impl IdmAgent {
+    /// Whether an agent waiting at a stop line at `line` may go: no moving
+    /// object near the line or due there soon (objects behind it in its lane
+    /// aside), and no one who began waiting earlier nearby.
+    fn junction_clear(&self, me: usize, w: &World<'_>, line: [f32; 2]) -> bool {
+        let st = &w.states[me];
+        let (sin, cos) = st.heading.sin_cos();
+        let mine = (self.waiting_since, me);
+        let mut clear = true;
+        w.grid.for_each_near(line[0], line[1], 80.0, |j| {
+            if !clear || j == me {
+                return;
+            }
+            let o = &w.states[j];
+            let d = (o.x - line[0]).hypot(o.y - line[1]);
+            if w.waiting[j] > 0 && d < WAITING_NEIGHBOURHOOD_M && (w.waiting[j], j) < mine {
+                clear = false;
+                return;
+            }
+            let v = o.vx.hypot(o.vy);
+            if v < 0.5 || w.types[j] == ObjectType::Pedestrian && d > JUNCTION_CLEAR_M {
+                return;
+            }
+            let (rx, ry) = (o.x - st.x, o.y - st.y);
+            let along = rx * cos + ry * sin;
+            let lat = -rx * sin + ry * cos;
+            if along < 0.0 && lat.abs() < 2.5 {
+                return; // queued behind in the same lane
+            }
+            let closing = (line[0] - o.x) * o.vx + (line[1] - o.y) * o.vy > 0.0;
+            if d < JUNCTION_CLEAR_M || closing && d / v < JUNCTION_GAP_S {
+                clear = false;
+            }
+        });
+        clear
     }
 }

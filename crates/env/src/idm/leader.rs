@@ -24,8 +24,10 @@ pub enum ObstacleKind {
     Agent(usize),
     /// A red or yellow signal's stop point.
     Signal,
-    /// A stop sign the agent has not yet stopped at.
+    /// A stop sign the agent has not yet stopped at, or where it waits its turn.
     StopSign,
+    /// A crosswalk with a pedestrian on or entering it.
+    Crosswalk,
     /// The end of the route.
     RouteEnd,
 }

@@ -27,6 +27,8 @@ pub struct MapIndex {
     pub stop_lanes: Vec<usize>,
     /// Per logged step, signal states by lane index (sorted); empty past the log.
     pub signals: Vec<Vec<(usize, SignalState, [f32; 2])>>,
+    /// Crosswalk polygons.
+    pub crosswalks: Vec<Vec<[f32; 2]>>,
 }
 
 impl MapIndex {
@@ -64,6 +66,12 @@ impl MapIndex {
             })
             .collect();
         Self {
+            crosswalks: s
+                .map
+                .crosswalks
+                .iter()
+                .map(|c| c.polygon.iter().map(|p| [p.x, p.y]).collect())
+                .collect(),
             edges: EdgeIndex::new(&s.map, 10.0),
             lanes,
             stop_lanes,
@@ -412,6 +420,11 @@ impl Simulator {
                 .filter(|(_, s)| s.valid)
                 .map(|(i, s)| (i, s.x, s.y)),
         );
+        let waiting: Vec<u32> = self
+            .idm
+            .iter()
+            .map(|a| a.as_ref().map_or(0, |a| a.waiting_since))
+            .collect();
         let empty: Vec<(usize, SignalState, [f32; 2])> = Vec::new();
         let signals: &SignalTable = self.map.signals.get(self.t).unwrap_or(&empty);
         let world = World {
@@ -420,6 +433,10 @@ impl Simulator {
             lanes: &self.map.lanes,
             signals,
             stop_lanes: &self.map.stop_lanes,
+            types: &self.types,
+            crosswalks: &self.map.crosswalks,
+            waiting: &waiting,
+            t: self.t as u32 + 1,
         };
         let in_log = t1 < self.scenario.num_timesteps();
         for (i, out) in next.iter_mut().enumerate() {
