@@ -17,6 +17,7 @@
 //! # }
 //! ```
 
+pub mod builtin;
 pub mod dynamics;
 pub mod error;
 pub mod geometry;

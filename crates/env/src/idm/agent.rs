@@ -24,14 +24,19 @@ pub const JUNCTION_CLEAR_M: f32 = 10.0;
 /// ... nor due there within this time (s) ...
 pub const JUNCTION_GAP_S: f32 = 5.0;
 /// ... and no agent that began waiting earlier waits at a stop line within
-/// this distance (m): first come, first served.
+/// this distance (m), nor left one within the last [`JUNCTION_CROSSING_STEPS`]
+/// steps: first come, first served.
 pub const WAITING_NEIGHBOURHOOD_M: f32 = 30.0;
+/// How long an agent that left a stop line keeps the junction (steps, 6 s).
+pub const JUNCTION_CROSSING_STEPS: u32 = 60;
 /// Pedestrians within this distance of a crosswalk on the route make the
 /// agent wait before it (m).
 pub const CROSSWALK_MARGIN_M: f32 = 1.5;
 
-/// Signal states of one step, by lane index, sorted: `(lane, state, stop point s on lane)`.
-pub type SignalTable = [(usize, SignalState, [f32; 2])];
+/// One signalised lane at one step: `(lane index, state, stop point (m))`.
+pub type SignalRow = (usize, SignalState, [f32; 2]);
+/// Signal states of one step, sorted by lane index.
+pub type SignalTable = [SignalRow];
 
 /// What an IDM agent sees of the world at one step.
 pub struct World<'a> {
@@ -51,6 +56,8 @@ pub struct World<'a> {
     pub crosswalks: &'a [Vec<[f32; 2]>],
     /// Per agent, the step at which it began waiting at a stop line (0: not waiting).
     pub waiting: &'a [u32],
+    /// Per agent, the step at which it last left a stop line (0: never).
+    pub cleared_at: &'a [u32],
     /// The current step (>= 1).
     pub t: u32,
 }
@@ -72,6 +79,11 @@ pub struct IdmAgent {
     cleared: Vec<usize>,
     /// Step at which it began waiting at a stop line (0: not waiting).
     pub waiting_since: u32,
+    /// Step at which it last left a stop line (0: never).
+    pub cleared_at: u32,
+    /// Decisions taken at yellow signals, kept until the light turns green:
+    /// `(lane, stop)`; an agent that chose to go keeps going through red.
+    yellow: Vec<(usize, bool)>,
     /// Crosswalks on the route: `(crosswalk index, s where the route enters, s where it leaves)`.
     crosswalk_ranges: Option<Vec<(usize, f32, f32)>>,
     corridor: Corridor,
@@ -103,6 +115,8 @@ impl IdmAgent {
             params,
             cleared: Vec::new(),
             waiting_since: 0,
+            cleared_at: 0,
+            yellow: Vec::new(),
             crosswalk_ranges: None,
             corridor: Corridor::default(),
             last_obstacle: None,
@@ -150,8 +164,11 @@ impl IdmAgent {
                 });
             }
         });
-        let s_end = self.s + lookahead;
         let b = self.params.comfort_decel;
+        // Stop lines and the route's end are seen from further than agents:
+        // at least twice the comfortable stopping distance.
+        let stop_horizon = lookahead.max(self.speed * self.speed / b + 60.0);
+        let s_end = self.s + stop_horizon;
         for sp in &self.route.spans {
             if sp.end < self.s || sp.start > s_end {
                 continue;
@@ -172,13 +189,25 @@ impl IdmAgent {
                     sp.start
                 };
                 let gap = self.corridor.gap_to_line(line);
+                let mut decided = self.yellow.iter().find(|d| d.0 == sp.lane).map(|d| d.1);
                 let must_stop = match state {
-                    SignalState::Stop | SignalState::ArrowStop => true,
-                    // Yellow: stop when that is possible at a comfortable deceleration.
-                    SignalState::Caution | SignalState::ArrowCaution => {
-                        self.speed * self.speed <= 2.0 * b * gap.max(0.0)
+                    SignalState::Stop | SignalState::ArrowStop => decided != Some(false),
+                    // Yellow: decide once whether IDM can stop braking no harder than 1.5 b.
+                    SignalState::Caution | SignalState::ArrowCaution => *decided
+                        .get_or_insert_with(|| {
+                            let stop = idm_acceleration(
+                                &self.params,
+                                self.speed,
+                                self.params.fallback_speed,
+                                Some((gap.max(0.01), 0.0)),
+                            ) >= -1.5 * b;
+                            self.yellow.push((sp.lane, stop));
+                            stop
+                        }),
+                    _ => {
+                        self.yellow.retain(|d| d.0 != sp.lane);
+                        false
                     }
-                    _ => false,
                 };
                 if must_stop && gap > -0.5 {
                     offer(Obstacle {
@@ -199,6 +228,7 @@ impl IdmAgent {
                     if self.waiting_since > 0 && self.junction_clear(me, w, [line.x, line.y]) {
                         self.cleared.push(sp.lane);
                         self.waiting_since = 0;
+                        self.cleared_at = w.t;
                     } else {
                         offer(Obstacle {
                             gap: gap.max(0.0),
@@ -245,7 +275,7 @@ impl IdmAgent {
             }
         }
         let to_end = self.corridor.gap_to_line(self.route.path.length()) + self.params.min_gap;
-        if to_end < lookahead {
+        if !self.route.open_end && to_end < stop_horizon {
             offer(Obstacle {
                 gap: to_end.max(0.0),
                 speed: 0.0,
@@ -360,7 +390,11 @@ impl IdmAgent {
             }
             let o = &w.states[j];
             let d = (o.x - line[0]).hypot(o.y - line[1]);
-            if w.waiting[j] > 0 && d < WAITING_NEIGHBOURHOOD_M && (w.waiting[j], j) < mine {
+            let crossing = w.cleared_at[j] > 0
+                && w.t.saturating_sub(w.cleared_at[j]) < JUNCTION_CROSSING_STEPS;
+            if d < WAITING_NEIGHBOURHOOD_M
+                && (w.waiting[j] > 0 && (w.waiting[j], j) < mine || crossing)
+            {
                 clear = false;
                 return;
             }

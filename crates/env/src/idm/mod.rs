@@ -12,7 +12,7 @@ pub mod leader;
 pub mod model;
 pub mod route;
 
-pub use agent::{IdmAgent, SignalTable, World};
+pub use agent::{IdmAgent, SignalRow, SignalTable, World};
 pub use leader::{Obstacle, ObstacleKind};
 pub use model::{IdmParams, idm_acceleration};
 pub use route::{LaneIndex, Route, RouteSource};

@@ -85,6 +85,9 @@ pub struct Route {
     pub spans: Vec<LaneSpan>,
     /// How the route was made.
     pub source: RouteSource,
+    /// Whether the route runs on past its last point (an agent leaving the
+    /// map): no stop at its end.
+    pub open_end: bool,
 }
 
 impl LaneIndex {
@@ -310,6 +313,7 @@ fn build(
         path,
         spans,
         source: RouteSource::MapMatched,
+        open_end: false,
     })
 }
 
@@ -326,6 +330,7 @@ impl Route {
             path,
             spans: Vec::new(),
             source: RouteSource::Log,
+            open_end: false,
         })
     }
 
@@ -457,6 +462,107 @@ impl Route {
         let mut route = build(index, [x, y], &steps, Some(goal))?;
         route.source = RouteSource::Goal;
         Some(route)
+    }
+
+    /// A route along a chain of connected lanes (indices), from the
+    /// projection of `start` onto the first; `open_end` as on [`Route`].
+    pub fn along_lanes(
+        index: &LaneIndex,
+        lanes: &[usize],
+        start: [f32; 2],
+        open_end: bool,
+    ) -> Option<Route> {
+        if lanes.is_empty() {
+            return None;
+        }
+        let steps: Vec<Step> = lanes.iter().map(|&l| Step::Follow(l)).collect();
+        let mut r = build(index, start, &steps, None)?;
+        r.open_end = open_end;
+        Some(r)
+    }
+
+    /// A lane change from pose `(x, y, heading)` onto `target` (then its
+    /// straightest exits): a cubic curve tangent to the current heading that
+    /// joins the target lane `length` metres ahead.
+    pub fn lane_change(
+        index: &LaneIndex,
+        x: f32,
+        y: f32,
+        heading: f32,
+        target: usize,
+        length: f32,
+        open_end: bool,
+    ) -> Option<Route> {
+        let lane = &index.lanes[target].path;
+        let s_join = (lane.project(x, y, None).s + length).min(lane.length());
+        let join = lane.at(s_join, false);
+        let d = (join.x - x).hypot(join.y - y);
+        let (p0, p3) = ([x, y], [join.x, join.y]);
+        let p1 = [x + d / 3.0 * heading.cos(), y + d / 3.0 * heading.sin()];
+        let p2 = [
+            join.x - d / 3.0 * join.heading.cos(),
+            join.y - d / 3.0 * join.heading.sin(),
+        ];
+        let n = (d.ceil() as usize).max(2);
+        let mut pts: Vec<[f32; 2]> = (0..n)
+            .map(|k| {
+                let t = k as f32 / n as f32;
+                let u = 1.0 - t;
+                let w = [u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t];
+                [
+                    w[0] * p0[0] + w[1] * p1[0] + w[2] * p2[0] + w[3] * p3[0],
+                    w[0] * p0[1] + w[1] * p1[1] + w[2] * p2[1] + w[3] * p3[1],
+                ]
+            })
+            .collect();
+        let curve_len = Path::new(pts.iter().copied())?.length() + d / n as f32;
+        for (p, &s) in lane.points().iter().zip(lane.arc_lengths()) {
+            if s >= s_join - 1e-3 {
+                pts.push(*p);
+            }
+        }
+        if pts.len() < 2 || s_join >= lane.length() {
+            pts.push(p3);
+        }
+        let mut lanes_after = vec![target];
+        let mut cur = target;
+        let mut ext = lane.length() - s_join;
+        while ext < EXTENSION_M {
+            let Some(e) = index.straightest_exit(cur) else {
+                break;
+            };
+            if lanes_after.contains(&e) {
+                break;
+            }
+            for p in index.lanes[e].path.points() {
+                pts.push(*p);
+            }
+            ext += index.lanes[e].path.length();
+            lanes_after.push(e);
+            cur = e;
+        }
+        let path = Path::new(pts)?;
+        let mut spans = Vec::new();
+        let mut start = curve_len.min(path.length());
+        for (k, &l) in lanes_after.iter().enumerate() {
+            let len = if k == 0 {
+                lane.length() - s_join
+            } else {
+                index.lanes[l].path.length()
+            };
+            spans.push(LaneSpan {
+                lane: l,
+                start,
+                end: (start + len).min(path.length()),
+            });
+            start += len;
+        }
+        Some(Route {
+            path,
+            spans,
+            source: RouteSource::MapMatched,
+            open_end,
+        })
     }
 
     /// The lane span containing arc length `s`.

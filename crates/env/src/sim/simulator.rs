@@ -7,9 +7,9 @@ use super::policy::{Plan, Policy, SceneView};
 use super::select::select_agents;
 use crate::dynamics::{Action, DT};
 use crate::error::{Error, Result};
-use crate::idm::{IdmAgent, LaneIndex, Route, SignalTable, World};
+use crate::idm::{IdmAgent, LaneIndex, Route, SignalRow, SignalTable, World};
 use crate::metrics::{collision_flags, offroad_flags};
-use crate::scenario::{ObjectType, Scenario, SignalState, TrackState};
+use crate::scenario::{ObjectType, Scenario, TrackState};
 use crate::spatial::{EdgeIndex, PointGrid};
 
 /// Cell size of the per-step agent grid (m).
@@ -26,7 +26,7 @@ pub struct MapIndex {
     /// Sorted lane indices controlled by stop signs.
     pub stop_lanes: Vec<usize>,
     /// Per logged step, signal states by lane index (sorted); empty past the log.
-    pub signals: Vec<Vec<(usize, SignalState, [f32; 2])>>,
+    pub signals: Vec<Vec<SignalRow>>,
     /// Crosswalk polygons.
     pub crosswalks: Vec<Vec<[f32; 2]>>,
 }
@@ -425,7 +425,12 @@ impl Simulator {
             .iter()
             .map(|a| a.as_ref().map_or(0, |a| a.waiting_since))
             .collect();
-        let empty: Vec<(usize, SignalState, [f32; 2])> = Vec::new();
+        let cleared_at: Vec<u32> = self
+            .idm
+            .iter()
+            .map(|a| a.as_ref().map_or(0, |a| a.cleared_at))
+            .collect();
+        let empty: Vec<SignalRow> = Vec::new();
         let signals: &SignalTable = self.map.signals.get(self.t).unwrap_or(&empty);
         let world = World {
             states: &self.states,
@@ -436,6 +441,7 @@ impl Simulator {
             types: &self.types,
             crosswalks: &self.map.crosswalks,
             waiting: &waiting,
+            cleared_at: &cleared_at,
             t: self.t as u32 + 1,
         };
         let in_log = t1 < self.scenario.num_timesteps();

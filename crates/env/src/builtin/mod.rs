@@ -1,0 +1,64 @@
+//! Built-in procedural scenarios: the default that needs no download, and
+//! the training set of the MDG policy.
+//!
+//! Each family builds a full [`Scenario`] (lane graph with connectivity and
+//! speed limits, road edges enclosing the drivable area, road lines,
+//! crosswalks, signal phases) and records its 91-step "log" from a
+//! simulation of varied traffic (see [`recorder`]). The result depends only
+//! on `(family, seed)`.
+
+mod highway;
+mod intersection;
+mod map_builder;
+pub mod recorder;
+pub mod rng;
+mod shapes;
+mod tjunction;
+
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+
+/// A family of built-in scenarios.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Family {
+    /// Signalised four-way intersection with turn lanes and crosswalks.
+    Intersection,
+    /// Stop-controlled T-junction.
+    TJunction,
+    /// Three-lane highway with an on-ramp merge.
+    Highway,
+}
+
+impl Family {
+    /// All families.
+    pub const ALL: [Family; 3] = [Family::Intersection, Family::TJunction, Family::Highway];
+
+    /// Name: `intersection`, `t_junction`, `highway`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Intersection => "intersection",
+            Family::TJunction => "t_junction",
+            Family::Highway => "highway",
+        }
+    }
+
+    /// Parses [`Family::name`]'s names.
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL.iter().copied().find(|f| f.name() == name).ok_or_else(|| {
+            Error::Config(format!(
+                "unknown built-in family {name:?}: expected one of intersection, t_junction, highway"
+            ))
+        })
+    }
+}
+
+/// Generates the scenario of `family` for `seed`.
+pub fn generate(family: Family, seed: u64) -> Scenario {
+    let spec = match family {
+        Family::Intersection => intersection::spec(),
+        Family::TJunction => tjunction::spec(),
+        Family::Highway => highway::spec(),
+    };
+    let mut rng = rng::Rng::new(seed, family as u64 + 1);
+    recorder::record(spec, &mut rng, format!("{}-{seed:06}", family.name()))
+}
