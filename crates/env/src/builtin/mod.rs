@@ -54,11 +54,20 @@ impl Family {
 
 /// Generates the scenario of `family` for `seed`.
 pub fn generate(family: Family, seed: u64) -> Scenario {
-    let spec = match family {
+    generate_with_density(family, seed, 1.0)
+}
+
+/// Like [`generate`] with every arrival rate multiplied by `density`
+/// (busier scenes for benchmarks and stress tests).
+pub fn generate_with_density(family: Family, seed: u64, density: f32) -> Scenario {
+    let mut spec = match family {
         Family::Intersection => intersection::spec(),
         Family::TJunction => tjunction::spec(),
         Family::Highway => highway::spec(),
     };
+    for e in &mut spec.entries {
+        e.rate *= density;
+    }
     let mut rng = rng::Rng::new(seed, family as u64 + 1);
     recorder::record(spec, &mut rng, format!("{}-{seed:06}", family.name()))
 }

@@ -287,7 +287,7 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
     let mut agents: Vec<Agent> = Vec::new();
     let mut finished: Vec<Agent> = Vec::new();
     let mut next_id: i64 = 1;
-    let mut grid = PointGrid::new(12.0);
+    let mut grid = PointGrid::new(25.0);
     let mut dynamic = Vec::with_capacity(RECORDED_STEPS);
     for t in 0..total {
         let (signals, phase, in_phase) = signal_table(&spec, &lanes, t, offset);

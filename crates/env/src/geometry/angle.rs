@@ -2,6 +2,13 @@
 
 use std::f32::consts::{PI, TAU};
 
+/// Euclidean norm of `(dx, dy)`: `sqrt(dx^2 + dy^2)`, without the overflow
+/// guards of `f32::hypot` (several times faster; our magnitudes are metres).
+#[inline]
+pub fn norm(dx: f32, dy: f32) -> f32 {
+    (dx * dx + dy * dy).sqrt()
+}
+
 /// Wraps an angle (rad) into `[-pi, pi)`.
 pub fn wrap_angle(a: f32) -> f32 {
     let w = (a + PI).rem_euclid(TAU) - PI;

@@ -5,7 +5,7 @@ mod boxes;
 mod path;
 mod polygon;
 
-pub use angle::wrap_angle;
+pub use angle::{norm, wrap_angle};
 pub use boxes::{box_corners, boxes_overlap};
 pub use path::{Path, PathPoint, Projection};
 pub use polygon::{distance_to_polygon, point_in_polygon};

@@ -31,6 +31,10 @@ pub struct Path {
     xy: Vec<[f32; 2]>,
     /// Arc length at each point, `[num_points]`, starting at 0.
     s: Vec<f32>,
+    /// Unit direction of each segment, `[num_points - 1][cos, sin]`.
+    dir: Vec<[f32; 2]>,
+    /// Heading of each segment (rad), `[num_points - 1]`.
+    heading: Vec<f32>,
 }
 
 impl Path {
@@ -49,13 +53,24 @@ impl Path {
             return None;
         }
         let mut s = Vec::with_capacity(xy.len());
+        let mut dir = Vec::with_capacity(xy.len());
+        let mut heading = Vec::with_capacity(xy.len());
         let mut acc = 0.0f32;
         s.push(0.0);
         for w in xy.windows(2) {
-            acc += (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+            let len = dx.hypot(dy);
+            acc += len;
             s.push(acc);
+            dir.push([dx / len, dy / len]);
+            heading.push(dy.atan2(dx));
         }
-        Some(Self { xy, s })
+        Some(Self {
+            xy,
+            s,
+            dir,
+            heading,
+        })
     }
 
     /// Total length (m).
@@ -74,12 +89,50 @@ impl Path {
     }
 
     fn segment_heading(&self, i: usize) -> f32 {
-        if self.xy.len() < 2 {
+        if self.heading.is_empty() {
             return 0.0;
         }
-        let i = i.min(self.xy.len() - 2);
-        let (a, b) = (self.xy[i], self.xy[i + 1]);
-        (b[1] - a[1]).atan2(b[0] - a[0])
+        self.heading[i.min(self.heading.len() - 1)]
+    }
+
+    /// Unit direction `[cos, sin]` of segment `i` (clamped to the last).
+    pub fn segment_direction(&self, i: usize) -> [f32; 2] {
+        if self.dir.is_empty() {
+            return [1.0, 0.0];
+        }
+        self.dir[i.min(self.dir.len() - 1)]
+    }
+
+    /// Samples the path every `step` metres from arc length `from`, `n`
+    /// samples, extrapolating straight past the end: calls
+    /// `f(s, x, y, cos, sin)` with the direction of the segment sampled.
+    /// Walks the segments once (no search per sample).
+    pub fn sample(
+        &self,
+        from: f32,
+        step: f32,
+        n: usize,
+        mut f: impl FnMut(f32, f32, f32, f32, f32),
+    ) {
+        if self.dir.is_empty() {
+            let p = self.xy[0];
+            for k in 0..n {
+                f(from + k as f32 * step, p[0], p[1], 1.0, 0.0);
+            }
+            return;
+        }
+        let last = self.dir.len() - 1;
+        let mut i = self.segment_at(from);
+        for k in 0..n {
+            let s = from + k as f32 * step;
+            while i < last && self.s[i + 1] < s {
+                i += 1;
+            }
+            let [c, sn] = self.dir[i];
+            let t = s - self.s[i];
+            let a = self.xy[i];
+            f(s, a[0] + t * c, a[1] + t * sn, c, sn);
+        }
     }
 
     /// The point at arc length `s`, clamped to the path; past either end the

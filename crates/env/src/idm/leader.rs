@@ -10,10 +10,10 @@
 //! intersection (whose speed along the route is near zero, so the agent
 //! yields).
 
-use crate::geometry::{Path, box_corners};
+use crate::geometry::{Path, box_corners, norm};
 
-/// Spacing of corridor samples (m).
-pub const CORRIDOR_STEP_M: f32 = 1.0;
+/// Smallest spacing of corridor samples (m); long corridors use about 30 samples.
+pub const CORRIDOR_STEP_M: f32 = 2.0;
 /// Extra half-width around the agent's own width (m).
 pub const CORRIDOR_MARGIN_M: f32 = 0.2;
 
@@ -64,6 +64,8 @@ pub struct Corridor {
     s_front: f32,
     /// Bounding disc of the samples: centre and radius.
     bound: (f32, f32, f32),
+    /// Spacing of the samples (m).
+    step: f32,
 }
 
 impl Corridor {
@@ -81,26 +83,21 @@ impl Corridor {
         self.half_width = 0.5 * width + CORRIDOR_MARGIN_M;
         self.s_center = s_center;
         self.s_front = s_center + 0.5 * agent_length;
-        let n = (length / CORRIDOR_STEP_M).ceil() as usize + 1;
+        // About 30 samples, never closer than CORRIDOR_STEP_M.
+        let step = (length / 30.0).max(CORRIDOR_STEP_M);
+        let n = (length / step).ceil() as usize + 1;
+        self.step = step;
         let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-        for k in 0..n {
-            let s = s_center + k as f32 * CORRIDOR_STEP_M;
-            let p = path.at(s, true);
-            let (sin, cos) = p.heading.sin_cos();
-            self.samples.push(Sample {
-                s,
-                x: p.x,
-                y: p.y,
-                cos,
-                sin,
-            });
-            x0 = x0.min(p.x);
-            y0 = y0.min(p.y);
-            x1 = x1.max(p.x);
-            y1 = y1.max(p.y);
-        }
+        let samples = &mut self.samples;
+        path.sample(s_center, step, n, |s, x, y, cos, sin| {
+            samples.push(Sample { s, x, y, cos, sin });
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        });
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        self.bound = (cx, cy, 0.5 * (x1 - x0).hypot(y1 - y0) + self.half_width);
+        self.bound = (cx, cy, 0.5 * norm(x1 - x0, y1 - y0) + self.half_width);
     }
 
     /// Centre and radius (m) of a disc holding the corridor.
@@ -111,20 +108,33 @@ impl Corridor {
     /// The gap to an object box `(x, y, heading, length, width)` moving at
     /// `(vx, vy)`, when it lies in the corridor ahead: `(gap, speed along route)`.
     pub fn gap_to(&self, b: [f32; 5], vx: f32, vy: f32) -> Option<(f32, f32)> {
-        let reach = self.half_width + 0.5 * b[3].hypot(b[4]);
+        let reach = self.half_width + 0.5 * norm(b[3], b[4]);
         let (bx, by, br) = self.bound;
-        if (b[0] - bx).hypot(b[1] - by) > br + reach {
+        if norm(b[0] - bx, b[1] - by) > br + reach {
             return None;
         }
+        // Coarse scan every 4th sample, then refine around the best.
+        let d2 = |k: usize| {
+            let smp = &self.samples[k];
+            (b[0] - smp.x) * (b[0] - smp.x) + (b[1] - smp.y) * (b[1] - smp.y)
+        };
+        let n = self.samples.len();
         let mut best = (f32::INFINITY, 0usize);
-        for (k, smp) in self.samples.iter().enumerate() {
-            let d2 = (b[0] - smp.x).powi(2) + (b[1] - smp.y).powi(2);
-            if d2 < best.0 {
-                best = (d2, k);
+        for k in (0..n).step_by(4).chain(std::iter::once(n - 1)) {
+            let d = d2(k);
+            if d < best.0 {
+                best = (d, k);
+            }
+        }
+        let (lo, hi) = (best.1.saturating_sub(4), (best.1 + 4).min(n - 1));
+        for k in lo..=hi {
+            let d = d2(k);
+            if d < best.0 {
+                best = (d, k);
             }
         }
         let k = best.1;
-        if best.0.sqrt() > reach + CORRIDOR_STEP_M {
+        if best.0.sqrt() > reach + self.step {
             return None;
         }
         let smp = self.samples[k];

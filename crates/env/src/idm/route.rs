@@ -143,13 +143,23 @@ impl LaneIndex {
             .map(|k| self.by_id[k].1)
     }
 
-    /// Matches a pose to `lane`: `(distance, s)` when within the match bounds.
-    fn match_lane(&self, lane: usize, x: f32, y: f32, heading: f32) -> Option<(f32, f32)> {
+    /// Matches a pose to `lane` near arc length `hint` (searching from 10 m
+    /// before to 30 m after it; the whole lane when `None`): `(distance, s)`
+    /// when within the match bounds.
+    fn match_lane(
+        &self,
+        lane: usize,
+        x: f32,
+        y: f32,
+        heading: f32,
+        hint: Option<f32>,
+    ) -> Option<(f32, f32)> {
         let p = &self.lanes[lane].path;
         if p.points().len() < 2 {
             return None;
         }
-        let pr = p.project(x, y, None);
+        let range = hint.map(|h| (p.segment_at(h - 10.0), p.segment_at(h + 30.0)));
+        let pr = p.project(x, y, range);
         let dh = wrap_angle(p.heading_at(pr.s) - heading).abs();
         // Off the ends of a lane does not count.
         let inside = pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5;
@@ -157,22 +167,31 @@ impl LaneIndex {
             .then_some((pr.lateral.abs(), pr.s))
     }
 
-    /// The nearest lane matching a pose (see the module docs).
+    /// The nearest lane matching a pose (see the module docs): `(lane, s)`.
+    /// Only the centreline segments that the grid puts near the pose are
+    /// measured.
     pub fn nearest_lane(&self, x: f32, y: f32, heading: f32) -> Option<(usize, f32)> {
-        let mut best: Option<(f32, usize, f32)> = None;
-        let mut seen: Vec<usize> = Vec::new();
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |seg| {
-            let lane = self.segs[seg].0 as usize;
-            if !seen.contains(&lane) {
-                seen.push(lane);
+        let mut seen: Vec<(usize, usize)> = Vec::new();
+        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
+            let key = (self.segs[k].0 as usize, self.segs[k].1 as usize);
+            if !seen.contains(&key) {
+                seen.push(key);
             }
         });
         seen.sort_unstable();
-        for lane in seen {
-            if let Some((d, s)) = self.match_lane(lane, x, y, heading)
+        let mut best: Option<(f32, usize, f32)> = None;
+        for (lane, seg) in seen {
+            let p = &self.lanes[lane].path;
+            let pr = p.project(x, y, Some((seg, seg)));
+            let dh = wrap_angle(p.heading_at(pr.s) - heading).abs();
+            let inside = pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5;
+            let d = pr.lateral.abs();
+            if d <= MATCH_DISTANCE_M
+                && dh <= MATCH_HEADING_RAD
+                && inside
                 && best.is_none_or(|b| d < b.0)
             {
-                best = Some((d, lane, s));
+                best = Some((d, lane, pr.s));
             }
         }
         best.map(|(_, l, s)| (l, s))
@@ -339,10 +358,11 @@ impl Route {
     pub fn map_matched(index: &LaneIndex, track: &Track, t0: usize) -> Option<Route> {
         let states: Vec<_> = track.states[t0..].iter().filter(|s| s.valid).collect();
         let first = *states.first()?;
-        let Some((l0, _)) = index.nearest_lane(first.x, first.y, first.heading) else {
+        let Some((l0, s0)) = index.nearest_lane(first.x, first.y, first.heading) else {
             return Route::from_log(track, t0);
         };
         let mut steps = vec![Step::Follow(l0)];
+        let mut cur_s = s0;
         let mut last_xy = [first.x, first.y];
         for s in &states[1..] {
             if (s.x - last_xy[0]).hypot(s.y - last_xy[1]) < 2.0 {
@@ -351,21 +371,22 @@ impl Route {
             last_xy = [s.x, s.y];
             let cur = steps.last().expect("non-empty").lane();
             // Prefer the current lane, then its successors.
-            if index
-                .match_lane(cur, s.x, s.y, s.heading)
-                .is_some_and(|(_, sp)| sp < index.lanes[cur].path.length() - 1e-3)
+            if let Some((_, sp)) = index.match_lane(cur, s.x, s.y, s.heading, Some(cur_s))
+                && sp < index.lanes[cur].path.length() - 1e-3
             {
+                cur_s = sp;
                 continue;
             }
-            let succ = index.lanes[cur]
-                .exits
-                .iter()
-                .copied()
-                .find(|&e| index.match_lane(e, s.x, s.y, s.heading).is_some());
-            let Some(next) = succ.or_else(|| index.nearest_lane(s.x, s.y, s.heading).map(|m| m.0))
+            let succ = index.lanes[cur].exits.iter().find_map(|&e| {
+                index
+                    .match_lane(e, s.x, s.y, s.heading, Some(0.0))
+                    .map(|m| (e, m.1))
+            });
+            let Some((next, next_s)) = succ.or_else(|| index.nearest_lane(s.x, s.y, s.heading))
             else {
                 continue;
             };
+            cur_s = next_s;
             if next == cur {
                 continue;
             }

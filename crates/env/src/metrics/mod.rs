@@ -6,5 +6,5 @@
 pub mod offroad;
 pub mod overlap;
 
-pub use offroad::offroad_flags;
+pub use offroad::{EdgeCache, offroad_flags};
 pub use overlap::collision_flags;

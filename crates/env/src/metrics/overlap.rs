@@ -6,7 +6,7 @@
 //! cost grows with the number of nearby pairs, not agents squared. Narrow
 //! phase: parry2d's exact cuboid-cuboid test (touching counts).
 
-use crate::geometry::boxes_overlap;
+use crate::geometry::{boxes_overlap, norm};
 use crate::scenario::TrackState;
 use crate::spatial::PointGrid;
 
@@ -20,21 +20,21 @@ pub fn collision_flags(states: &[TrackState], grid: &PointGrid, out: &mut Vec<bo
     let max_r = states
         .iter()
         .filter(|s| s.valid)
-        .map(|s| 0.5 * s.length.hypot(s.width))
+        .map(|s| 0.5 * norm(s.length, s.width))
         .fold(0.0f32, f32::max);
     let mut pairs = 0;
     for (i, a) in states.iter().enumerate() {
         if !a.valid {
             continue;
         }
-        let ra = 0.5 * a.length.hypot(a.width);
+        let ra = 0.5 * norm(a.length, a.width);
         grid.for_each_near(a.x, a.y, ra + max_r, |j| {
             if j <= i {
                 return;
             }
             let b = &states[j];
-            let rb = 0.5 * b.length.hypot(b.width);
-            if (a.x - b.x).hypot(a.y - b.y) > ra + rb {
+            let rb = 0.5 * norm(b.length, b.width);
+            if norm(a.x - b.x, a.y - b.y) > ra + rb {
                 return;
             }
             if boxes_overlap(

@@ -8,10 +8,12 @@ use super::select::select_agents;
 use crate::dynamics::{Action, DT};
 use crate::error::{Error, Result};
 use crate::idm::{IdmAgent, LaneIndex, Route, SignalRow, SignalTable, World};
-use crate::metrics::{collision_flags, offroad_flags};
+use crate::metrics::{EdgeCache, collision_flags, offroad_flags};
 use crate::scenario::{ObjectType, Scenario, TrackState};
 use crate::spatial::{EdgeIndex, PointGrid};
 
+/// Cell size of the road-edge grid (m).
+const EDGE_GRID_CELL_M: f32 = 4.0;
 /// Cell size of the per-step agent grid (m).
 const AGENT_GRID_CELL_M: f32 = 12.0;
 
@@ -72,7 +74,7 @@ impl MapIndex {
                 .iter()
                 .map(|c| c.polygon.iter().map(|p| [p.x, p.y]).collect())
                 .collect(),
-            edges: EdgeIndex::new(&s.map, 10.0),
+            edges: EdgeIndex::new(&s.map, EDGE_GRID_CELL_M),
             lanes,
             stop_lanes,
             signals,
@@ -115,6 +117,8 @@ pub struct Simulator {
     types: Vec<ObjectType>,
     plan: Option<(Plan, Vec<usize>, usize)>,
     scratch_off: Vec<(bool, bool)>,
+    edge_cache: Vec<EdgeCache>,
+    route_cache: Vec<Option<(usize, Route)>>,
 }
 
 impl Simulator {
@@ -197,6 +201,8 @@ impl Simulator {
             types,
             plan: None,
             scratch_off: Vec::new(),
+            edge_cache: Vec::new(),
+            route_cache: vec![None; n],
         };
         sim.reset()?;
         Ok(sim)
@@ -212,6 +218,7 @@ impl Simulator {
             .collect();
         self.states = self.history[self.start].clone();
         self.plan = None;
+        self.edge_cache.clear();
         for i in 0..s.tracks.len() {
             self.idm[i] = None;
             self.spawned[i] = self.states[i].valid;
@@ -235,6 +242,13 @@ impl Simulator {
             .iter()
             .find(|g| g.0 == track.id)
             .map(|g| g.1);
+        // Routes depend only on the scenario and the start step: reuse them across resets.
+        if let Some((t0, route)) = &self.route_cache[i]
+            && *t0 == t
+        {
+            self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.config.idm.clone()));
+            return Ok(());
+        }
         let route = match goal {
             Some(g) => {
                 Route::to_goal(&self.map.lanes, st.x, st.y, st.heading, g).ok_or_else(|| {
@@ -251,7 +265,8 @@ impl Simulator {
                 })?
             }
         };
-        self.idm[i] = Some(IdmAgent::new(route, st, self.config.idm.clone()));
+        self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.config.idm.clone()));
+        self.route_cache[i] = Some((t, route));
         Ok(())
     }
 
@@ -577,6 +592,7 @@ impl Simulator {
             &self.states,
             &self.types,
             &self.map.edges,
+            &mut self.edge_cache,
             &mut self.scratch_off,
         );
         m.offroad.clear();

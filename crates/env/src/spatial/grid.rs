@@ -35,6 +35,11 @@ impl PointGrid {
         self.entries.sort_unstable();
     }
 
+    /// Cell side (m).
+    pub fn cell(&self) -> f32 {
+        self.cell
+    }
+
     /// Calls `f(item)` for every item in the cells that a disc of `radius`
     /// around `(x, y)` touches (a superset of the items within `radius`), in
     /// a deterministic order.

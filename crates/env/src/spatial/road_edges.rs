@@ -8,6 +8,7 @@
 //! can exist, so its cost depends on the local density, not the map size.
 
 use super::segment_grid::SegmentGrid;
+use crate::geometry::norm;
 use crate::scenario::RoadMap;
 
 /// Signed distance to the nearest road edge.
@@ -33,7 +34,7 @@ impl EdgeIndex {
         let mut segments = Vec::new();
         for e in &map.road_edges {
             for w in e.polyline.windows(2) {
-                if (w[1].x - w[0].x).hypot(w[1].y - w[0].y) > 1e-4 {
+                if norm(w[1].x - w[0].x, w[1].y - w[0].y) > 1e-4 {
                     segments.push([w[0].x, w[0].y, w[1].x, w[1].y]);
                 }
             }
@@ -61,7 +62,7 @@ impl EdgeIndex {
         let [ax, ay, bx, by] = self.segments[i];
         let (dx, dy) = (bx - ax, by - ay);
         let t = (((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
-        let d = (x - ax - t * dx).hypot(y - ay - t * dy);
+        let d = norm(x - ax - t * dx, y - ay - t * dy);
         // Right of the direction of travel: negative cross product.
         let cross = dx * (y - ay) - dy * (x - ax);
         (d, cross)
@@ -79,26 +80,46 @@ impl EdgeIndex {
         }
         let c = self.grid.cell();
         let center = self.grid.cell_of(x, y);
-        let mut best = f32::INFINITY;
-        // Segments within a hair of `best`: `(index, cross)`.
-        let mut ties: Vec<(usize, f32)> = Vec::new();
+        let mut acc = Nearest::default();
         for ring in 0..=self.grid.max_ring(center) {
             // Every segment not yet seen is at least (ring - 1) * cell away.
-            if best < (ring as f32 - 1.0) * c {
+            if acc.best < (ring as f32 - 1.0) * c {
                 break;
             }
-            self.grid.for_each_on_ring(center, ring, |i| {
-                let (d, cross) = self.seg_distance(i, x, y);
-                if d < best - 1e-5 {
-                    best = d;
-                    ties.clear();
-                    ties.push((i, cross));
-                } else if d <= best + 1e-5 && !ties.iter().any(|t| t.0 == i) {
-                    best = best.min(d);
-                    ties.push((i, cross));
-                }
-            });
+            self.grid
+                .for_each_on_ring(center, ring, |i| acc.offer(i, self.seg_distance(i, x, y)));
         }
+        Some(self.resolve(&mut acc))
+    }
+
+    /// Indices of every segment in the grid cells within `radius` of `(x, y)`
+    /// (a superset of the segments within `radius`), appended to `out`.
+    pub fn candidates_near(&self, x: f32, y: f32, radius: f32, out: &mut Vec<usize>) {
+        self.grid.for_each_near(x, y, radius, |i| out.push(i));
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// [`EdgeIndex::signed_distance`] restricted to `candidates`, which must
+    /// hold the nearest segment (see [`EdgeIndex::candidates_near`]).
+    pub fn signed_distance_among(
+        &self,
+        x: f32,
+        y: f32,
+        candidates: &[usize],
+    ) -> Option<SignedDistance> {
+        if candidates.is_empty() {
+            return None;
+        }
+        let mut acc = Nearest::default();
+        for &i in candidates {
+            acc.offer(i, self.seg_distance(i, x, y));
+        }
+        Some(self.resolve(&mut acc))
+    }
+
+    fn resolve(&self, acc: &mut Nearest) -> SignedDistance {
+        let ties = &mut acc.ties;
         ties.sort_unstable_by_key(|t| t.0);
         let (segment, cross) = ties[0];
         let mut off = cross < 0.0;
@@ -117,10 +138,39 @@ impl EdgeIndex {
                 break;
             }
         }
-        Some(SignedDistance {
-            distance: if off { best } else { -best },
+        SignedDistance {
+            distance: if off { acc.best } else { -acc.best },
             segment,
-        })
+        }
+    }
+}
+
+/// Running nearest-segment search: the best distance and the segments tied at it.
+struct Nearest {
+    best: f32,
+    /// `(segment, cross product)` of the segments within a hair of `best`.
+    ties: Vec<(usize, f32)>,
+}
+
+impl Default for Nearest {
+    fn default() -> Self {
+        Self {
+            best: f32::INFINITY,
+            ties: Vec::new(),
+        }
+    }
+}
+
+impl Nearest {
+    fn offer(&mut self, i: usize, (d, cross): (f32, f32)) {
+        if d < self.best - 1e-5 {
+            self.best = d;
+            self.ties.clear();
+            self.ties.push((i, cross));
+        } else if d <= self.best + 1e-5 && !self.ties.iter().any(|t| t.0 == i) {
+            self.best = self.best.min(d);
+            self.ties.push((i, cross));
+        }
     }
 }
 

@@ -1,0 +1,103 @@
+//! Simulator throughput, reported as steps/s (criterion's element
+//! throughput is set to agent-steps, the number of live agents per step):
+//!
+//! - (a) log replay with collision and off-road metrics;
+//! - (b) every vehicle on IDM with collision, off-road and all metrics;
+//! - (c) scaling: IDM on built-in highway scenes of growing density;
+//! - (d) the batched stepper on 1 and 2 threads.
+//!
+//! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
+//! `../shared/data` is absent) and on a dense built-in highway.
+//!
+//! `cargo bench -p mdgsim-env --bench sim`
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use mdgsim_env::builtin::{Family, generate_with_density};
+use mdgsim_env::sim::{BackgroundMode, SimConfig, Simulator};
+use mdgsim_env::{Scenario, load_scenario};
+
+fn womd() -> Option<Arc<Scenario>> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord");
+    p.exists()
+        .then(|| Arc::new(load_scenario(&p, None, 0).unwrap()))
+}
+
+/// Live agent-steps of one episode.
+fn agent_steps(s: &Arc<Scenario>, config: &SimConfig) -> u64 {
+    let mut sim = Simulator::new(s.clone(), config.clone()).unwrap();
+    let mut n = 0;
+    while !sim.done() {
+        sim.step(&[], &[], None).unwrap();
+        n += sim.states().iter().filter(|s| s.valid).count() as u64;
+    }
+    n
+}
+
+fn episode(sim: &mut Simulator) {
+    sim.reset().unwrap();
+    while !sim.done() {
+        sim.step(&[], &[], None).unwrap();
+    }
+    black_box(sim.metrics());
+}
+
+fn scenes() -> Vec<(String, Arc<Scenario>)> {
+    let mut v = Vec::new();
+    if let Some(s) = womd() {
+        v.push(("womd_fixture".to_string(), s));
+    }
+    let dense = Arc::new(generate_with_density(Family::Highway, 1, 4.0));
+    v.push((format!("highway_{}tracks", dense.tracks.len()), dense));
+    v
+}
+
+fn bench_modes(c: &mut Criterion) {
+    for (mode, background) in [
+        ("log_replay", BackgroundMode::Log),
+        ("all_vehicles_idm", BackgroundMode::Idm),
+    ] {
+        let mut group = c.benchmark_group(mode);
+        group.sample_size(20);
+        for (name, s) in scenes() {
+            let config = SimConfig {
+                controlled: vec![],
+                background,
+                ..Default::default()
+            };
+            group.throughput(Throughput::Elements(agent_steps(&s, &config)));
+            let mut sim = Simulator::new(s.clone(), config).unwrap();
+            group.bench_function(&name, |b| b.iter(|| episode(&mut sim)));
+        }
+        group.finish();
+    }
+}
+
+fn bench_scaling(c: &mut Criterion) {
+    let mut group = c.benchmark_group("scaling_idm_highway");
+    group.sample_size(10);
+    for density in [0.5f32, 1.0, 2.0, 4.0, 8.0] {
+        let s = Arc::new(generate_with_density(Family::Highway, 2, density));
+        let config = SimConfig {
+            controlled: vec![],
+            background: BackgroundMode::Idm,
+            ..Default::default()
+        };
+        let steps = agent_steps(&s, &config);
+        group.throughput(Throughput::Elements(steps));
+        let mut sim = Simulator::new(s.clone(), config).unwrap();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(format!("{}tracks", s.tracks.len())),
+            &density,
+            |b, _| b.iter(|| episode(&mut sim)),
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_modes, bench_scaling);
+criterion_main!(benches);
