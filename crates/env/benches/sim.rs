@@ -4,7 +4,7 @@
 //! - (a) log replay with collision and off-road metrics;
 //! - (b) every vehicle on IDM with collision, off-road and all metrics;
 //! - (c) scaling: IDM on built-in highway scenes of growing density;
-//! - (d) the batched stepper on 1 and 2 threads.
+//! - (d) the batched stepper on 1 and 2 threads (8 built-in scenes).
 //!
 //! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
 //! `../shared/data` is absent) and on a dense built-in highway.
@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mdgsim_env::builtin::{Family, generate_with_density};
-use mdgsim_env::sim::{BackgroundMode, SimConfig, Simulator};
+use mdgsim_env::sim::{BackgroundMode, BatchSimulator, SimConfig, Simulator};
 use mdgsim_env::{Scenario, load_scenario};
 
 fn womd() -> Option<Arc<Scenario>> {
@@ -99,5 +99,44 @@ fn bench_scaling(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_modes, bench_scaling);
+fn bench_batch(c: &mut Criterion) {
+    let mut group = c.benchmark_group("batched_idm");
+    group.sample_size(10);
+    let config = SimConfig {
+        controlled: vec![],
+        background: BackgroundMode::Idm,
+        ..Default::default()
+    };
+    let scenes: Vec<Arc<Scenario>> = (0..8u64)
+        .map(|k| {
+            Arc::new(generate_with_density(
+                Family::ALL[(k % 3) as usize],
+                10 + k,
+                2.0,
+            ))
+        })
+        .collect();
+    let steps: u64 = scenes.iter().map(|s| agent_steps(s, &config)).sum();
+    group.throughput(Throughput::Elements(steps));
+    for threads in [1usize, 2] {
+        let sims = scenes
+            .iter()
+            .map(|s| Simulator::new(s.clone(), config.clone()).unwrap())
+            .collect();
+        let mut batch = BatchSimulator::new(sims, Some(threads)).unwrap();
+        group.bench_function(format!("8_scenes_{threads}_threads"), |b| {
+            b.iter(|| {
+                for sim in batch.sims_mut() {
+                    sim.reset().unwrap();
+                }
+                while !batch.sims().iter().all(|s| s.done()) {
+                    black_box(batch.step_all(false).unwrap());
+                }
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_modes, bench_scaling, bench_batch);
 criterion_main!(benches);

@@ -4,12 +4,15 @@
 //! - [`select`]: resolving selectors to track indices.
 //! - [`policy`]: the [`Policy`] trait a learned model implements.
 //! - [`simulator`]: [`Simulator`] (reset / step, metrics per step).
+//! - [`batch`]: [`BatchSimulator`], many simulations stepped in parallel.
 
+pub mod batch;
 pub mod config;
 pub mod policy;
 pub mod select;
 pub mod simulator;
 
+pub use batch::BatchSimulator;
 pub use config::{BackgroundMode, Controller, Selector, SimConfig};
 pub use policy::{Plan, Policy, SceneView};
 pub use select::select_agents;

@@ -403,6 +403,18 @@ impl Simulator {
         Ok(())
     }
 
+    /// Checks a step's inputs without stepping (what [`Simulator::step`]
+    /// checks before it changes anything).
+    pub fn check_step(&self, agents: &[usize], values: &[f32]) -> Result<()> {
+        if self.done() {
+            return Err(Error::State(format!(
+                "the episode ended at step {}: reset before stepping again",
+                self.end
+            )));
+        }
+        self.check_actions(agents, values)
+    }
+
     /// Advances one step of 0.1 s.
     ///
     /// `agents` lists the live [`Controller::External`] agents (track
