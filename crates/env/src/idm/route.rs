@@ -197,6 +197,28 @@ impl LaneIndex {
         best.map(|(_, l, s)| (l, s))
     }
 
+    /// The nearest lane centreline within [`MATCH_DISTANCE_M`] in any
+    /// direction: `(lane, s, direction [cos, sin] there)`.
+    pub fn nearest_centreline(&self, x: f32, y: f32) -> Option<(usize, f32, [f32; 2])> {
+        let mut best: Option<(f32, usize, usize)> = None;
+        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
+            let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
+            let pr = self.lanes[lane].path.project(x, y, Some((seg, seg)));
+            let d = pr.lateral.abs();
+            if d <= MATCH_DISTANCE_M && best.is_none_or(|b| (d, lane, seg) < (b.0, b.1, b.2)) {
+                best = Some((d, lane, seg));
+            }
+        });
+        best.map(|(_, lane, seg)| {
+            let p = &self.lanes[lane].path;
+            (
+                lane,
+                p.project(x, y, Some((seg, seg))).s,
+                p.segment_direction(seg),
+            )
+        })
+    }
+
     /// Lanes reachable from `from` through exits in at most `depth` steps
     /// that lead to `to`: the chain of intermediate lanes (excluding both).
     fn chain(&self, from: usize, to: usize, depth: usize) -> Option<Vec<usize>> {

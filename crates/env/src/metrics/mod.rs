@@ -1,10 +1,27 @@
-//! Per-agent, per-step metrics, each with a validity mask.
+//! Per-agent, per-step metrics, each with a validity mask, and per-episode
+//! summaries.
 //!
-//! - [`overlap`]: box-box collisions, with a grid broad phase.
+//! - [`overlap`]: box-box collisions, with a grid broad phase; [`fault`]:
+//!   nuPlan's at-fault classification.
 //! - [`offroad`]: box corners at positive signed distance to the road edges.
+//! - [`kinematics`]: accelerations, jerk, yaw rate and acceleration; comfort
+//!   and kinematic feasibility.
+//! - [`ttc`]: time to collision under constant velocities.
+//! - [`step`]: [`StepMetrics`], everything measured at one step.
+//! - [`episode`]: [`AgentSummary`] and nuPlan's closed-loop score.
 
+pub mod episode;
+pub mod fault;
+pub mod kinematics;
 pub mod offroad;
 pub mod overlap;
+pub mod step;
+pub mod ttc;
 
+pub use episode::AgentSummary;
+pub use fault::{CollisionKind, classify};
+pub use kinematics::{ComfortBounds, Motion, motion};
 pub use offroad::{EdgeCache, offroad_flags};
 pub use overlap::collision_flags;
+pub use step::StepMetrics;
+pub use ttc::time_to_collision;

@@ -12,17 +12,22 @@ use crate::spatial::PointGrid;
 
 /// For each agent, whether its box overlaps another valid agent's box
 /// (`false` for invalid agents). `grid` must hold the valid agents' centres.
-/// Writes the flags into `out` (`[num_agents]`) and returns the number of
-/// overlapping pairs.
-pub fn collision_flags(states: &[TrackState], grid: &PointGrid, out: &mut Vec<bool>) -> usize {
+/// Writes the flags into `out` (`[num_agents]`) and the overlapping pairs
+/// `(i, j)`, `i < j`, into `pairs`; returns the number of pairs.
+pub fn collision_flags(
+    states: &[TrackState],
+    grid: &PointGrid,
+    out: &mut Vec<bool>,
+    pairs: &mut Vec<(usize, usize)>,
+) -> usize {
     out.clear();
+    pairs.clear();
     out.resize(states.len(), false);
     let max_r = states
         .iter()
         .filter(|s| s.valid)
         .map(|s| 0.5 * norm(s.length, s.width))
         .fold(0.0f32, f32::max);
-    let mut pairs = 0;
     for (i, a) in states.iter().enumerate() {
         if !a.valid {
             continue;
@@ -43,9 +48,9 @@ pub fn collision_flags(states: &[TrackState], grid: &PointGrid, out: &mut Vec<bo
             ) {
                 out[i] = true;
                 out[j] = true;
-                pairs += 1;
+                pairs.push((i, j));
             }
         });
     }
-    pairs
+    pairs.len()
 }

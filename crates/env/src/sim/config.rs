@@ -2,6 +2,7 @@
 
 use crate::dynamics::DynamicsModel;
 use crate::idm::IdmParams;
+use crate::metrics::ComfortBounds;
 use crate::scenario::ObjectType;
 
 /// Which agents a config controls. Several selectors combine by union.
@@ -87,8 +88,14 @@ pub struct SimConfig {
     /// Steps to simulate after the current time index; `None` runs to the
     /// end of the log. IDM and policies can run past the log's end.
     pub horizon: Option<usize>,
-    /// Per-track goals `(track id, [x, y])` for IDM agents (scenario frame, m).
+    /// Per-track goals `(track id, [x, y])` (scenario frame, m): IDM agents
+    /// route to them; the goal metric measures against them (default: the
+    /// agent's last logged position).
     pub goals: Vec<(i64, [f32; 2])>,
+    /// Distance within which a goal counts as reached (m).
+    pub goal_radius_m: f32,
+    /// Comfort bounds of the comfort metric.
+    pub comfort: ComfortBounds,
 }
 
 impl Default for SimConfig {
@@ -104,6 +111,8 @@ impl Default for SimConfig {
             idm: IdmParams::default(),
             horizon: None,
             goals: Vec::new(),
+            goal_radius_m: 2.0,
+            comfort: ComfortBounds::default(),
         }
     }
 }

@@ -16,4 +16,4 @@ pub use batch::BatchSimulator;
 pub use config::{BackgroundMode, Controller, Selector, SimConfig};
 pub use policy::{Plan, Policy, SceneView};
 pub use select::select_agents;
-pub use simulator::{MapIndex, Simulator, StepMetrics};
+pub use simulator::{MapIndex, Simulator};

@@ -7,8 +7,12 @@ use super::policy::{Plan, Policy, SceneView};
 use super::select::select_agents;
 use crate::dynamics::{Action, DT};
 use crate::error::{Error, Result};
+use crate::geometry::{Path, norm};
 use crate::idm::{IdmAgent, LaneIndex, Route, SignalRow, SignalTable, World};
-use crate::metrics::{EdgeCache, collision_flags, offroad_flags};
+use crate::metrics::{
+    AgentSummary, EdgeCache, StepMetrics, classify, collision_flags, motion, offroad_flags,
+    time_to_collision,
+};
 use crate::scenario::{ObjectType, Scenario, TrackState};
 use crate::spatial::{EdgeIndex, PointGrid};
 
@@ -82,21 +86,23 @@ impl MapIndex {
     }
 }
 
-/// Metrics of the latest step, `[num_tracks]` each.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct StepMetrics {
-    /// Box overlaps another valid agent's box.
-    pub collision: Vec<bool>,
-    /// A box corner is off-road.
-    pub offroad: Vec<bool>,
-    /// Whether `offroad` applies (valid vehicles and cyclists on a map with road edges).
-    pub offroad_valid: Vec<bool>,
-    /// Distance (m) from the logged position at this step.
-    pub log_displacement: Vec<f32>,
-    /// Whether `log_displacement` applies (agent and log valid).
-    pub log_displacement_valid: Vec<bool>,
-    /// Number of overlapping pairs.
-    pub collision_pairs: usize,
+/// A driven agent's reference route for the progress metric.
+#[derive(Clone, Debug)]
+struct Reference {
+    path: Path,
+    s0: f32,
+    last: f32,
+    last_log: f32,
+}
+
+impl Reference {
+    /// Projects near the previous arc length (from 3 m before to 8 m after:
+    /// more than anything moves in 0.1 s).
+    fn advance(path: &Path, last: &mut f32, x: f32, y: f32) -> f32 {
+        let range = (path.segment_at(*last - 3.0), path.segment_at(*last + 8.0));
+        *last = path.project(x, y, Some(range)).s;
+        *last
+    }
 }
 
 /// One running simulation of one scenario.
@@ -119,6 +125,12 @@ pub struct Simulator {
     scratch_off: Vec<(bool, bool)>,
     edge_cache: Vec<EdgeCache>,
     route_cache: Vec<Option<(usize, Route)>>,
+    /// Metrics after every step since the start, `[steps]`.
+    metrics_history: Vec<StepMetrics>,
+    /// Per driven agent: its reference route, the arc length where it
+    /// started, and the last arc lengths of the agent and of its log on it.
+    reference: Vec<Option<Reference>>,
+    pairs: Vec<(usize, usize)>,
 }
 
 impl Simulator {
@@ -203,6 +215,9 @@ impl Simulator {
             scratch_off: Vec::new(),
             edge_cache: Vec::new(),
             route_cache: vec![None; n],
+            metrics_history: Vec::new(),
+            reference: vec![None; n],
+            pairs: Vec::new(),
         };
         sim.reset()?;
         Ok(sim)
@@ -219,11 +234,16 @@ impl Simulator {
         self.states = self.history[self.start].clone();
         self.plan = None;
         self.edge_cache.clear();
+        self.metrics_history.clear();
         for i in 0..s.tracks.len() {
             self.idm[i] = None;
             self.spawned[i] = self.states[i].valid;
+            self.reference[i] = None;
             if self.states[i].valid {
                 self.start_agent(i, self.start)?;
+                if self.controllers[i] != Controller::Log {
+                    self.set_reference(i, self.start);
+                }
             }
         }
         self.compute_metrics();
@@ -526,6 +546,7 @@ impl Simulator {
                     self.states[i] = logged;
                     self.spawned[i] = true;
                     self.start_agent(i, t1)?;
+                    self.set_reference(i, t1);
                 }
             }
             self.spawned[i] |= self.states[i].valid;
@@ -590,8 +611,31 @@ impl Simulator {
         Ok(out)
     }
 
+    /// Reference route of a driven agent: its IDM route, else its log
+    /// map-matched from `t` (its logged positions where no lane matches).
+    fn set_reference(&mut self, i: usize, t: usize) {
+        let track = &self.scenario.tracks[i];
+        let route = match &self.idm[i] {
+            Some(a) => Some(a.route.clone()),
+            None if self.map.lanes.is_empty() => Route::from_log(track, t),
+            None => Route::map_matched(&self.map.lanes, track, t),
+        };
+        self.reference[i] = route.map(|r| {
+            let st = &track.states[t];
+            let s0 = r.path.project(st.x, st.y, None).s;
+            Reference {
+                path: r.path,
+                s0,
+                last: s0,
+                last_log: s0,
+            }
+        });
+    }
+
     fn compute_metrics(&mut self) {
-        let m = &mut self.metrics;
+        let n = self.states.len();
+        let mut m = std::mem::take(&mut self.metrics);
+        m.reset(n);
         self.grid.rebuild(
             self.states
                 .iter()
@@ -599,7 +643,15 @@ impl Simulator {
                 .filter(|(_, s)| s.valid)
                 .map(|(i, s)| (i, s.x, s.y)),
         );
-        m.collision_pairs = collision_flags(&self.states, &self.grid, &mut m.collision);
+        m.collision_pairs =
+            collision_flags(&self.states, &self.grid, &mut m.collision, &mut self.pairs);
+        for &(i, j) in &self.pairs {
+            for (a, b) in [(i, j), (j, i)] {
+                if m.at_fault_with[a].is_none() && classify(&self.states[a], &self.states[b]).1 {
+                    m.at_fault_with[a] = Some(self.types[b]);
+                }
+            }
+        }
         offroad_flags(
             &self.states,
             &self.types,
@@ -607,27 +659,114 @@ impl Simulator {
             &mut self.edge_cache,
             &mut self.scratch_off,
         );
-        m.offroad.clear();
-        m.offroad_valid.clear();
         for &(o, v) in &self.scratch_off {
             m.offroad.push(o);
             m.offroad_valid.push(v);
         }
-        m.log_displacement.clear();
-        m.log_displacement_valid.clear();
+        let (max_speed, max_radius) =
+            self.states
+                .iter()
+                .filter(|s| s.valid)
+                .fold((0.0f32, 0.0f32), |a, s| {
+                    (
+                        a.0.max(norm(s.vx, s.vy)),
+                        a.1.max(0.5 * norm(s.length, s.width)),
+                    )
+                });
+        let hist = self.history.len();
         for (i, s) in self.states.iter().enumerate() {
-            let log = self.scenario.tracks[i]
-                .states
-                .get(self.t)
-                .copied()
-                .unwrap_or_default();
+            m.live[i] = s.valid;
+            let track = &self.scenario.tracks[i];
+            let log = track.states.get(self.t).copied().unwrap_or_default();
             let valid = s.valid && log.valid;
             m.log_displacement_valid.push(valid);
             m.log_displacement.push(if valid {
-                (s.x - log.x).hypot(s.y - log.y)
+                norm(s.x - log.x, s.y - log.y)
             } else {
                 0.0
             });
+            if !s.valid || self.controllers[i] == Controller::Log {
+                continue;
+            }
+            let vehicle_like = matches!(self.types[i], ObjectType::Vehicle | ObjectType::Cyclist);
+            if vehicle_like && hist >= 2 {
+                let window: Vec<TrackState> = self.history[hist.saturating_sub(4)..]
+                    .iter()
+                    .map(|h| h[i])
+                    .collect();
+                let mo = motion(&window);
+                m.comfortable[i] = mo.comfortable(&self.config.comfort);
+                m.infeasible[i] = mo.infeasible();
+            }
+            if vehicle_like {
+                m.ttc[i] = time_to_collision(i, &self.states, &self.grid, max_speed, max_radius);
+            }
+            if vehicle_like && !self.map.lanes.is_empty() {
+                let limit = match &self.idm[i] {
+                    Some(a) => a
+                        .route
+                        .span_at(a.s)
+                        .map(|sp| self.map.lanes.lanes[sp.lane].speed_limit),
+                    None => self
+                        .map
+                        .lanes
+                        .nearest_lane(s.x, s.y, s.heading)
+                        .map(|(l, _)| self.map.lanes.lanes[l].speed_limit),
+                };
+                if let Some(limit) = limit.filter(|&l| l > 0.0) {
+                    m.speed_excess[i] = Some((norm(s.vx, s.vy) - limit).max(0.0));
+                }
+                if hist >= 2 {
+                    let prev = self.history[hist - 2][i];
+                    if prev.valid
+                        && let Some((_, _, dir)) = self.map.lanes.nearest_centreline(s.x, s.y)
+                    {
+                        let along = (s.x - prev.x) * dir[0] + (s.y - prev.y) * dir[1];
+                        m.wrong_way_m[i] = Some((-along).max(0.0));
+                    }
+                }
+            }
+            if let Some(r) = &mut self.reference[i] {
+                // An IDM agent's reference is its own route: its arc length is known.
+                let progress = match &self.idm[i] {
+                    Some(a) => a.s,
+                    None => Reference::advance(&r.path, &mut r.last, s.x, s.y),
+                };
+                m.progress_m[i] = Some(progress - r.s0);
+                if log.valid {
+                    m.log_progress_m[i] =
+                        Some(Reference::advance(&r.path, &mut r.last_log, log.x, log.y) - r.s0);
+                }
+            }
+            let goal = self
+                .config
+                .goals
+                .iter()
+                .find(|g| g.0 == track.id)
+                .map(|g| g.1)
+                .or_else(|| {
+                    track
+                        .states
+                        .iter()
+                        .rev()
+                        .find(|st| st.valid)
+                        .map(|st| [st.x, st.y])
+                });
+            m.goal_distance[i] = goal.map(|g| norm(s.x - g[0], s.y - g[1]));
         }
+        if self.t > self.start {
+            self.metrics_history.push(m.clone());
+        }
+        self.metrics = m;
+    }
+
+    /// Metrics after every step since the start, `[steps]`.
+    pub fn metrics_history(&self) -> &[StepMetrics] {
+        &self.metrics_history
+    }
+
+    /// Episode summary of track `i` over the steps so far.
+    pub fn summary(&self, i: usize) -> AgentSummary {
+        AgentSummary::new(i, &self.metrics_history, self.config.goal_radius_m)
     }
 }
