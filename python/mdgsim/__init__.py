@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from ._core import Scenario, __version__
 from .errors import (
+    ActionError,
     ConfigError,
     CorruptRecordError,
     DataError,
@@ -19,15 +20,20 @@ from .errors import (
     FormatError,
     MdgsimError,
     MdgsimIOError,
+    PolicyError,
+    RoutingError,
     ScenarioFileNotFoundError,
     ScenarioIndexError,
     SchemaError,
+    StateError,
     TruncatedFileError,
 )
-from .loading import FORMATS, load_scenario, load_scenarios, save_scenarios
+from .loading import FAMILIES, FORMATS, embedded, load_scenario, load_scenarios, save_scenarios
 
 __all__ = [
+    "FAMILIES",
     "FORMATS",
+    "ActionError",
     "ConfigError",
     "CorruptRecordError",
     "DataError",
@@ -35,12 +41,16 @@ __all__ = [
     "FormatError",
     "MdgsimError",
     "MdgsimIOError",
+    "PolicyError",
+    "RoutingError",
     "Scenario",
     "ScenarioFileNotFoundError",
     "ScenarioIndexError",
     "SchemaError",
+    "StateError",
     "TruncatedFileError",
     "__version__",
+    "embedded",
     "load_scenario",
     "load_scenarios",
     "save_scenarios",

@@ -6,7 +6,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Scenario", "ScenarioReader", "__version__", "load_scenario", "save_scenarios"]
+__all__ = ["Scenario", "ScenarioReader", "__version__", "embedded", "load_scenario", "save_scenarios"]
 __version__: str
 
 @final
@@ -51,3 +51,4 @@ class ScenarioReader:
 
 def load_scenario(path: str | os.PathLike[str], format: str | None = None, index: int = 0) -> Scenario: ...
 def save_scenarios(path: str | os.PathLike[str], scenarios: list[Scenario], gzip: bool = False) -> int: ...
+def embedded(family: str, seed: int) -> Scenario: ...

@@ -68,11 +68,28 @@ class SchemaError(DataError):
     """Well-formed input that does not describe a valid scenario: missing key, wrong type, bad index (``field``)."""
 
 
+class ActionError(MdgsimError, ValueError):
+    """An action that cannot be applied (``agent``): wrong shape, not finite, for an agent that is not live or not externally driven."""
+
+
+class RoutingError(MdgsimError):
+    """IDM or a goal needs a lane graph the scenario lacks (``scenario``)."""
+
+
+class StateError(MdgsimError, RuntimeError):
+    """A call made in the wrong state, e.g. stepping a finished episode."""
+
+
+class PolicyError(MdgsimError):
+    """A policy failed to plan."""
+
+
 class ScenarioIndexError(MdgsimError, IndexError):
     """The file holds fewer scenarios than the index asked for (``index``, ``available``)."""
 
 
 __all__ = [
+    "ActionError",
     "ConfigError",
     "CorruptRecordError",
     "DataError",
@@ -80,8 +97,11 @@ __all__ = [
     "FormatError",
     "MdgsimError",
     "MdgsimIOError",
+    "PolicyError",
+    "RoutingError",
     "ScenarioFileNotFoundError",
     "ScenarioIndexError",
     "SchemaError",
+    "StateError",
     "TruncatedFileError",
 ]

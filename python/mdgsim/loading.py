@@ -45,3 +45,23 @@ def load_scenario(path: str | os.PathLike[str], index: int = 0, format: str | No
 def save_scenarios(path: str | os.PathLike[str], scenarios: Iterable[Scenario], gzip: bool = False) -> int:
     """Write scenarios to a WOMD TFRecord file in global coordinates; returns the number written."""
     return _core.save_scenarios(os.fspath(path), list(scenarios), gzip)
+
+
+FAMILIES = ("intersection", "t_junction", "highway")
+
+
+def embedded(family: str = "intersection", seed: int = 0) -> Scenario:
+    """A built-in procedural scenario, deterministic per ``(family, seed)``.
+
+    Families: ``"intersection"`` (signalised four-way with turn lanes and
+    crosswalks), ``"t_junction"`` (all-way stop), ``"highway"`` (three lanes
+    and an on-ramp merge). Each holds a full map and a 91-step log recorded
+    from a simulation of varied traffic; no download needed.
+    """
+    from .errors import ConfigError
+
+    if family not in FAMILIES:
+        raise ConfigError(f"unknown built-in family {family!r}: expected one of {', '.join(FAMILIES)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+        raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
+    return _core.embedded(family, seed)

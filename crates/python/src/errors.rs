@@ -87,6 +87,23 @@ pub fn to_py(err: Error) -> PyErr {
                     ("field", s(field)),
                 ],
             ),
+            Error::Selection { selector, .. } => {
+                raise("ConfigError", message, &[("selector", s(selector))])
+            }
+            Error::Config(_) => raise("ConfigError", message, &[]),
+            Error::InvalidAction { agent, .. } => raise(
+                "ActionError",
+                message,
+                &[(
+                    "agent",
+                    agent.into_pyobject(py).unwrap().into_any().unbind(),
+                )],
+            ),
+            Error::CannotRoute { scenario, .. } => {
+                raise("RoutingError", message, &[("scenario", s(scenario))])
+            }
+            Error::State(_) => raise("StateError", message, &[]),
+            Error::Policy(_) => raise("PolicyError", message, &[]),
             Error::IndexOutOfRange {
                 file,
                 index,

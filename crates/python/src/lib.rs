@@ -18,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<loading::ScenarioReader>()?;
     m.add_function(wrap_pyfunction!(loading::load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(loading::save_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(loading::embedded, m)?)?;
     Ok(())
 }

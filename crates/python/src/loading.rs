@@ -98,3 +98,13 @@ pub fn save_scenarios(
     py.detach(|| write_scenarios(&path, items.iter().map(|s| &**s), gzip))
         .map_err(to_py)
 }
+
+/// Generates the built-in scenario of `family` ("intersection", "t_junction",
+/// "highway") for `seed`; deterministic per (family, seed).
+#[pyfunction]
+pub fn embedded(py: Python<'_>, family: &str, seed: u64) -> PyResult<Scenario> {
+    let family = mdgsim_env::builtin::Family::from_name(family).map_err(to_py)?;
+    Ok(Scenario::new(
+        py.detach(|| mdgsim_env::builtin::generate(family, seed)),
+    ))
+}
