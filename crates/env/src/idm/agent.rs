@@ -84,8 +84,8 @@ pub struct IdmAgent {
     /// Decisions taken at yellow signals, kept until the light turns green:
     /// `(lane, stop)`; an agent that chose to go keeps going through red.
     yellow: Vec<(usize, bool)>,
-    /// Crosswalks on the route: `(crosswalk index, s where the route enters, s where it leaves)`.
-    crosswalk_ranges: Option<Vec<(usize, f32, f32)>>,
+    /// Signal stop lines on the route: `(lane, stop point, route arc length)`.
+    stop_lines: Vec<(usize, [f32; 2], f32)>,
     corridor: Corridor,
     /// What it followed at the last step.
     pub last_obstacle: Option<Obstacle>,
@@ -117,7 +117,7 @@ impl IdmAgent {
             waiting_since: 0,
             cleared_at: 0,
             yellow: Vec::new(),
-            crosswalk_ranges: None,
+            stop_lines: Vec::new(),
             corridor: Corridor::default(),
             last_obstacle: None,
         }
@@ -175,19 +175,26 @@ impl IdmAgent {
             }
             if let Ok(k) = w.signals.binary_search_by_key(&sp.lane, |e| e.0) {
                 let (_, state, stop) = w.signals[k];
-                let pr = self.route.path.project(
-                    stop[0],
-                    stop[1],
-                    Some((
+                // Where the stop point falls on the route, cached per lane and stop point.
+                let cached = self
+                    .stop_lines
+                    .iter()
+                    .find(|c| c.0 == sp.lane && c.1 == stop)
+                    .map(|c| c.2);
+                let line = cached.unwrap_or_else(|| {
+                    let range = (
                         self.route.path.segment_at(sp.start - 5.0),
                         self.route.path.segment_at(sp.end),
-                    )),
-                );
-                let line = if pr.lateral.abs() < 3.0 {
-                    pr.s
-                } else {
-                    sp.start
-                };
+                    );
+                    let pr = self.route.path.project(stop[0], stop[1], Some(range));
+                    let line = if pr.lateral.abs() < 3.0 {
+                        pr.s
+                    } else {
+                        sp.start
+                    };
+                    self.stop_lines.push((sp.lane, stop, line));
+                    line
+                });
                 let gap = self.corridor.gap_to_line(line);
                 let mut decided = self.yellow.iter().find(|d| d.0 == sp.lane).map(|d| d.1);
                 let must_stop = match state {
@@ -239,10 +246,7 @@ impl IdmAgent {
                 }
             }
         }
-        let ranges = self
-            .crosswalk_ranges
-            .get_or_insert_with(|| crosswalks_on(&self.route, w.crosswalks));
-        for &(k, a, _) in ranges.iter() {
+        for &(k, a, _) in self.route.crosswalk_ranges(w.crosswalks) {
             let gap = self.corridor.gap_to_line(a);
             if gap < -0.5 || a > s_end {
                 continue;
@@ -330,49 +334,6 @@ fn centroid(poly: &[[f32; 2]]) -> (f32, f32) {
         .iter()
         .fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
     (sx / n, sy / n)
-}
-
-/// Where `route` runs through each crosswalk: `(index, s_in, s_out)`, sampled every 0.5 m.
-fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32, f32)> {
-    let path = &route.path;
-    let pts = path.points();
-    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-    for p in pts {
-        x0 = x0.min(p[0]);
-        y0 = y0.min(p[1]);
-        x1 = x1.max(p[0]);
-        y1 = y1.max(p[1]);
-    }
-    let mut out = Vec::new();
-    for (k, poly) in crosswalks.iter().enumerate() {
-        if poly.len() < 3
-            || !poly.iter().any(|p| {
-                p[0] >= x0 - 20.0 && p[0] <= x1 + 20.0 && p[1] >= y0 - 20.0 && p[1] <= y1 + 20.0
-            })
-        {
-            continue;
-        }
-        let mut inside: Option<f32> = None;
-        let n = (path.length() / 0.5).ceil() as usize;
-        for i in 0..=n {
-            let s = (i as f32 * 0.5).min(path.length());
-            let p = path.at(s, false);
-            let on = point_in_polygon([p.x, p.y], poly);
-            match (on, inside) {
-                (true, None) => inside = Some(s),
-                (false, Some(a)) => {
-                    out.push((k, a, s));
-                    inside = None;
-                }
-                _ => {}
-            }
-        }
-        if let Some(a) = inside {
-            out.push((k, a, path.length()));
-        }
-    }
-    out.sort_by(|a, b| a.1.total_cmp(&b.1));
-    out
 }
 
 impl IdmAgent {

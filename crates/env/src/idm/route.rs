@@ -16,7 +16,7 @@
 
 use std::collections::BinaryHeap;
 
-use crate::geometry::{Path, wrap_angle};
+use crate::geometry::{Path, point_in_polygon, wrap_angle};
 use crate::scenario::{RoadMap, Track};
 use crate::spatial::SegmentGrid;
 
@@ -88,6 +88,8 @@ pub struct Route {
     /// Whether the route runs on past its last point (an agent leaving the
     /// map): no stop at its end.
     pub open_end: bool,
+    /// Crosswalks on the route, computed on first use (see [`Route::crosswalk_ranges`]).
+    pub crosswalks: std::sync::OnceLock<Vec<(usize, f32, f32)>>,
 }
 
 impl LaneIndex {
@@ -355,6 +357,7 @@ fn build(
         spans,
         source: RouteSource::MapMatched,
         open_end: false,
+        crosswalks: Default::default(),
     })
 }
 
@@ -372,6 +375,7 @@ impl Route {
             spans: Vec::new(),
             source: RouteSource::Log,
             open_end: false,
+            crosswalks: Default::default(),
         })
     }
 
@@ -605,7 +609,16 @@ impl Route {
             spans,
             source: RouteSource::MapMatched,
             open_end,
+            crosswalks: Default::default(),
         })
+    }
+
+    /// Where the route runs through each of `polygons` (the map's
+    /// crosswalks): `(polygon index, s in, s out)`, sorted by `s in`;
+    /// computed once per route (and kept by its clones).
+    pub fn crosswalk_ranges(&self, polygons: &[Vec<[f32; 2]>]) -> &[(usize, f32, f32)] {
+        self.crosswalks
+            .get_or_init(|| crosswalks_on(self, polygons))
     }
 
     /// The lane span containing arc length `s`.
@@ -617,4 +630,47 @@ impl Route {
 /// Non-negative f32 as sortable bits.
 fn ordered(v: f32) -> u32 {
     v.max(0.0).to_bits()
+}
+
+/// Where `route` runs through each crosswalk: `(index, s_in, s_out)`, sampled every 0.5 m.
+fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32, f32)> {
+    let path = &route.path;
+    let pts = path.points();
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for p in pts {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    let mut out = Vec::new();
+    for (k, poly) in crosswalks.iter().enumerate() {
+        if poly.len() < 3
+            || !poly.iter().any(|p| {
+                p[0] >= x0 - 20.0 && p[0] <= x1 + 20.0 && p[1] >= y0 - 20.0 && p[1] <= y1 + 20.0
+            })
+        {
+            continue;
+        }
+        let mut inside: Option<f32> = None;
+        let n = (path.length() / 0.5).ceil() as usize;
+        for i in 0..=n {
+            let s = (i as f32 * 0.5).min(path.length());
+            let p = path.at(s, false);
+            let on = point_in_polygon([p.x, p.y], poly);
+            match (on, inside) {
+                (true, None) => inside = Some(s),
+                (false, Some(a)) => {
+                    out.push((k, a, s));
+                    inside = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(a) = inside {
+            out.push((k, a, path.length()));
+        }
+    }
+    out.sort_by(|a, b| a.1.total_cmp(&b.1));
+    out
 }

@@ -124,7 +124,9 @@ pub struct Simulator {
     plan: Option<(Plan, Vec<usize>, usize)>,
     scratch_off: Vec<(bool, bool)>,
     edge_cache: Vec<EdgeCache>,
-    route_cache: Vec<Option<(usize, Route)>>,
+    /// Routes built so far per agent, by start step (an agent can start
+    /// several times per episode when it reappears in the log).
+    route_cache: Vec<Vec<(usize, Route)>>,
     /// Metrics after every step since the start, `[steps]`.
     metrics_history: Vec<StepMetrics>,
     /// Per driven agent: its reference route, the arc length where it
@@ -214,7 +216,7 @@ impl Simulator {
             plan: None,
             scratch_off: Vec::new(),
             edge_cache: Vec::new(),
-            route_cache: vec![None; n],
+            route_cache: vec![Vec::new(); n],
             metrics_history: Vec::new(),
             reference: vec![None; n],
             pairs: Vec::new(),
@@ -263,9 +265,7 @@ impl Simulator {
             .find(|g| g.0 == track.id)
             .map(|g| g.1);
         // Routes depend only on the scenario and the start step: reuse them across resets.
-        if let Some((t0, route)) = &self.route_cache[i]
-            && *t0 == t
-        {
+        if let Some((_, route)) = self.route_cache[i].iter().find(|c| c.0 == t) {
             self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.config.idm.clone()));
             return Ok(());
         }
@@ -285,8 +285,10 @@ impl Simulator {
                 })?
             }
         };
+        // Computed now so that the cached copy carries it into every episode.
+        route.crosswalk_ranges(&self.map.crosswalks);
         self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.config.idm.clone()));
-        self.route_cache[i] = Some((t, route));
+        self.route_cache[i].push((t, route));
         Ok(())
     }
 
@@ -718,8 +720,15 @@ impl Simulator {
                 }
                 if hist >= 2 {
                     let prev = self.history[hist - 2][i];
+                    // IDM agents drive along lanes: their route gives the lane direction.
+                    let dir = match &self.idm[i] {
+                        Some(a) => {
+                            Some(a.route.path.segment_direction(a.route.path.segment_at(a.s)))
+                        }
+                        None => self.map.lanes.nearest_centreline(s.x, s.y).map(|c| c.2),
+                    };
                     if prev.valid
-                        && let Some((_, _, dir)) = self.map.lanes.nearest_centreline(s.x, s.y)
+                        && let Some(dir) = dir
                     {
                         let along = (s.x - prev.x) * dir[0] + (s.y - prev.y) * dir[1];
                         m.wrong_way_m[i] = Some((-along).max(0.0));
