@@ -186,3 +186,39 @@ fn yields_to_a_crossing_vehicle_in_its_corridor() {
     );
     assert!(sim.states()[0].x > 150.0, "stuck behind the crossing");
 }
+
+#[test]
+fn per_agent_parameters_override_the_default() {
+    let steps = 400;
+    let s = straight_road(vec![cruising(1, 0.0, 0.0, 0.0, 10.0, 4.5, steps)], steps);
+    let config = SimConfig {
+        idm_overrides: vec![(
+            1,
+            IdmParams {
+                desired_speed: Some(6.0),
+                ..Default::default()
+            },
+        )],
+        ..idm_on(vec![1])
+    };
+    let mut sim = Simulator::new(Arc::new(s), config).unwrap();
+    run(&mut sim, |_| {});
+    assert!(
+        (sim.states()[0].vx - 6.0).abs() < 0.05,
+        "{}",
+        sim.states()[0].vx
+    );
+    assert!(
+        Simulator::new(
+            Arc::new(straight_road(
+                vec![cruising(1, 0.0, 0.0, 0.0, 10.0, 4.5, 91)],
+                91
+            )),
+            SimConfig {
+                idm_overrides: vec![(77, IdmParams::default())],
+                ..idm_on(vec![1])
+            }
+        )
+        .is_err()
+    );
+}

@@ -83,8 +83,10 @@ pub struct SimConfig {
     pub overrides: Vec<(i64, Controller)>,
     /// Dynamics of [`Controller::External`] and [`Controller::Policy`] agents.
     pub dynamics: DynamicsModel,
-    /// IDM parameters of every IDM agent.
+    /// IDM parameters of every IDM agent ...
     pub idm: IdmParams,
+    /// ... except these `(track id, parameters)`.
+    pub idm_overrides: Vec<(i64, IdmParams)>,
     /// Steps to simulate after the current time index; `None` runs to the
     /// end of the log. IDM and policies can run past the log's end.
     pub horizon: Option<usize>,
@@ -109,6 +111,7 @@ impl Default for SimConfig {
             overrides: Vec::new(),
             dynamics: DynamicsModel::default(),
             idm: IdmParams::default(),
+            idm_overrides: Vec::new(),
             horizon: None,
             goals: Vec::new(),
             goal_radius_m: 2.0,

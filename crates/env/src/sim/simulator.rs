@@ -174,6 +174,13 @@ impl Simulator {
             })?;
             controllers[i] = c;
         }
+        for (id, _) in &config.idm_overrides {
+            if scenario.track_index(*id).is_none() {
+                return Err(Error::Config(format!(
+                    "IDM override names track id {id}, which does not exist"
+                )));
+            }
+        }
         for &(id, _) in &config.goals {
             if scenario.track_index(id).is_none() {
                 return Err(Error::Config(format!(
@@ -266,7 +273,7 @@ impl Simulator {
             .map(|g| g.1);
         // Routes depend only on the scenario and the start step: reuse them across resets.
         if let Some((_, route)) = self.route_cache[i].iter().find(|c| c.0 == t) {
-            self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.config.idm.clone()));
+            self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.idm_params(track.id)));
             return Ok(());
         }
         let route = match goal {
@@ -287,9 +294,18 @@ impl Simulator {
         };
         // Computed now so that the cached copy carries it into every episode.
         route.crosswalk_ranges(&self.map.crosswalks);
-        self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.config.idm.clone()));
+        self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.idm_params(track.id)));
         self.route_cache[i].push((t, route));
         Ok(())
+    }
+
+    /// IDM parameters of the track with id `id`.
+    fn idm_params(&self, id: i64) -> crate::idm::IdmParams {
+        self.config
+            .idm_overrides
+            .iter()
+            .find(|o| o.0 == id)
+            .map_or_else(|| self.config.idm.clone(), |o| o.1.clone())
     }
 
     /// The scenario.
