@@ -4,7 +4,7 @@
 //! - (a) log replay with collision and off-road metrics;
 //! - (b) every vehicle on IDM with collision, off-road and all metrics;
 //! - (c) scaling: IDM on built-in highway scenes of growing density;
-//! - (d) the batched stepper on 1 and 2 threads (8 built-in scenes).
+//! - (d) the batched stepper on 1 and 2 threads (16 built-in scenes).
 //!
 //! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
 //! `../shared/data` is absent) and on a dense built-in highway.
@@ -107,7 +107,7 @@ fn bench_batch(c: &mut Criterion) {
         background: BackgroundMode::Idm,
         ..Default::default()
     };
-    let scenes: Vec<Arc<Scenario>> = (0..8u64)
+    let scenes: Vec<Arc<Scenario>> = (0..16u64)
         .map(|k| {
             Arc::new(generate_with_density(
                 Family::ALL[(k % 3) as usize],
@@ -124,7 +124,7 @@ fn bench_batch(c: &mut Criterion) {
             .map(|s| Simulator::new(s.clone(), config.clone()).unwrap())
             .collect();
         let mut batch = BatchSimulator::new(sims, Some(threads)).unwrap();
-        group.bench_function(format!("8_scenes_{threads}_threads"), |b| {
+        group.bench_function(format!("16_scenes_{threads}_threads"), |b| {
             b.iter(|| {
                 for sim in batch.sims_mut() {
                     sim.reset().unwrap();
