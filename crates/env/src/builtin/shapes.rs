@@ -13,20 +13,7 @@ pub fn line(a: [f32; 2], b: [f32; 2], step: f32) -> Vec<[f32; 2]> {
         .collect()
 }
 
-/// A cubic Bezier curve from `p0` to `p3`, `n + 1` points.
-pub fn bezier(p0: [f32; 2], p1: [f32; 2], p2: [f32; 2], p3: [f32; 2], n: usize) -> Vec<[f32; 2]> {
-    (0..=n)
-        .map(|k| {
-            let t = k as f32 / n as f32;
-            let u = 1.0 - t;
-            let w = [u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t];
-            [
-                w[0] * p0[0] + w[1] * p1[0] + w[2] * p2[0] + w[3] * p3[0],
-                w[0] * p0[1] + w[1] * p1[1] + w[2] * p2[1] + w[3] * p3[1],
-            ]
-        })
-        .collect()
-}
+pub use crate::geometry::cubic_bezier as bezier;
 
 /// A quarter ellipse around `center` from `a` to `b` (both on the ellipse
 /// with semi-axes along x and y), `n + 1` points.

@@ -2,10 +2,12 @@
 
 mod angle;
 mod boxes;
+mod curves;
 mod path;
 mod polygon;
 
 pub use angle::{norm, wrap_angle};
 pub use boxes::{box_corners, boxes_overlap};
+pub use curves::cubic_bezier;
 pub use path::{Path, PathPoint, Projection};
 pub use polygon::{distance_to_polygon, point_in_polygon};

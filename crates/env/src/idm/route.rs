@@ -16,7 +16,7 @@
 
 use std::collections::BinaryHeap;
 
-use crate::geometry::{Path, point_in_polygon, wrap_angle};
+use crate::geometry::{Path, cubic_bezier, point_in_polygon, wrap_angle};
 use crate::scenario::{RoadMap, Track};
 use crate::spatial::SegmentGrid;
 
@@ -550,26 +550,13 @@ impl Route {
             join.x - d / 3.0 * join.heading.cos(),
             join.y - d / 3.0 * join.heading.sin(),
         ];
-        let n = (d.ceil() as usize).max(2);
-        let mut pts: Vec<[f32; 2]> = (0..n)
-            .map(|k| {
-                let t = k as f32 / n as f32;
-                let u = 1.0 - t;
-                let w = [u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t];
-                [
-                    w[0] * p0[0] + w[1] * p1[0] + w[2] * p2[0] + w[3] * p3[0],
-                    w[0] * p0[1] + w[1] * p1[1] + w[2] * p2[1] + w[3] * p3[1],
-                ]
-            })
-            .collect();
-        let curve_len = Path::new(pts.iter().copied())?.length() + d / n as f32;
+        let mut pts = cubic_bezier(p0, p1, p2, p3, (d.ceil() as usize).max(2));
+        let curve_len = Path::new(pts.iter().copied())?.length();
+        // The curve ends at the join point; the lane continues from there.
         for (p, &s) in lane.points().iter().zip(lane.arc_lengths()) {
-            if s >= s_join - 1e-3 {
+            if s > s_join + 1e-3 {
                 pts.push(*p);
             }
-        }
-        if pts.len() < 2 || s_join >= lane.length() {
-            pts.push(p3);
         }
         let mut lanes_after = vec![target];
         let mut cur = target;

@@ -478,13 +478,7 @@ impl Simulator {
         let t1 = self.t + 1;
         let mut next = self.states.clone();
 
-        self.grid.rebuild(
-            self.states
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.valid)
-                .map(|(i, s)| (i, s.x, s.y)),
-        );
+        self.rebuild_grid();
         let waiting: Vec<u32> = self
             .idm
             .iter()
@@ -650,10 +644,8 @@ impl Simulator {
         });
     }
 
-    fn compute_metrics(&mut self) {
-        let n = self.states.len();
-        let mut m = std::mem::take(&mut self.metrics);
-        m.reset(n);
+    /// Puts the valid agents' current centres into the agent grid.
+    fn rebuild_grid(&mut self) {
         self.grid.rebuild(
             self.states
                 .iter()
@@ -661,6 +653,13 @@ impl Simulator {
                 .filter(|(_, s)| s.valid)
                 .map(|(i, s)| (i, s.x, s.y)),
         );
+    }
+
+    fn compute_metrics(&mut self) {
+        let n = self.states.len();
+        let mut m = std::mem::take(&mut self.metrics);
+        m.reset(n);
+        self.rebuild_grid();
         m.collision_pairs =
             collision_flags(&self.states, &self.grid, &mut m.collision, &mut self.pairs);
         for &(i, j) in &self.pairs {
