@@ -3,7 +3,8 @@
 //!
 //! - (a) log replay with collision and off-road metrics;
 //! - (b) every vehicle on IDM with collision, off-road and all metrics;
-//! - (c) scaling: IDM on built-in highway scenes of growing density;
+//! - (c) scaling: IDM on built-in highway scenes of growing density (agents)
+//!   and with growing maps (extra copies of the map away from the traffic);
 //! - (d) the batched stepper on 1 and 2 threads (16 built-in scenes).
 //!
 //! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
@@ -99,6 +100,62 @@ fn bench_scaling(c: &mut Criterion) {
     group.finish();
 }
 
+/// `s` with `copies` extra copies of its map, each shifted 150 m further
+/// north (new feature ids), so that map size grows while the traffic stays.
+fn with_map_copies(s: &Scenario, copies: usize) -> Scenario {
+    let mut out = s.clone();
+    for k in 1..=copies {
+        let dy = 150.0 * k as f32;
+        let id = |i: i64| i + 100_000 * k as i64;
+        let shift =
+            |pts: &mut Vec<mdgsim_env::scenario::MapPoint>| pts.iter_mut().for_each(|p| p.y += dy);
+        for l in &s.map.lanes {
+            let mut l = l.clone();
+            l.id = id(l.id);
+            l.entry_lanes.iter_mut().for_each(|e| *e = id(*e));
+            l.exit_lanes.iter_mut().for_each(|e| *e = id(*e));
+            shift(&mut l.polyline);
+            out.map.lanes.push(l);
+        }
+        for e in &s.map.road_edges {
+            let mut e = e.clone();
+            e.id = id(e.id);
+            shift(&mut e.polyline);
+            out.map.road_edges.push(e);
+        }
+        for r in &s.map.road_lines {
+            let mut r = r.clone();
+            r.id = id(r.id);
+            shift(&mut r.polyline);
+            out.map.road_lines.push(r);
+        }
+    }
+    out
+}
+
+fn bench_map_scaling(c: &mut Criterion) {
+    let mut group = c.benchmark_group("scaling_map_points_idm_highway");
+    group.sample_size(10);
+    let base = generate_with_density(Family::Highway, 2, 2.0);
+    for copies in [1usize, 3, 7, 15, 21] {
+        let s = Arc::new(with_map_copies(&base, copies));
+        let config = SimConfig {
+            controlled: vec![],
+            background: BackgroundMode::Idm,
+            ..Default::default()
+        };
+        group.throughput(Throughput::Elements(agent_steps(&s, &config)));
+        let mut sim = Simulator::new(s.clone(), config).unwrap();
+        let points = s.map.num_polyline_points();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(format!("{points}points")),
+            &copies,
+            |b, _| b.iter(|| episode(&mut sim)),
+        );
+    }
+    group.finish();
+}
+
 fn bench_batch(c: &mut Criterion) {
     let mut group = c.benchmark_group("batched_idm");
     group.sample_size(10);
@@ -138,5 +195,11 @@ fn bench_batch(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_modes, bench_scaling, bench_batch);
+criterion_group!(
+    benches,
+    bench_modes,
+    bench_scaling,
+    bench_map_scaling,
+    bench_batch
+);
 criterion_main!(benches);
