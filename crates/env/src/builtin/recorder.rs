@@ -459,6 +459,11 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
             })
             .collect();
         grid.rebuild(states.iter().enumerate().map(|(i, s)| (i, s.x, s.y)));
+        let max_radius = states
+            .iter()
+            .filter(|s| s.valid)
+            .map(|s| 0.5 * crate::geometry::norm(s.length, s.width))
+            .fold(0.0f32, f32::max);
         let world = World {
             states: &states,
             grid: &grid,
@@ -469,6 +474,7 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
             crosswalks: &crosswalks,
             waiting: &waiting,
             cleared_at: &cleared_at,
+            max_radius,
             t: t as u32 + 1,
         };
         let mut done = Vec::new();

@@ -60,6 +60,8 @@ pub struct World<'a> {
     pub cleared_at: &'a [u32],
     /// The current step (>= 1).
     pub t: u32,
+    /// Largest half diagonal of any agent's box (m).
+    pub max_radius: f32,
 }
 
 /// An agent driven by IDM along a route.
@@ -147,23 +149,28 @@ impl IdmAgent {
                 best = Some(o);
             }
         };
-        let (cx, cy, r) = self.corridor.bounding_disc();
-        w.grid.for_each_near(cx, cy, r + 6.0, |j| {
-            if j == me {
-                return;
-            }
-            let o = &w.states[j];
-            if let Some((gap, speed)) =
-                self.corridor
-                    .gap_to([o.x, o.y, o.heading, o.length, o.width], o.vx, o.vy)
-            {
-                offer(Obstacle {
-                    gap,
-                    speed,
-                    kind: ObstacleKind::Agent(j),
-                });
-            }
-        });
+        // Any object overlapping the corridor has its centre within the
+        // corridor's half width plus its own half diagonal (plus half a
+        // sample spacing) of a sample point.
+        let [x0, y0, x1, y1] = self.corridor.bounding_box();
+        let margin = self.corridor.half_width() + w.max_radius + self.corridor.step();
+        w.grid
+            .for_each_in_box([x0 - margin, y0 - margin, x1 + margin, y1 + margin], |j| {
+                if j == me {
+                    return;
+                }
+                let o = &w.states[j];
+                if let Some((gap, speed)) =
+                    self.corridor
+                        .gap_to([o.x, o.y, o.heading, o.length, o.width], o.vx, o.vy)
+                {
+                    offer(Obstacle {
+                        gap,
+                        speed,
+                        kind: ObstacleKind::Agent(j),
+                    });
+                }
+            });
         let b = self.params.comfort_decel;
         // Stop lines and the route's end are seen from further than agents:
         // at least twice the comfortable stopping distance.

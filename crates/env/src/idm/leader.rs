@@ -66,6 +66,8 @@ pub struct Corridor {
     bound: (f32, f32, f32),
     /// Spacing of the samples (m).
     step: f32,
+    /// Bounding box of the samples.
+    bbox: [f32; 4],
 }
 
 impl Corridor {
@@ -98,6 +100,22 @@ impl Corridor {
         });
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         self.bound = (cx, cy, 0.5 * norm(x1 - x0, y1 - y0) + self.half_width);
+        self.bbox = [x0, y0, x1, y1];
+    }
+
+    /// Axis-aligned box `[x0, y0, x1, y1]` holding the corridor's sample points (m).
+    pub fn bounding_box(&self) -> [f32; 4] {
+        self.bbox
+    }
+
+    /// Half width of the corridor (m).
+    pub fn half_width(&self) -> f32 {
+        self.half_width
+    }
+
+    /// Spacing of its samples (m).
+    pub fn step(&self) -> f32 {
+        self.step
     }
 
     /// Centre and radius (m) of a disc holding the corridor.

@@ -491,6 +491,12 @@ impl Simulator {
             .collect();
         let empty: Vec<SignalRow> = Vec::new();
         let signals: &SignalTable = self.map.signals.get(self.t).unwrap_or(&empty);
+        let max_radius = self
+            .states
+            .iter()
+            .filter(|s| s.valid)
+            .map(|s| 0.5 * crate::geometry::norm(s.length, s.width))
+            .fold(0.0f32, f32::max);
         let world = World {
             states: &self.states,
             grid: &self.grid,
@@ -501,6 +507,7 @@ impl Simulator {
             crosswalks: &self.map.crosswalks,
             waiting: &waiting,
             cleared_at: &cleared_at,
+            max_radius,
             t: self.t as u32 + 1,
         };
         let in_log = t1 < self.scenario.num_timesteps();

@@ -35,6 +35,22 @@ impl PointGrid {
         self.entries.sort_unstable();
     }
 
+    /// Calls `f(item)` for every item in the cells that the box
+    /// `[x0, y0, x1, y1]` touches (a superset of the items inside it), in a
+    /// deterministic order.
+    pub fn for_each_in_box(&self, b: [f32; 4], mut f: impl FnMut(usize)) {
+        let (lo, hi) = (self.key(b[0], b[1]), self.key(b[2], b[3]));
+        for cx in lo.0..=hi.0 {
+            let start = self.entries.partition_point(|e| e.0 < (cx, lo.1));
+            for e in &self.entries[start..] {
+                if e.0.0 != cx || e.0.1 > hi.1 {
+                    break;
+                }
+                f(e.1 as usize);
+            }
+        }
+    }
+
     /// Cell side (m).
     pub fn cell(&self) -> f32 {
         self.cell
