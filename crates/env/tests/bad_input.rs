@@ -311,3 +311,25 @@ fn real_fixture_with_flipped_byte_is_rejected() {
     let err = load_scenario(&path, None, 0).unwrap_err().to_string();
     assert!(err.contains("record 0: payload CRC mismatch"), "{err}");
 }
+
+#[test]
+fn non_finite_values_are_rejected_with_their_field() {
+    let mut s = common::synthetic(0, 3, 20, true);
+    s.tracks[1].states[4].vx = f32::NAN;
+    let err = mdgsim_env::io::decode_scenario(&encode_scenario(&s), "mem", 0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("tracks[1].states[4]") && err.contains("non-finite"),
+        "{err}"
+    );
+    let mut s = common::synthetic(0, 3, 20, true);
+    s.map.road_edges[0].polyline[1].x = f32::INFINITY;
+    let err = mdgsim_env::io::decode_scenario(&encode_scenario(&s), "mem", 0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("map feature id 11") && err.contains("non-finite"),
+        "{err}"
+    );
+}

@@ -34,7 +34,8 @@ pub struct RequiredPrediction {
 /// Invariants (checked by [`Scenario::validate`], which every loader calls):
 /// every track has `num_timesteps()` states; `current_time_index`,
 /// `sdc_track_index` and every `tracks_to_predict` index are in range;
-/// `dynamic_map_states` is empty or has one entry per timestep.
+/// `dynamic_map_states` is empty or has one entry per timestep; valid
+/// states and map points are finite.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Scenario {
     /// The source's scenario id (WOMD: 16 hex digits).
@@ -126,6 +127,48 @@ impl Scenario {
                     ),
                 );
             }
+        }
+        for (i, track) in self.tracks.iter().enumerate() {
+            if let Some(k) = track.states.iter().position(|s| {
+                s.valid
+                    && ![
+                        s.x, s.y, s.z, s.heading, s.vx, s.vy, s.length, s.width, s.height,
+                    ]
+                    .iter()
+                    .all(|v| v.is_finite())
+            }) {
+                return err(
+                    format!("tracks[{i}].states[{k}]"),
+                    format!(
+                        "track id {} has a non-finite value in a valid state",
+                        track.id
+                    ),
+                );
+            }
+        }
+        let m = &self.map;
+        let finite = |pts: &[super::map::MapPoint]| {
+            pts.iter()
+                .all(|p| p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
+        };
+        let bad = m
+            .lanes
+            .iter()
+            .map(|l| (l.id, &l.polyline))
+            .chain(m.road_lines.iter().map(|l| (l.id, &l.polyline)))
+            .chain(m.road_edges.iter().map(|e| (e.id, &e.polyline)))
+            .chain(
+                [&m.crosswalks, &m.speed_bumps, &m.driveways]
+                    .into_iter()
+                    .flatten()
+                    .map(|p| (p.id, &p.polygon)),
+            )
+            .find(|(_, pts)| !finite(pts));
+        if let Some((id, _)) = bad {
+            return err(
+                format!("map feature id {id}"),
+                "has a non-finite coordinate".into(),
+            );
         }
         if !self.dynamic_map_states.is_empty() && self.dynamic_map_states.len() != t {
             return err(
