@@ -133,6 +133,8 @@ pub struct Simulator {
     /// started, and the last arc lengths of the agent and of its log on it.
     reference: Vec<Option<Reference>>,
     pairs: Vec<(usize, usize)>,
+    /// Per track, its goal: the configured one, else its last logged position.
+    goal_xy: Vec<Option<[f32; 2]>>,
 }
 
 impl Simulator {
@@ -205,6 +207,25 @@ impl Simulator {
             )));
         }
         let types = scenario.tracks.iter().map(|t| t.object_type).collect();
+        let goal_xy = scenario
+            .tracks
+            .iter()
+            .map(|track| {
+                config
+                    .goals
+                    .iter()
+                    .find(|g| g.0 == track.id)
+                    .map(|g| g.1)
+                    .or_else(|| {
+                        track
+                            .states
+                            .iter()
+                            .rev()
+                            .find(|st| st.valid)
+                            .map(|st| [st.x, st.y])
+                    })
+            })
+            .collect();
         let mut sim = Self {
             scenario,
             map,
@@ -227,6 +248,7 @@ impl Simulator {
             metrics_history: Vec::new(),
             reference: vec![None; n],
             pairs: Vec::new(),
+            goal_xy,
         };
         sim.reset()?;
         Ok(sim)
@@ -714,11 +736,13 @@ impl Simulator {
             }
             let vehicle_like = matches!(self.types[i], ObjectType::Vehicle | ObjectType::Cyclist);
             if vehicle_like && hist >= 2 {
-                let window: Vec<TrackState> = self.history[hist.saturating_sub(4)..]
-                    .iter()
-                    .map(|h| h[i])
-                    .collect();
-                let mo = motion(&window);
+                let mut window = [TrackState::default(); 4];
+                let from = hist.saturating_sub(4);
+                for (w, h) in window.iter_mut().zip(&self.history[from..]) {
+                    *w = h[i];
+                }
+                let window = &window[..hist - from];
+                let mo = motion(window);
                 m.comfortable[i] = mo.comfortable(&self.config.comfort);
                 m.infeasible[i] = mo.infeasible();
             }
@@ -769,20 +793,7 @@ impl Simulator {
                         Some(Reference::advance(&r.path, &mut r.last_log, log.x, log.y) - r.s0);
                 }
             }
-            let goal = self
-                .config
-                .goals
-                .iter()
-                .find(|g| g.0 == track.id)
-                .map(|g| g.1)
-                .or_else(|| {
-                    track
-                        .states
-                        .iter()
-                        .rev()
-                        .find(|st| st.valid)
-                        .map(|st| [st.x, st.y])
-                });
+            let goal = self.goal_xy[i];
             m.goal_distance[i] = goal.map(|g| norm(s.x - g[0], s.y - g[1]));
         }
         if self.t > self.start {
