@@ -119,7 +119,7 @@ impl EdgeIndex {
     }
 
     fn resolve(&self, acc: &mut Nearest) -> SignedDistance {
-        let ties = &mut acc.ties;
+        let ties = &mut acc.ties[..acc.len];
         ties.sort_unstable_by_key(|t| t.0);
         let (segment, cross) = ties[0];
         let mut off = cross < 0.0;
@@ -148,15 +148,21 @@ impl EdgeIndex {
 /// Running nearest-segment search: the best distance and the segments tied at it.
 struct Nearest {
     best: f32,
-    /// `(segment, cross product)` of the segments within a hair of `best`.
-    ties: Vec<(usize, f32)>,
+    /// `(segment, cross product)` of the segments within a hair of `best`
+    /// (a vertex shared by more than [`MAX_TIES`] segments keeps the first ones).
+    ties: [(usize, f32); MAX_TIES],
+    len: usize,
 }
+
+/// Most segments tied at the nearest distance that a query keeps.
+const MAX_TIES: usize = 8;
 
 impl Default for Nearest {
     fn default() -> Self {
         Self {
             best: f32::INFINITY,
-            ties: Vec::new(),
+            ties: [(0, 0.0); MAX_TIES],
+            len: 0,
         }
     }
 }
@@ -165,11 +171,15 @@ impl Nearest {
     fn offer(&mut self, i: usize, (d, cross): (f32, f32)) {
         if d < self.best - 1e-5 {
             self.best = d;
-            self.ties.clear();
-            self.ties.push((i, cross));
-        } else if d <= self.best + 1e-5 && !self.ties.iter().any(|t| t.0 == i) {
+            self.ties[0] = (i, cross);
+            self.len = 1;
+        } else if d <= self.best + 1e-5
+            && self.len < MAX_TIES
+            && !self.ties[..self.len].iter().any(|t| t.0 == i)
+        {
             self.best = self.best.min(d);
-            self.ties.push((i, cross));
+            self.ties[self.len] = (i, cross);
+            self.len += 1;
         }
     }
 }
