@@ -41,9 +41,7 @@ fn agent_steps(s: &Arc<Scenario>, config: &SimConfig) -> u64 {
 
 fn episode(sim: &mut Simulator) {
     sim.reset().unwrap();
-    while !sim.done() {
-        sim.step(&[], &[], None).unwrap();
-    }
+    sim.run_to_end().unwrap();
     black_box(sim.metrics());
 }
 
@@ -83,11 +81,7 @@ fn bench_scaling(c: &mut Criterion) {
     group.sample_size(10);
     for density in [0.5f32, 1.0, 2.0, 4.0, 8.0] {
         let s = Arc::new(generate_with_density(Family::Highway, 2, density));
-        let config = SimConfig {
-            controlled: vec![],
-            background: BackgroundMode::Idm,
-            ..Default::default()
-        };
+        let config = SimConfig::reactive();
         let steps = agent_steps(&s, &config);
         group.throughput(Throughput::Elements(steps));
         let mut sim = Simulator::new(s.clone(), config).unwrap();
@@ -139,11 +133,7 @@ fn bench_map_scaling(c: &mut Criterion) {
     let base = generate_with_density(Family::Highway, 2, 2.0);
     for copies in [1usize, 3, 7, 15, 21] {
         let s = Arc::new(with_map_copies(&base, copies));
-        let config = SimConfig {
-            controlled: vec![],
-            background: BackgroundMode::Idm,
-            ..Default::default()
-        };
+        let config = SimConfig::reactive();
         group.throughput(Throughput::Elements(agent_steps(&s, &config)));
         let mut sim = Simulator::new(s.clone(), config).unwrap();
         let points = s.map.num_polyline_points();
@@ -159,11 +149,7 @@ fn bench_map_scaling(c: &mut Criterion) {
 fn bench_batch(c: &mut Criterion) {
     let mut group = c.benchmark_group("batched_idm");
     group.sample_size(10);
-    let config = SimConfig {
-        controlled: vec![],
-        background: BackgroundMode::Idm,
-        ..Default::default()
-    };
+    let config = SimConfig::reactive();
     let scenes: Vec<Arc<Scenario>> = (0..16u64)
         .map(|k| {
             Arc::new(generate_with_density(

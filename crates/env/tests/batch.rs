@@ -30,9 +30,7 @@ fn histories(sims: &[Simulator]) -> Vec<Vec<Vec<TrackState>>> {
 fn batched_equals_sequential_on_one_and_two_threads() {
     let mut sequential = sims();
     for sim in &mut sequential {
-        while !sim.done() {
-            sim.step(&[], &[], None).unwrap();
-        }
+        sim.run_to_end().unwrap();
     }
     let want = histories(&sequential);
     for threads in [1, 2] {

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::geometry::wrap_angle;
 use mdgsim_env::scenario::ObjectType;
-use mdgsim_env::sim::{BackgroundMode, SimConfig, Simulator};
+use mdgsim_env::sim::{SimConfig, Simulator};
 
 const SEEDS: u64 = 12;
 
@@ -74,14 +74,7 @@ fn recorded_logs_have_no_collisions_no_offroad_and_bounded_motion() {
         for seed in 0..SEEDS {
             let s = Arc::new(generate(f, seed));
             // Replaying the log measures the log.
-            let mut sim = Simulator::new(
-                s.clone(),
-                SimConfig {
-                    controlled: vec![],
-                    ..Default::default()
-                },
-            )
-            .unwrap();
+            let mut sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
             while !sim.done() {
                 sim.step(&[], &[], None).unwrap();
                 let m = sim.metrics();
@@ -128,11 +121,7 @@ fn all_vehicles_idm_closed_loop_on_100_builtin_scenarios() {
     for k in 0..100u64 {
         let f = Family::ALL[(k % 3) as usize];
         let s = Arc::new(generate(f, 1000 + k));
-        let config = SimConfig {
-            controlled: vec![],
-            background: BackgroundMode::Idm,
-            ..Default::default()
-        };
+        let config = SimConfig::reactive();
         let mut sim = Simulator::new(s.clone(), config).unwrap();
         while !sim.done() {
             sim.step(&[], &[], None).unwrap();

@@ -98,9 +98,7 @@ fn episode(
         ..Default::default()
     };
     let mut sim = Simulator::new(Arc::new(s), config).unwrap();
-    while !sim.done() {
-        sim.step(&[], &[], None).unwrap();
-    }
+    sim.run_to_end().unwrap();
     let summary = sim.summary(0);
     (sim, summary)
 }

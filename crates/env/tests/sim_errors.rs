@@ -7,7 +7,7 @@ use std::sync::Arc;
 use common::scenes::{cruising, straight_road};
 use mdgsim_env::Error;
 use mdgsim_env::scenario::{RoadMap, TrackState};
-use mdgsim_env::sim::{BackgroundMode, Controller, Selector, SimConfig, Simulator};
+use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
 
 fn sim() -> Simulator {
     let tracks = vec![
@@ -128,27 +128,14 @@ fn idm_without_lanes_cannot_route_but_log_replay_works() {
     let mut s = straight_road(vec![cruising(7, 0.0, 0.0, 0.0, 10.0, 4.5, 91)], 91);
     s.map = RoadMap::default();
     let s = Arc::new(s);
-    let config = SimConfig {
-        controlled: vec![],
-        background: BackgroundMode::Idm,
-        ..Default::default()
-    };
+    let config = SimConfig::reactive();
     let err = Simulator::new(s.clone(), config).err().unwrap();
     assert!(
         matches!(err, Error::CannotRoute { .. }) && err.to_string().contains("the map has none"),
         "{err}"
     );
-    let mut sim = Simulator::new(
-        s,
-        SimConfig {
-            controlled: vec![],
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    while !sim.done() {
-        sim.step(&[], &[], None).unwrap();
-    }
+    let mut sim = Simulator::new(s, SimConfig::replay()).unwrap();
+    sim.run_to_end().unwrap();
 }
 
 #[test]

@@ -40,17 +40,8 @@ fn run(sim: &mut Simulator) -> (usize, usize, usize, usize) {
 #[test]
 fn log_replay_reproduces_the_log_bit_for_bit() {
     let Some(s) = womd() else { return };
-    let mut sim = Simulator::new(
-        s.clone(),
-        SimConfig {
-            controlled: vec![],
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    while !sim.done() {
-        sim.step(&[], &[], None).unwrap();
-    }
+    let mut sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+    sim.run_to_end().unwrap();
     for (t, states) in sim.history().iter().enumerate() {
         for (i, st) in states.iter().enumerate() {
             assert_eq!(*st, s.tracks[i].states[t], "track {i} step {t}");
@@ -61,11 +52,7 @@ fn log_replay_reproduces_the_log_bit_for_bit() {
 #[test]
 fn all_vehicles_idm_on_the_fixture() {
     let Some(s) = womd() else { return };
-    let config = SimConfig {
-        controlled: vec![],
-        background: BackgroundMode::Idm,
-        ..Default::default()
-    };
+    let config = SimConfig::reactive();
     let mut sim = Simulator::new(s.clone(), config.clone()).unwrap();
     let (steps, coll, off, off_valid) = run(&mut sim);
     // The same agents replaying their logs, for comparison (parked cars sit off the road edges).

@@ -23,17 +23,8 @@ impl MapBuilder {
         interpolating: bool,
     ) -> usize {
         self.map.lanes.push(Lane {
-            id,
-            lane_type,
-            speed_limit_mps: speed_limit,
             interpolating,
-            polyline: map_points(pts),
-            entry_lanes: Vec::new(),
-            exit_lanes: Vec::new(),
-            left_neighbors: Vec::new(),
-            right_neighbors: Vec::new(),
-            left_boundaries: Vec::new(),
-            right_boundaries: Vec::new(),
+            ..Lane::new(id, lane_type, speed_limit, map_points(pts))
         });
         self.map.lanes.len() - 1
     }

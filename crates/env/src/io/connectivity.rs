@@ -108,19 +108,12 @@ mod tests {
     use crate::scenario::LaneType;
 
     fn lane(id: i64, pts: &[(f32, f32)]) -> Lane {
-        Lane {
+        Lane::new(
             id,
-            lane_type: LaneType::SurfaceStreet,
-            speed_limit_mps: 0.0,
-            interpolating: false,
-            polyline: pts.iter().map(|&(x, y)| MapPoint::new(x, y, 0.0)).collect(),
-            entry_lanes: vec![],
-            exit_lanes: vec![],
-            left_neighbors: vec![],
-            right_neighbors: vec![],
-            left_boundaries: vec![],
-            right_boundaries: vec![],
-        }
+            LaneType::SurfaceStreet,
+            0.0,
+            pts.iter().map(|&(x, y)| MapPoint::new(x, y, 0.0)).collect(),
+        )
     }
 
     #[test]

@@ -282,19 +282,12 @@ fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario
         let pts: Vec<MapPoint> = geometry.iter().map(|p| local(*p, &origin)).collect();
         let type_node = r.get("type")?;
         match type_node.str()? {
-            "lane" => map.lanes.push(Lane {
+            "lane" => map.lanes.push(Lane::new(
                 id,
-                lane_type: subtype(r, 0, LaneType::from_womd, LaneType::Undefined)?,
-                speed_limit_mps: 0.0,
-                interpolating: false,
-                polyline: pts,
-                entry_lanes: Vec::new(),
-                exit_lanes: Vec::new(),
-                left_neighbors: Vec::new(),
-                right_neighbors: Vec::new(),
-                left_boundaries: Vec::new(),
-                right_boundaries: Vec::new(),
-            }),
+                subtype(r, 0, LaneType::from_womd, LaneType::Undefined)?,
+                0.0,
+                pts,
+            )),
             "road_line" => map.road_lines.push(RoadLine {
                 id,
                 line_type: subtype(r, 5, RoadLineType::from_womd, RoadLineType::Unknown)?,

@@ -141,6 +141,31 @@ pub struct Lane {
     pub right_boundaries: Vec<BoundarySegment>,
 }
 
+impl Lane {
+    /// A lane with no graph links, neighbours or boundaries yet; not an
+    /// interpolated connector.
+    pub fn new(
+        id: i64,
+        lane_type: LaneType,
+        speed_limit_mps: f32,
+        polyline: Vec<MapPoint>,
+    ) -> Self {
+        Self {
+            id,
+            lane_type,
+            speed_limit_mps,
+            interpolating: false,
+            polyline,
+            entry_lanes: Vec::new(),
+            exit_lanes: Vec::new(),
+            left_neighbors: Vec::new(),
+            right_neighbors: Vec::new(),
+            left_boundaries: Vec::new(),
+            right_boundaries: Vec::new(),
+        }
+    }
+}
+
 /// A painted road line.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoadLine {

@@ -87,7 +87,7 @@ impl BatchSimulator {
         let sims = &mut self.sims;
         let go =
             |(sim, (agents, values)): (&mut Simulator, &(Vec<usize>, Vec<f32>))| -> Result<bool> {
-                sim.step(agents, values, None)?;
+                sim.advance(agents, values, None)?;
                 Ok(sim.done())
             };
         let out: Vec<Result<bool>> = match &self.pool {

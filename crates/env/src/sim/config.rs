@@ -100,6 +100,24 @@ pub struct SimConfig {
     pub comfort: ComfortBounds,
 }
 
+impl SimConfig {
+    /// Nobody controlled, everyone replaying the log (non-reactive).
+    pub fn replay() -> Self {
+        Self {
+            controlled: Vec::new(),
+            ..Default::default()
+        }
+    }
+
+    /// Nobody controlled, every vehicle on IDM (reactive), other types on their logs.
+    pub fn reactive() -> Self {
+        Self {
+            background: BackgroundMode::Idm,
+            ..Self::replay()
+        }
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         Self {

@@ -463,6 +463,15 @@ impl Simulator {
         Ok(())
     }
 
+    /// Steps to the end of the episode with no external actions (every
+    /// agent driven by a built-in controller).
+    pub fn run_to_end(&mut self) -> Result<()> {
+        while !self.done() {
+            self.step(&[], &[], None)?;
+        }
+        Ok(())
+    }
+
     /// Checks a step's inputs without stepping (what [`Simulator::step`]
     /// checks before it changes anything).
     pub fn check_step(&self, agents: &[usize], values: &[f32]) -> Result<()> {
@@ -487,13 +496,19 @@ impl Simulator {
         values: &[f32],
         policy: Option<&mut dyn Policy>,
     ) -> Result<()> {
-        if self.done() {
-            return Err(Error::State(format!(
-                "the episode ended at step {}: reset before stepping again",
-                self.end
-            )));
-        }
-        self.check_actions(agents, values)?;
+        self.check_step(agents, values)?;
+        self.advance(agents, values, policy)
+    }
+
+    /// Steps without re-checking `agents` and `values`, which the caller
+    /// has passed through [`Simulator::check_step`] (the batch stepper checks
+    /// every simulation before moving any).
+    pub(crate) fn advance(
+        &mut self,
+        agents: &[usize],
+        values: &[f32],
+        policy: Option<&mut dyn Policy>,
+    ) -> Result<()> {
         let policy_actions = self.policy_actions(policy)?;
         let dim = self.config.dynamics.action_dim();
         let n = self.states.len();

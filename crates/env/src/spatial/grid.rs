@@ -59,20 +59,8 @@ impl PointGrid {
     /// Calls `f(item)` for every item in the cells that a disc of `radius`
     /// around `(x, y)` touches (a superset of the items within `radius`), in
     /// a deterministic order.
-    pub fn for_each_near(&self, x: f32, y: f32, radius: f32, mut f: impl FnMut(usize)) {
-        let (lo, hi) = (
-            self.key(x - radius, y - radius),
-            self.key(x + radius, y + radius),
-        );
-        for cx in lo.0..=hi.0 {
-            let start = self.entries.partition_point(|e| e.0 < (cx, lo.1));
-            for e in &self.entries[start..] {
-                if e.0.0 != cx || e.0.1 > hi.1 {
-                    break;
-                }
-                f(e.1 as usize);
-            }
-        }
+    pub fn for_each_near(&self, x: f32, y: f32, radius: f32, f: impl FnMut(usize)) {
+        self.for_each_in_box([x - radius, y - radius, x + radius, y + radius], f);
     }
 }
 

@@ -12,20 +12,17 @@ pub fn lane(
     entries: Vec<i64>,
 ) -> Lane {
     Lane {
-        id,
-        lane_type: LaneType::SurfaceStreet,
-        speed_limit_mps: speed_limit,
-        interpolating: false,
-        polyline: points
-            .iter()
-            .map(|&(x, y)| MapPoint::new(x, y, 0.0))
-            .collect(),
         entry_lanes: entries,
         exit_lanes: exits,
-        left_neighbors: vec![],
-        right_neighbors: vec![],
-        left_boundaries: vec![],
-        right_boundaries: vec![],
+        ..Lane::new(
+            id,
+            LaneType::SurfaceStreet,
+            speed_limit,
+            points
+                .iter()
+                .map(|&(x, y)| MapPoint::new(x, y, 0.0))
+                .collect(),
+        )
     }
 }
 
