@@ -5,7 +5,7 @@ mod common;
 use std::sync::Arc;
 
 use common::scenes::{cruising, edge, line, straight_road};
-use mdgsim_env::metrics::{AgentSummary, EdgeCache, collision_flags, offroad_flags};
+use mdgsim_env::metrics::{AgentSummary, OffroadState, collision_flags, offroad_flags};
 use mdgsim_env::scenario::{ObjectType, RoadMap, TrackState};
 use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
 use mdgsim_env::spatial::{EdgeIndex, PointGrid};
@@ -70,7 +70,7 @@ fn offroad(y: f32) -> bool {
         &states,
         &[ObjectType::Vehicle],
         &edges,
-        &mut Vec::<EdgeCache>::new(),
+        &mut OffroadState::default(),
         &mut out,
     );
     assert!(out[0].1, "offroad applies to a valid vehicle");

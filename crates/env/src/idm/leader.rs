@@ -53,10 +53,16 @@ pub struct Sample {
     sin: f32,
 }
 
-/// The route ahead of an agent, sampled.
+/// The route ahead of an agent, sampled at arc lengths that are whole
+/// multiples of the spacing, so that consecutive steps share their samples:
+/// a step drops the samples left behind and adds the few new ones ahead.
 #[derive(Clone, Debug, Default)]
 pub struct Corridor {
     samples: Vec<Sample>,
+    /// Sample `k` lies at arc length `(first + k) * step`.
+    first: i64,
+    /// Which path the samples belong to: length and number of points.
+    path_key: Option<(f32, usize)>,
     half_width: f32,
     /// Arc length of the agent's centre.
     s_center: f32,
@@ -71,8 +77,10 @@ pub struct Corridor {
 }
 
 impl Corridor {
-    /// Samples `path` from `s_center` for `length` metres ahead, for an agent
-    /// of the given `agent_length` and `width`. Reuses the sample buffer.
+    /// Samples `path` from the last sample point at or behind `s_center` to
+    /// `length` metres ahead of it, for an agent of the given `agent_length`
+    /// and `width`. Keeps the samples of the previous call on the same path
+    /// that still lie in range.
     pub fn rebuild(
         &mut self,
         path: &Path,
@@ -81,23 +89,45 @@ impl Corridor {
         width: f32,
         length: f32,
     ) {
-        self.samples.clear();
         self.half_width = 0.5 * width + CORRIDOR_MARGIN_M;
         self.s_center = s_center;
         self.s_front = s_center + 0.5 * agent_length;
-        // About 30 samples, never closer than CORRIDOR_STEP_M.
-        let step = (length / 30.0).max(CORRIDOR_STEP_M);
-        let n = (length / step).ceil() as usize + 1;
+        // About 30 samples, never closer than CORRIDOR_STEP_M, spacing in
+        // whole metres (so that it rarely changes).
+        let step = (length / 30.0).max(CORRIDOR_STEP_M).ceil();
+        let first = (s_center / step).floor() as i64;
+        let last = ((s_center + length) / step).ceil() as i64;
+        let key = Some((path.length(), path.points().len()));
+        let kept_from = self.first;
+        if self.path_key != key || self.step != step || first < kept_from {
+            self.samples.clear();
+        }
+        // Drop what is behind, and what is beyond the new end.
+        let behind = ((first - kept_from).max(0) as usize).min(self.samples.len());
+        self.samples.drain(..behind);
+        if self.samples.is_empty() {
+            self.first = first;
+        } else {
+            self.first = kept_from + behind as i64;
+        }
+        let wanted = (last - self.first + 1).max(1) as usize;
+        self.samples.truncate(wanted);
+        for k in self.samples.len()..wanted {
+            let s0 = (self.first + k as i64) as f32 * step;
+            let samples = &mut self.samples;
+            path.sample(s0, step, 1, |s, x, y, cos, sin| {
+                samples.push(Sample { s, x, y, cos, sin });
+            });
+        }
+        self.path_key = key;
         self.step = step;
         let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-        let samples = &mut self.samples;
-        path.sample(s_center, step, n, |s, x, y, cos, sin| {
-            samples.push(Sample { s, x, y, cos, sin });
-            x0 = x0.min(x);
-            y0 = y0.min(y);
-            x1 = x1.max(x);
-            y1 = y1.max(y);
-        });
+        for smp in &self.samples {
+            x0 = x0.min(smp.x);
+            y0 = y0.min(smp.y);
+            x1 = x1.max(smp.x);
+            y1 = y1.max(smp.y);
+        }
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         self.bound = (cx, cy, 0.5 * norm(x1 - x0, y1 - y0) + self.half_width);
         self.bbox = [x0, y0, x1, y1];
@@ -156,8 +186,13 @@ impl Corridor {
             return None;
         }
         let smp = self.samples[k];
-        let along_c = (b[0] - smp.x) * smp.cos + (b[1] - smp.y) * smp.sin;
+        let (dx, dy) = (b[0] - smp.x, b[1] - smp.y);
+        let along_c = dx * smp.cos + dy * smp.sin;
         if smp.s + along_c <= self.s_center {
+            return None;
+        }
+        // Wholly beside the corridor: no corner can reach into it.
+        if (-dx * smp.sin + dy * smp.cos).abs() > reach {
             return None;
         }
         let (mut lat_min, mut lat_max, mut along_min) = (f32::MAX, f32::MIN, f32::MAX);

@@ -15,22 +15,73 @@ pub const TTC_STEP_S: f32 = 0.1;
 /// nuPlan's bound: a TTC below this is a violation (s).
 pub const TTC_BOUND_S: f32 = 0.95;
 
+/// Bounds over the valid agents that limit where a TTC partner can be:
+/// the ranges of their velocity components and their largest circumradius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TtcBounds {
+    /// `[vx_min, vx_max, vy_min, vy_max]` (m/s).
+    pub velocity: [f32; 4],
+    /// Largest half diagonal of a box (m).
+    pub max_radius: f32,
+}
+
+impl TtcBounds {
+    /// Bounds over the valid agents of `states` (all zero when none is valid).
+    pub fn of(states: &[TrackState]) -> Self {
+        let mut v = [
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        let mut max_radius = 0.0f32;
+        for s in states.iter().filter(|s| s.valid) {
+            v = [
+                v[0].min(s.vx),
+                v[1].max(s.vx),
+                v[2].min(s.vy),
+                v[3].max(s.vy),
+            ];
+            max_radius = max_radius.max(0.5 * norm(s.length, s.width));
+        }
+        if v[0] > v[1] {
+            v = [0.0; 4];
+        }
+        Self {
+            velocity: v,
+            max_radius,
+        }
+    }
+}
+
 /// TTC (s) of agent `i` against agents ahead of it, `f32::INFINITY` when
 /// none within the horizon. `grid` holds the valid agents' centres;
-/// `max_speed` and `max_radius` bound every agent's speed and circumradius.
+/// `bounds` comes from [`TtcBounds::of`] over the same states.
+///
+/// Only agents whose centres can come within the sum of circumradii of
+/// `i`'s centre over the horizon are visited: with relative velocity
+/// `w = v_j - v_i` inside the box of velocity differences, `j`'s current
+/// offset from `i` lies within `R` of `-w t` for some `t` in the horizon.
 pub fn time_to_collision(
     i: usize,
     states: &[TrackState],
     grid: &PointGrid,
-    max_speed: f32,
-    max_radius: f32,
+    bounds: &TtcBounds,
 ) -> f32 {
     let a = &states[i];
     let (sin, cos) = a.heading.sin_cos();
     let ra = 0.5 * norm(a.length, a.width);
-    let reach = ra + max_radius + (norm(a.vx, a.vy) + max_speed) * TTC_HORIZON_S;
+    let r = ra + bounds.max_radius;
+    let h = TTC_HORIZON_S;
+    let [vx0, vx1, vy0, vy1] = bounds.velocity;
+    let query = [
+        a.x - r - ((vx1 - a.vx) * h).max(0.0),
+        a.y - r - ((vy1 - a.vy) * h).max(0.0),
+        a.x + r + ((a.vx - vx0) * h).max(0.0),
+        a.y + r + ((a.vy - vy0) * h).max(0.0),
+    ];
     let mut ttc = f32::INFINITY;
-    grid.for_each_near(a.x, a.y, reach, |j| {
+    grid.for_each_in_box(query, |j| {
         if j == i {
             return;
         }

@@ -10,8 +10,8 @@ use crate::error::{Error, Result};
 use crate::geometry::{Path, norm};
 use crate::idm::{IdmAgent, LaneIndex, Route, SignalRow, SignalTable, World};
 use crate::metrics::{
-    AgentSummary, EdgeCache, StepMetrics, classify, collision_flags, motion, offroad_flags,
-    time_to_collision,
+    AgentSummary, OffroadState, StepMetrics, TtcBounds, classify, collision_flags, motion,
+    offroad_flags, time_to_collision,
 };
 use crate::scenario::{ObjectType, Scenario, TrackState};
 use crate::spatial::{EdgeIndex, PointGrid};
@@ -123,7 +123,7 @@ pub struct Simulator {
     types: Vec<ObjectType>,
     plan: Option<(Plan, Vec<usize>, usize)>,
     scratch_off: Vec<(bool, bool)>,
-    edge_cache: Vec<EdgeCache>,
+    offroad: OffroadState,
     /// Routes built so far per agent, by start step (an agent can start
     /// several times per episode when it reappears in the log).
     route_cache: Vec<Vec<(usize, Route)>>,
@@ -243,7 +243,7 @@ impl Simulator {
             types,
             plan: None,
             scratch_off: Vec::new(),
-            edge_cache: Vec::new(),
+            offroad: OffroadState::default(),
             route_cache: vec![Vec::new(); n],
             metrics_history: Vec::new(),
             reference: vec![None; n],
@@ -264,7 +264,7 @@ impl Simulator {
             .collect();
         self.states = self.history[self.start].clone();
         self.plan = None;
-        self.edge_cache.clear();
+        self.offroad.clear();
         self.metrics_history.clear();
         for i in 0..s.tracks.len() {
             self.idm[i] = None;
@@ -717,23 +717,14 @@ impl Simulator {
             &self.states,
             &self.types,
             &self.map.edges,
-            &mut self.edge_cache,
+            &mut self.offroad,
             &mut self.scratch_off,
         );
         for &(o, v) in &self.scratch_off {
             m.offroad.push(o);
             m.offroad_valid.push(v);
         }
-        let (max_speed, max_radius) =
-            self.states
-                .iter()
-                .filter(|s| s.valid)
-                .fold((0.0f32, 0.0f32), |a, s| {
-                    (
-                        a.0.max(norm(s.vx, s.vy)),
-                        a.1.max(0.5 * norm(s.length, s.width)),
-                    )
-                });
+        let ttc_bounds = TtcBounds::of(&self.states);
         let hist = self.history.len();
         for (i, s) in self.states.iter().enumerate() {
             m.live[i] = s.valid;
@@ -762,7 +753,7 @@ impl Simulator {
                 m.infeasible[i] = mo.infeasible();
             }
             if vehicle_like {
-                m.ttc[i] = time_to_collision(i, &self.states, &self.grid, max_speed, max_radius);
+                m.ttc[i] = time_to_collision(i, &self.states, &self.grid, &ttc_bounds);
             }
             if vehicle_like && !self.map.lanes.is_empty() {
                 let limit = match &self.idm[i] {

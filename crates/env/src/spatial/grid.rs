@@ -1,20 +1,40 @@
-//! A uniform grid over points, rebuilt each step: `O(n log n)` to build,
-//! queries touch only the cells a disc covers.
+//! A uniform grid over points, rebuilt each step by a counting sort in
+//! `O(n + cells)`; a query reads one contiguous slice per grid column that
+//! its box touches.
 
-/// Points bucketed by cell, sorted by cell key.
+/// Most cells per point (beyond [`MIN_CELLS`]) before the cells grow: keeps
+/// the rebuild linear in the number of points when a few lie far apart.
+const CELLS_PER_POINT: usize = 4;
+/// Cells always allowed.
+const MIN_CELLS: usize = 1024;
+
+/// Points bucketed by cell in a flat column-major array (CSR layout).
 #[derive(Clone, Debug, Default)]
 pub struct PointGrid {
+    /// Cell side asked for (m).
+    base_cell: f32,
+    /// Cell side in use (m): `base_cell`, doubled while the points are too
+    /// scattered for [`CELLS_PER_POINT`].
     cell: f32,
-    /// `(cell key, item index)`, sorted.
-    entries: Vec<((i32, i32), u32)>,
+    /// Cell key of the first column and row.
+    origin: (i32, i32),
+    /// Number of columns and rows.
+    dims: (i32, i32),
+    /// `[columns * rows + 1]`: where each cell's items begin in `items`.
+    starts: Vec<u32>,
+    /// Item indices, cell after cell, in the order they were given within a cell.
+    items: Vec<u32>,
+    /// The points of the last rebuild: `(item, x, y)`.
+    points: Vec<(u32, f32, f32)>,
 }
 
 impl PointGrid {
     /// An empty grid with square cells of `cell` metres.
     pub fn new(cell: f32) -> Self {
         Self {
+            base_cell: cell,
             cell,
-            entries: Vec::new(),
+            ..Default::default()
         }
     }
 
@@ -25,28 +45,87 @@ impl PointGrid {
         )
     }
 
-    /// Replaces the contents with `points`: `(item index, x, y)`.
+    /// Flat index of the cell with key `k`, which must lie in the grid.
+    fn flat(&self, k: (i32, i32)) -> usize {
+        ((k.0 - self.origin.0) * self.dims.1 + (k.1 - self.origin.1)) as usize
+    }
+
+    /// Replaces the contents with `points`: `(item index, x, y)`, finite.
     pub fn rebuild(&mut self, points: impl IntoIterator<Item = (usize, f32, f32)>) {
-        self.entries.clear();
-        for (i, x, y) in points {
-            let k = self.key(x, y);
-            self.entries.push((k, i as u32));
+        self.points.clear();
+        self.points
+            .extend(points.into_iter().map(|(i, x, y)| (i as u32, x, y)));
+        self.items.clear();
+        self.starts.clear();
+        self.dims = (0, 0);
+        self.cell = self.base_cell;
+        if self.points.is_empty() {
+            return;
         }
-        self.entries.sort_unstable();
+        let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+        for &(_, x, y) in &self.points {
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        }
+        let cap = (CELLS_PER_POINT * self.points.len() + MIN_CELLS) as f64;
+        loop {
+            let (lo, hi) = (self.key(x0, y0), self.key(x1, y1));
+            let cells = (hi.0 as f64 - lo.0 as f64 + 1.0) * (hi.1 as f64 - lo.1 as f64 + 1.0);
+            if cells <= cap {
+                self.origin = lo;
+                self.dims = (hi.0 - lo.0 + 1, hi.1 - lo.1 + 1);
+                break;
+            }
+            self.cell *= 2.0;
+        }
+        let ncell = (self.dims.0 * self.dims.1) as usize;
+        self.starts.resize(ncell + 1, 0);
+        for &(_, x, y) in &self.points {
+            let k = self.flat(self.key(x, y));
+            self.starts[k + 1] += 1;
+        }
+        for k in 1..=ncell {
+            self.starts[k] += self.starts[k - 1];
+        }
+        self.items.resize(self.points.len(), 0);
+        // Fill each cell from its end backwards, walking the points in
+        // reverse, so that a cell keeps the points' order.
+        for p in (0..self.points.len()).rev() {
+            let (i, x, y) = self.points[p];
+            let k = self.flat(self.key(x, y)) + 1;
+            self.starts[k] -= 1;
+            self.items[self.starts[k] as usize] = i;
+        }
+        // starts[k + 1] now holds where cell k begins; shift back by one.
+        self.starts.rotate_left(1);
+        self.starts[ncell] = self.points.len() as u32;
     }
 
     /// Calls `f(item)` for every item in the cells that the box
     /// `[x0, y0, x1, y1]` touches (a superset of the items inside it), in a
-    /// deterministic order.
+    /// deterministic order (column by column, rows upwards).
     pub fn for_each_in_box(&self, b: [f32; 4], mut f: impl FnMut(usize)) {
+        if self.dims.0 == 0 {
+            return;
+        }
         let (lo, hi) = (self.key(b[0], b[1]), self.key(b[2], b[3]));
-        for cx in lo.0..=hi.0 {
-            let start = self.entries.partition_point(|e| e.0 < (cx, lo.1));
-            for e in &self.entries[start..] {
-                if e.0.0 != cx || e.0.1 > hi.1 {
-                    break;
-                }
-                f(e.1 as usize);
+        let (gx0, gx1) = (
+            lo.0.max(self.origin.0),
+            hi.0.min(self.origin.0 + self.dims.0 - 1),
+        );
+        let (gy0, gy1) = (
+            lo.1.max(self.origin.1),
+            hi.1.min(self.origin.1 + self.dims.1 - 1),
+        );
+        if gx0 > gx1 || gy0 > gy1 {
+            return;
+        }
+        for gx in gx0..=gx1 {
+            let (a, z) = (self.flat((gx, gy0)), self.flat((gx, gy1)));
+            for &i in &self.items[self.starts[a] as usize..self.starts[z + 1] as usize] {
+                f(i as usize);
             }
         }
     }
@@ -90,5 +169,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn scattered_points_grow_the_cells_and_are_still_found() {
+        let mut pts: Vec<(usize, f32, f32)> =
+            (0..50).map(|i| (i, i as f32, 0.5 * i as f32)).collect();
+        pts.push((50, 1.0e6, -1.0e6));
+        let mut g = PointGrid::new(8.0);
+        g.rebuild(pts.iter().copied());
+        assert!(g.cell() > 8.0);
+        for &(i, x, y) in &pts {
+            let mut found = Vec::new();
+            g.for_each_near(x, y, 0.1, |j| found.push(j));
+            assert!(found.contains(&i), "point {i}");
+        }
+        let mut all = Vec::new();
+        g.for_each_in_box([-2.0e6, -2.0e6, 2.0e6, 2.0e6], |j| all.push(j));
+        all.sort_unstable();
+        assert_eq!(all, (0..51).collect::<Vec<_>>());
+        g.rebuild(std::iter::empty());
+        g.for_each_near(0.0, 0.0, 100.0, |_| panic!("empty grid"));
+        assert_eq!(g.cell(), 8.0);
     }
 }

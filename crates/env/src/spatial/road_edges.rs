@@ -92,30 +92,47 @@ impl EdgeIndex {
         Some(self.resolve(&mut acc))
     }
 
-    /// Indices of every segment in the grid cells within `radius` of `(x, y)`
-    /// (a superset of the segments within `radius`), appended to `out`.
-    pub fn candidates_near(&self, x: f32, y: f32, radius: f32, out: &mut Vec<usize>) {
-        self.grid.for_each_near(x, y, radius, |i| out.push(i));
-        out.sort_unstable();
-        out.dedup();
-    }
-
-    /// [`EdgeIndex::signed_distance`] restricted to `candidates`, which must
-    /// hold the nearest segment (see [`EdgeIndex::candidates_near`]).
-    pub fn signed_distance_among(
+    /// Signed distances of several `points` that all lie within `radius`
+    /// of `(x, y)`, each to its nearest segment, written into `out`
+    /// (`[points.len()]`). The nearest segment of every point must lie
+    /// within `reach` of `(x, y)` (`reach >= |signed distance of (x, y)| +
+    /// 2 radius` guarantees it). `scratch` is reused between calls. `None`
+    /// without edges.
+    pub fn signed_distances_near(
         &self,
         x: f32,
         y: f32,
-        candidates: &[usize],
-    ) -> Option<SignedDistance> {
-        if candidates.is_empty() {
+        reach: f32,
+        points: &[[f32; 2]],
+        scratch: &mut Vec<u32>,
+        out: &mut [f32],
+    ) -> Option<()> {
+        if self.segments.is_empty() {
             return None;
         }
-        let mut acc = Nearest::default();
-        for &i in candidates {
-            acc.offer(i, self.seg_distance(i, x, y));
+        // The grid's cells hold a superset: keep the segments truly within
+        // reach (each once), then search those per point.
+        scratch.clear();
+        self.grid.for_each_near(x, y, reach, |i| {
+            if self.seg_distance(i, x, y).0 <= reach {
+                scratch.push(i as u32);
+            }
+        });
+        scratch.sort_unstable();
+        scratch.dedup();
+        for (p, o) in points.iter().zip(out.iter_mut()) {
+            let mut acc = Nearest::default();
+            for &i in scratch.iter() {
+                acc.offer(i as usize, self.seg_distance(i as usize, p[0], p[1]));
+            }
+            *o = if acc.len == 0 {
+                // Cannot happen when `reach` is as documented; answer exactly.
+                self.signed_distance(p[0], p[1])?.distance
+            } else {
+                self.resolve(&mut acc).distance
+            };
         }
-        Some(self.resolve(&mut acc))
+        Some(())
     }
 
     fn resolve(&self, acc: &mut Nearest) -> SignedDistance {
@@ -210,5 +227,40 @@ mod tests {
         // Far away points still find the edge.
         let far = idx.signed_distance(300.0, -200.0).unwrap();
         assert!(far.distance > 0.0);
+    }
+
+    #[test]
+    fn distances_near_a_centre_match_the_exact_query() {
+        // A zig-zag edge with short segments, points around several centres.
+        let segs: Vec<[f32; 4]> = (0..60)
+            .map(|k| {
+                let (x0, x1) = (k as f32 * 0.7, (k + 1) as f32 * 0.7);
+                let y = |x: f32| (x * 0.9).sin() * 1.5;
+                [x0, y(x0), x1, y(x1)]
+            })
+            .collect();
+        let idx = EdgeIndex::from_segments(segs, 4.0);
+        let mut scratch = Vec::new();
+        for c in 0..40 {
+            let (x, y) = (c as f32 * 1.1, (c as f32 * 0.37).cos() * 3.0);
+            let r = 2.5;
+            let pts: Vec<[f32; 2]> = (0..4)
+                .map(|k| {
+                    let a = k as f32 * 1.7 + c as f32;
+                    [x + r * a.cos(), y + r * a.sin()]
+                })
+                .collect();
+            let d = idx.signed_distance(x, y).unwrap().distance;
+            let mut out = [0.0; 4];
+            idx.signed_distances_near(x, y, d.abs() + 2.0 * r + 0.01, &pts, &mut scratch, &mut out)
+                .unwrap();
+            for (p, o) in pts.iter().zip(out) {
+                assert_eq!(
+                    o,
+                    idx.signed_distance(p[0], p[1]).unwrap().distance,
+                    "{p:?}"
+                );
+            }
+        }
     }
 }
