@@ -3,12 +3,14 @@
 //!
 //! - (a) log replay with collision and off-road metrics;
 //! - (b) every vehicle on IDM with collision, off-road and all metrics;
-//! - (c) scaling: IDM on built-in highway scenes of growing density (agents)
-//!   and with growing maps (extra copies of the map away from the traffic);
+//! - (c) scaling: IDM on built-in highway scenes of growing density, then
+//!   several dense highways side by side (agents), and with growing maps
+//!   (extra copies of the map away from the traffic);
 //! - (d) the batched stepper on 1 and 2 threads (16 built-in scenes).
 //!
 //! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
-//! `../shared/data` is absent) and on a dense built-in highway.
+//! `../shared/data` is absent), a dense built-in highway (71 tracks) and two
+//! such highways side by side (142 tracks).
 //!
 //! `cargo bench -p mdgsim-env --bench sim`
 
@@ -52,6 +54,8 @@ fn scenes() -> Vec<(String, Arc<Scenario>)> {
     }
     let dense = Arc::new(generate_with_density(Family::Highway, 1, 4.0));
     v.push((format!("highway_{}tracks", dense.tracks.len()), dense));
+    let big = big_highway();
+    v.push((format!("two_highways_{}tracks", big.tracks.len()), big));
     v
 }
 
@@ -79,15 +83,22 @@ fn bench_modes(c: &mut Criterion) {
 fn bench_scaling(c: &mut Criterion) {
     let mut group = c.benchmark_group("scaling_idm_highway");
     group.sample_size(10);
-    for density in [0.5f32, 1.0, 2.0, 4.0, 8.0] {
-        let s = Arc::new(generate_with_density(Family::Highway, 2, density));
+    // Density grows the traffic on one highway up to its capacity; beyond
+    // it, copies of the densest highway side by side.
+    let densest = generate_with_density(Family::Highway, 2, 4.0);
+    let scenes = [0.5f32, 1.0, 2.0]
+        .into_iter()
+        .map(|d| generate_with_density(Family::Highway, 2, d))
+        .chain([0usize, 1, 3].map(|c| with_copies(&densest, c, true)));
+    for (k, s) in scenes.enumerate() {
+        let s = Arc::new(s);
         let config = SimConfig::reactive();
         let steps = agent_steps(&s, &config);
         group.throughput(Throughput::Elements(steps));
         let mut sim = Simulator::new(s.clone(), config).unwrap();
         group.bench_with_input(
             BenchmarkId::from_parameter(format!("{}tracks", s.tracks.len())),
-            &density,
+            &k,
             |b, _| b.iter(|| episode(&mut sim)),
         );
     }
@@ -95,8 +106,9 @@ fn bench_scaling(c: &mut Criterion) {
 }
 
 /// `s` with `copies` extra copies of its map, each shifted 150 m further
-/// north (new feature ids), so that map size grows while the traffic stays.
-fn with_map_copies(s: &Scenario, copies: usize) -> Scenario {
+/// north (new feature ids), so that map size grows; with `traffic`, the
+/// tracks are copied along (new track ids), so that agents grow too.
+fn with_copies(s: &Scenario, copies: usize, traffic: bool) -> Scenario {
     let mut out = s.clone();
     for k in 1..=copies {
         let dy = 150.0 * k as f32;
@@ -108,6 +120,15 @@ fn with_map_copies(s: &Scenario, copies: usize) -> Scenario {
             l.id = id(l.id);
             l.entry_lanes.iter_mut().for_each(|e| *e = id(*e));
             l.exit_lanes.iter_mut().for_each(|e| *e = id(*e));
+            for n in l.left_neighbors.iter_mut().chain(&mut l.right_neighbors) {
+                n.feature_id = id(n.feature_id);
+                n.boundaries
+                    .iter_mut()
+                    .for_each(|b| b.boundary_feature_id = id(b.boundary_feature_id));
+            }
+            for b in l.left_boundaries.iter_mut().chain(&mut l.right_boundaries) {
+                b.boundary_feature_id = id(b.boundary_feature_id);
+            }
             shift(&mut l.polyline);
             out.map.lanes.push(l);
         }
@@ -123,8 +144,29 @@ fn with_map_copies(s: &Scenario, copies: usize) -> Scenario {
             shift(&mut r.polyline);
             out.map.road_lines.push(r);
         }
+        if traffic {
+            for t in &s.tracks {
+                let mut t = t.clone();
+                t.id = id(t.id);
+                t.states
+                    .iter_mut()
+                    .filter(|st| st.valid)
+                    .for_each(|st| st.y += dy);
+                out.tracks.push(t);
+            }
+        }
     }
     out
+}
+
+/// A built-in highway with about 128 or more tracks: two copies of a dense
+/// highway side by side (one highway saturates at about 85 vehicles).
+fn big_highway() -> Arc<Scenario> {
+    Arc::new(with_copies(
+        &generate_with_density(Family::Highway, 1, 4.0),
+        1,
+        true,
+    ))
 }
 
 fn bench_map_scaling(c: &mut Criterion) {
@@ -132,7 +174,7 @@ fn bench_map_scaling(c: &mut Criterion) {
     group.sample_size(10);
     let base = generate_with_density(Family::Highway, 2, 2.0);
     for copies in [1usize, 3, 7, 15, 21] {
-        let s = Arc::new(with_map_copies(&base, copies));
+        let s = Arc::new(with_copies(&base, copies, false));
         let config = SimConfig::reactive();
         group.throughput(Throughput::Elements(agent_steps(&s, &config)));
         let mut sim = Simulator::new(s.clone(), config).unwrap();

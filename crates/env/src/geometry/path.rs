@@ -35,6 +35,8 @@ pub struct Path {
     dir: Vec<[f32; 2]>,
     /// Heading of each segment (rad), `[num_points - 1]`.
     heading: Vec<f32>,
+    /// Total length (m), the last arc length.
+    length: f32,
 }
 
 impl Path {
@@ -67,6 +69,7 @@ impl Path {
         }
         Some(Self {
             xy,
+            length: acc,
             s,
             dir,
             heading,
@@ -75,7 +78,7 @@ impl Path {
 
     /// Total length (m).
     pub fn length(&self) -> f32 {
-        *self.s.last().unwrap_or(&0.0)
+        self.length
     }
 
     /// The points, `[num_points][x, y]`.
@@ -106,12 +109,15 @@ impl Path {
     /// Samples the path every `step` metres from arc length `from`, `n`
     /// samples, extrapolating straight past the end: calls
     /// `f(s, x, y, cos, sin)` with the direction of the segment sampled.
-    /// Walks the segments once (no search per sample).
+    /// Walks the segments once (no search per sample), starting from the
+    /// segment `hint` (see [`Path::segment_near`]), which is left at the
+    /// last sample's segment.
     pub fn sample(
         &self,
         from: f32,
         step: f32,
         n: usize,
+        hint: &mut usize,
         mut f: impl FnMut(f32, f32, f32, f32, f32),
     ) {
         if self.dir.is_empty() {
@@ -122,7 +128,7 @@ impl Path {
             return;
         }
         let last = self.dir.len() - 1;
-        let mut i = self.segment_at(from);
+        let mut i = self.segment_near(from, *hint);
         for k in 0..n {
             let s = from + k as f32 * step;
             while i < last && self.s[i + 1] < s {
@@ -133,11 +139,26 @@ impl Path {
             let a = self.xy[i];
             f(s, a[0] + t * c, a[1] + t * sn, c, sn);
         }
+        *hint = i;
     }
 
     /// The point at arc length `s`, clamped to the path; past either end the
     /// path is extended straight along its end segment when `extrapolate`.
     pub fn at(&self, s: f32, extrapolate: bool) -> PathPoint {
+        self.at_segment(s, self.segment_at(s), extrapolate)
+    }
+
+    /// [`Path::at`], searching for the segment from `hint` (a segment index
+    /// near `s`, such as the last answer for a nearby arc length), which is
+    /// updated to the segment of `s`: a step along the path touches a few
+    /// points instead of a binary search over all of them.
+    pub fn at_near(&self, s: f32, hint: &mut usize, extrapolate: bool) -> PathPoint {
+        *hint = self.segment_near(s, *hint);
+        self.at_segment(s, *hint, extrapolate)
+    }
+
+    /// The point at `s` on segment `i`, which must be [`Path::segment_at`]`(s)`.
+    fn at_segment(&self, s: f32, i: usize, extrapolate: bool) -> PathPoint {
         let n = self.xy.len();
         if n == 1 {
             return PathPoint {
@@ -146,10 +167,6 @@ impl Path {
                 heading: 0.0,
             };
         }
-        let i = match self.s.binary_search_by(|v| v.total_cmp(&s)) {
-            Ok(i) => i.min(n - 2),
-            Err(i) => i.saturating_sub(1).min(n - 2),
-        };
         let (a, b) = (self.xy[i], self.xy[i + 1]);
         let seg = self.s[i + 1] - self.s[i];
         let mut t = (s - self.s[i]) / seg;
@@ -159,21 +176,22 @@ impl Path {
         PathPoint {
             x: a[0] + t * (b[0] - a[0]),
             y: a[1] + t * (b[1] - a[1]),
-            heading: self.heading_at(s),
+            heading: self.heading_on(s, i),
         }
     }
 
     /// Heading (rad) at arc length `s`, blended across vertices over 1 m so
     /// that followers turn smoothly.
     pub fn heading_at(&self, s: f32) -> f32 {
+        self.heading_on(s, self.segment_at(s))
+    }
+
+    /// [`Path::heading_at`] on segment `i`, which must be [`Path::segment_at`]`(s)`.
+    fn heading_on(&self, s: f32, i: usize) -> f32 {
         let n = self.xy.len();
         if n < 2 {
             return 0.0;
         }
-        let i = match self.s.binary_search_by(|v| v.total_cmp(&s)) {
-            Ok(i) => i.min(n - 2),
-            Err(i) => i.saturating_sub(1).min(n - 2),
-        };
         let h = self.segment_heading(i);
         const BLEND: f32 = 0.5;
         let to_end = self.s[i + 1] - s;
@@ -229,6 +247,23 @@ impl Path {
         }
     }
 
+    /// [`Path::segment_at`] found by walking from segment `hint` (any
+    /// index; the nearer `s`, the fewer points read).
+    pub fn segment_near(&self, s: f32, hint: usize) -> usize {
+        let n = self.xy.len();
+        if n < 2 {
+            return 0;
+        }
+        let mut i = hint.min(n - 2);
+        while i < n - 2 && s >= self.s[i + 1] {
+            i += 1;
+        }
+        while i > 0 && s < self.s[i] {
+            i -= 1;
+        }
+        i
+    }
+
     /// Index of the segment containing arc length `s`.
     pub fn segment_at(&self, s: f32) -> usize {
         let n = self.xy.len();
@@ -245,6 +280,29 @@ impl Path {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hinted_lookups_agree_with_searches() {
+        let p = Path::new((0..50).map(|k| {
+            let x = k as f32 * 1.3;
+            [x, (x * 0.2).sin() * 4.0]
+        }))
+        .unwrap();
+        for k in -20..900 {
+            let s = k as f32 * 0.077;
+            let i = p.segment_at(s);
+            for hint in [0usize, 3, 25, 48, 200] {
+                assert_eq!(p.segment_near(s, hint), i, "s {s} hint {hint}");
+                let mut h = hint;
+                assert_eq!(p.at_near(s, &mut h, true), p.at(s, true));
+                assert_eq!(h, i);
+            }
+        }
+        for &s in p.arc_lengths() {
+            assert_eq!(p.segment_near(s, 0), p.segment_at(s));
+            assert_eq!(p.segment_near(s, 49), p.segment_at(s));
+        }
+    }
 
     #[test]
     fn arc_length_sampling_and_projection() {

@@ -91,6 +91,8 @@ pub struct IdmAgent {
     corridor: Corridor,
     /// What it followed at the last step.
     pub last_obstacle: Option<Obstacle>,
+    /// Segment of the route's path that holds `s`.
+    seg: usize,
 }
 
 impl IdmAgent {
@@ -110,6 +112,7 @@ impl IdmAgent {
             (pr.s, pr.lateral)
         };
         Self {
+            seg: route.path.segment_at(s),
             s,
             lateral,
             speed: signed_speed(state).max(0.0),
@@ -123,6 +126,11 @@ impl IdmAgent {
             corridor: Corridor::default(),
             last_obstacle: None,
         }
+    }
+
+    /// Index of the segment of the route's path that holds [`IdmAgent::s`].
+    pub fn segment(&self) -> usize {
+        self.seg
     }
 
     fn desired_speed(&self, lanes: &LaneIndex) -> f32 {
@@ -313,7 +321,7 @@ impl IdmAgent {
         let ds = v * DT;
         let lateral = self.lateral * (-ds / LATERAL_DECAY_M).exp();
         let s = self.s + ds;
-        let p = self.route.path.at(s, true);
+        let p = self.route.path.at_near(s, &mut self.seg, true);
         let heading = if ds > 1e-4 {
             crate::geometry::wrap_angle(p.heading + (lateral - self.lateral).atan2(ds))
         } else {

@@ -74,6 +74,10 @@ pub struct Corridor {
     step: f32,
     /// Bounding box of the samples.
     bbox: [f32; 4],
+    /// Whether the samples lie on one straight line, in one direction.
+    straight: bool,
+    /// Path segment of the last sample taken.
+    seg_hint: usize,
 }
 
 impl Corridor {
@@ -115,7 +119,7 @@ impl Corridor {
         for k in self.samples.len()..wanted {
             let s0 = (self.first + k as i64) as f32 * step;
             let samples = &mut self.samples;
-            path.sample(s0, step, 1, |s, x, y, cos, sin| {
+            path.sample(s0, step, 1, &mut self.seg_hint, |s, x, y, cos, sin| {
                 samples.push(Sample { s, x, y, cos, sin });
             });
         }
@@ -131,6 +135,12 @@ impl Corridor {
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         self.bound = (cx, cy, 0.5 * norm(x1 - x0, y1 - y0) + self.half_width);
         self.bbox = [x0, y0, x1, y1];
+        let o = self.samples[0];
+        self.straight = self.samples.iter().all(|p| {
+            (p.cos - o.cos).abs() < 1e-5
+                && (p.sin - o.sin).abs() < 1e-5
+                && ((p.y - o.y) * o.cos - (p.x - o.x) * o.sin).abs() < 1e-3
+        });
     }
 
     /// Axis-aligned box `[x0, y0, x1, y1]` holding the corridor's sample points (m).
@@ -161,28 +171,36 @@ impl Corridor {
         if norm(b[0] - bx, b[1] - by) > br + reach {
             return None;
         }
-        // Coarse scan every 4th sample, then refine around the best.
         let d2 = |k: usize| {
             let smp = &self.samples[k];
             (b[0] - smp.x) * (b[0] - smp.x) + (b[1] - smp.y) * (b[1] - smp.y)
         };
         let n = self.samples.len();
-        let mut best = (f32::INFINITY, 0usize);
-        for k in (0..n).step_by(4).chain(std::iter::once(n - 1)) {
-            let d = d2(k);
-            if d < best.0 {
-                best = (d, k);
+        let k = if self.straight {
+            // Evenly spaced on a line: the nearest sample is the one whose
+            // arc length is nearest the object's.
+            let o = &self.samples[0];
+            let along = (b[0] - o.x) * o.cos + (b[1] - o.y) * o.sin;
+            ((along / self.step).round().max(0.0) as usize).min(n - 1)
+        } else {
+            // Coarse scan every 4th sample, then refine around the best.
+            let mut best = (f32::INFINITY, 0usize);
+            for k in (0..n).step_by(4).chain(std::iter::once(n - 1)) {
+                let d = d2(k);
+                if d < best.0 {
+                    best = (d, k);
+                }
             }
-        }
-        let (lo, hi) = (best.1.saturating_sub(4), (best.1 + 4).min(n - 1));
-        for k in lo..=hi {
-            let d = d2(k);
-            if d < best.0 {
-                best = (d, k);
+            let (lo, hi) = (best.1.saturating_sub(4), (best.1 + 4).min(n - 1));
+            for k in lo..=hi {
+                let d = d2(k);
+                if d < best.0 {
+                    best = (d, k);
+                }
             }
-        }
-        let k = best.1;
-        if best.0.sqrt() > reach + self.step {
+            best.1
+        };
+        if d2(k).sqrt() > reach + self.step {
             return None;
         }
         let smp = self.samples[k];

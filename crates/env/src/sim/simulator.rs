@@ -91,17 +91,21 @@ impl MapIndex {
 struct Reference {
     path: Path,
     s0: f32,
-    last: f32,
-    last_log: f32,
+    /// Last arc length of the agent and its path segment 3 m before it.
+    last: (f32, usize),
+    /// The same for the agent's log.
+    last_log: (f32, usize),
 }
 
 impl Reference {
     /// Projects near the previous arc length (from 3 m before to 8 m after:
     /// more than anything moves in 0.1 s).
-    fn advance(path: &Path, last: &mut f32, x: f32, y: f32) -> f32 {
-        let range = (path.segment_at(*last - 3.0), path.segment_at(*last + 8.0));
-        *last = path.project(x, y, Some(range)).s;
-        *last
+    fn advance(path: &Path, last: &mut (f32, usize), x: f32, y: f32) -> f32 {
+        let lo = path.segment_near(last.0 - 3.0, last.1);
+        let hi = path.segment_near(last.0 + 8.0, lo);
+        let s = path.project(x, y, Some((lo, hi))).s;
+        *last = (s, lo);
+        s
     }
 }
 
@@ -129,6 +133,13 @@ pub struct Simulator {
     route_cache: Vec<Vec<(usize, Route)>>,
     /// Metrics after every step since the start, `[steps]`.
     metrics_history: Vec<StepMetrics>,
+    /// Buffers of earlier episodes, reused so that steady stepping does not
+    /// allocate: metrics, state rows, and per-step scratch.
+    spare_metrics: Vec<StepMetrics>,
+    spare_rows: Vec<Vec<TrackState>>,
+    next: Vec<TrackState>,
+    waiting: Vec<u32>,
+    cleared_at: Vec<u32>,
     /// Per driven agent: its reference route, the arc length where it
     /// started, and the last arc lengths of the agent and of its log on it.
     reference: Vec<Option<Reference>>,
@@ -246,6 +257,11 @@ impl Simulator {
             offroad: OffroadState::default(),
             route_cache: vec![Vec::new(); n],
             metrics_history: Vec::new(),
+            spare_metrics: Vec::new(),
+            spare_rows: Vec::new(),
+            next: Vec::new(),
+            waiting: Vec::new(),
+            cleared_at: Vec::new(),
             reference: vec![None; n],
             pairs: Vec::new(),
             goal_xy,
@@ -259,13 +275,18 @@ impl Simulator {
     pub fn reset(&mut self) -> Result<()> {
         let s = self.scenario.clone();
         self.t = self.start;
-        self.history = (0..=self.start)
-            .map(|t| s.tracks.iter().map(|tr| tr.states[t]).collect())
-            .collect();
-        self.states = self.history[self.start].clone();
+        self.spare_rows.append(&mut self.history);
+        for t in 0..=self.start {
+            let mut row = self.spare_rows.pop().unwrap_or_default();
+            row.clear();
+            row.extend(s.tracks.iter().map(|tr| tr.states[t]));
+            self.history.push(row);
+        }
+        self.states.clear();
+        self.states.extend_from_slice(&self.history[self.start]);
         self.plan = None;
         self.offroad.clear();
-        self.metrics_history.clear();
+        self.spare_metrics.append(&mut self.metrics_history);
         for i in 0..s.tracks.len() {
             self.idm[i] = None;
             self.spawned[i] = self.states[i].valid;
@@ -377,7 +398,7 @@ impl Simulator {
 
     /// Metrics at the current step.
     pub fn metrics(&self) -> &StepMetrics {
-        &self.metrics
+        self.metrics_history.last().unwrap_or(&self.metrics)
     }
 
     /// The IDM agent driving track `i`, if any.
@@ -513,19 +534,21 @@ impl Simulator {
         let dim = self.config.dynamics.action_dim();
         let n = self.states.len();
         let t1 = self.t + 1;
-        let mut next = self.states.clone();
+        let mut next = std::mem::take(&mut self.next);
+        next.clear();
+        next.extend_from_slice(&self.states);
 
         self.rebuild_grid();
-        let waiting: Vec<u32> = self
-            .idm
-            .iter()
-            .map(|a| a.as_ref().map_or(0, |a| a.waiting_since))
-            .collect();
-        let cleared_at: Vec<u32> = self
-            .idm
-            .iter()
-            .map(|a| a.as_ref().map_or(0, |a| a.cleared_at))
-            .collect();
+        let (mut waiting, mut cleared_at) = (
+            std::mem::take(&mut self.waiting),
+            std::mem::take(&mut self.cleared_at),
+        );
+        waiting.clear();
+        cleared_at.clear();
+        for a in &self.idm {
+            waiting.push(a.as_ref().map_or(0, |a| a.waiting_since));
+            cleared_at.push(a.as_ref().map_or(0, |a| a.cleared_at));
+        }
         let empty: Vec<SignalRow> = Vec::new();
         let signals: &SignalTable = self.map.signals.get(self.t).unwrap_or(&empty);
         let max_radius = self
@@ -586,8 +609,10 @@ impl Simulator {
                 }
             };
         }
+        self.waiting = waiting;
+        self.cleared_at = cleared_at;
         self.t = t1;
-        self.states = next;
+        self.next = std::mem::replace(&mut self.states, next);
         // Spawn agents that appear in the log now (IDM agents also when they reappear).
         for i in 0..n {
             let c = self.controllers[i];
@@ -607,7 +632,10 @@ impl Simulator {
             }
             self.spawned[i] |= self.states[i].valid;
         }
-        self.history.push(self.states.clone());
+        let mut row = self.spare_rows.pop().unwrap_or_default();
+        row.clear();
+        row.extend_from_slice(&self.states);
+        self.history.push(row);
         self.compute_metrics();
         Ok(())
     }
@@ -679,11 +707,12 @@ impl Simulator {
         self.reference[i] = route.map(|r| {
             let st = &track.states[t];
             let s0 = r.path.project(st.x, st.y, None).s;
+            let seg = r.path.segment_at(s0 - 3.0);
             Reference {
                 path: r.path,
                 s0,
-                last: s0,
-                last_log: s0,
+                last: (s0, seg),
+                last_log: (s0, seg),
             }
         });
     }
@@ -701,7 +730,13 @@ impl Simulator {
 
     fn compute_metrics(&mut self) {
         let n = self.states.len();
-        let mut m = std::mem::take(&mut self.metrics);
+        // After the start, this step's metrics go to the history (in a
+        // recycled buffer); at the start they are kept apart.
+        let mut m = if self.t > self.start {
+            self.spare_metrics.pop().unwrap_or_default()
+        } else {
+            std::mem::take(&mut self.metrics)
+        };
         m.reset(n);
         self.rebuild_grid();
         m.collision_pairs =
@@ -774,9 +809,7 @@ impl Simulator {
                     let prev = self.history[hist - 2][i];
                     // IDM agents drive along lanes: their route gives the lane direction.
                     let dir = match &self.idm[i] {
-                        Some(a) => {
-                            Some(a.route.path.segment_direction(a.route.path.segment_at(a.s)))
-                        }
+                        Some(a) => Some(a.route.path.segment_direction(a.segment())),
                         None => self.map.lanes.nearest_centreline(s.x, s.y).map(|c| c.2),
                     };
                     if prev.valid
@@ -803,9 +836,10 @@ impl Simulator {
             m.goal_distance[i] = goal.map(|g| norm(s.x - g[0], s.y - g[1]));
         }
         if self.t > self.start {
-            self.metrics_history.push(m.clone());
+            self.metrics_history.push(m);
+        } else {
+            self.metrics = m;
         }
-        self.metrics = m;
     }
 
     /// Metrics after every step since the start, `[steps]`.

@@ -2,6 +2,8 @@
 //! `O(n + cells)`; a query reads one contiguous slice per grid column that
 //! its box touches.
 
+use super::cell_key::cell_coord;
+
 /// Most cells per point (beyond [`MIN_CELLS`]) before the cells grow: keeps
 /// the rebuild linear in the number of points when a few lie far apart.
 const CELLS_PER_POINT: usize = 4;
@@ -39,10 +41,7 @@ impl PointGrid {
     }
 
     fn key(&self, x: f32, y: f32) -> (i32, i32) {
-        (
-            (x / self.cell).floor() as i32,
-            (y / self.cell).floor() as i32,
-        )
+        (cell_coord(x, self.cell), cell_coord(y, self.cell))
     }
 
     /// Flat index of the cell with key `k`, which must lie in the grid.

@@ -1,6 +1,7 @@
 //! Broad-phase spatial indexes, deterministic (sorted, no hashing) so that
 //! iteration order never depends on a hash seed.
 
+mod cell_key;
 mod grid;
 mod road_edges;
 mod segment_grid;

@@ -1,5 +1,7 @@
 //! A static uniform grid over line segments (road edges, lane centrelines).
 
+use super::cell_key::cell_coord;
+
 /// Segments `[ax, ay, bx, by]` bucketed by every cell their bounding box
 /// touches; cells are stored in one flat array (CSR layout).
 #[derive(Clone, Debug, Default)]
@@ -78,8 +80,8 @@ impl SegmentGrid {
     /// The cell containing `(x, y)` (may lie outside the grid).
     pub fn cell_of(&self, x: f32, y: f32) -> (i32, i32) {
         (
-            ((x - self.origin.0) / self.cell).floor() as i32,
-            ((y - self.origin.1) / self.cell).floor() as i32,
+            cell_coord(x - self.origin.0, self.cell),
+            cell_coord(y - self.origin.1, self.cell),
         )
     }
 
