@@ -24,6 +24,8 @@ pub mod geometry;
 pub mod idm;
 pub mod io;
 pub mod metrics;
+pub mod render;
+pub mod rl;
 pub mod scenario;
 pub mod sim;
 pub mod spatial;

@@ -6,6 +6,8 @@
 
 use pyo3::prelude::*;
 
+mod config;
+mod env;
 mod errors;
 mod loading;
 mod scenario;
@@ -19,5 +21,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(loading::load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(loading::save_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(loading::embedded, m)?)?;
+    m.add_class::<env::Env>()?;
+    m.add_class::<env::VecEnv>()?;
+    m.add_function(wrap_pyfunction!(env::render_rollout, m)?)?;
     Ok(())
 }

@@ -115,6 +115,8 @@ pub struct Simulator {
     map: Arc<MapIndex>,
     config: SimConfig,
     controllers: Vec<Controller>,
+    /// Track indices the config's selectors chose, nearest the SDC first.
+    selected: Vec<usize>,
     start: usize,
     end: usize,
     t: usize,
@@ -187,6 +189,10 @@ impl Simulator {
             })?;
             controllers[i] = c;
         }
+        let selected: Vec<usize> = selected
+            .into_iter()
+            .filter(|&i| controllers[i] == config.controller)
+            .collect();
         for (id, _) in &config.idm_overrides {
             if scenario.track_index(*id).is_none() {
                 return Err(Error::Config(format!(
@@ -242,6 +248,7 @@ impl Simulator {
             map,
             config,
             controllers,
+            selected,
             start,
             end,
             t: start,
@@ -384,6 +391,34 @@ impl Simulator {
     /// Whether the episode has reached its end.
     pub fn done(&self) -> bool {
         self.t >= self.end
+    }
+
+    /// Track indices that the config's selectors chose (and no override
+    /// took over), nearest the SDC first: the agents its controller drives.
+    pub fn selected(&self) -> &[usize] {
+        &self.selected
+    }
+
+    /// Grid over the valid agents' centres at the current step.
+    pub fn agent_grid(&self) -> &PointGrid {
+        &self.grid
+    }
+
+    /// The route agent `i` follows and its arc length on it now: an IDM
+    /// agent's route, else the reference route of a driven agent (its log
+    /// map-matched onto the lanes); `None` for log-replayed agents.
+    pub fn route_of(&self, i: usize) -> Option<(&Path, f32)> {
+        match (self.idm.get(i)?, self.reference.get(i)?) {
+            (Some(a), _) => Some((&a.route.path, a.s)),
+            (None, Some(r)) => Some((&r.path, r.last.0)),
+            (None, None) => None,
+        }
+    }
+
+    /// Goal of track `i` (scenario frame, m): its configured goal, else its
+    /// last logged position.
+    pub fn goal(&self, i: usize) -> Option<[f32; 2]> {
+        self.goal_xy.get(i).copied().flatten()
     }
 
     /// Current states of every track, `[num_tracks]`.

@@ -1,0 +1,25 @@
+//! Reinforcement-learning environments over the simulator: ego-centric
+//! observations, rewards and terminations per controlled agent, one scene
+//! ([`MultiAgentEnv`]) or many stepped together with automatic resets
+//! ([`VecEnv`]). The Python PettingZoo / Gymnasium layer sits on these.
+//!
+//! - [`config`]: observation, reward and termination settings;
+//! - [`map_chunks`]: map polylines cut into fixed-size pieces for observations;
+//! - [`observation`]: the observation layout, its bounds, and its computation;
+//! - [`actions`]: scaling of normalised actions to the dynamics model's units;
+//! - [`multi_agent`]: one scene;
+//! - [`vector`]: a batch of scenes.
+
+pub mod actions;
+pub mod config;
+pub mod map_chunks;
+pub mod multi_agent;
+pub mod observation;
+pub mod vector;
+
+pub use actions::ActionScale;
+pub use config::{EnvConfig, ObsConfig, RewardConfig, TerminationConfig};
+pub use map_chunks::{ChunkKind, MapChunks};
+pub use multi_agent::{INFO_NAMES, MultiAgentEnv};
+pub use observation::ObsLayout;
+pub use vector::VecEnv;

@@ -1,0 +1,324 @@
+//! Ego-centric observations: one `f32` vector per controlled agent, in the
+//! agent's frame (x forward, y left, metres; headings relative to the
+//! agent's), every feature clipped to finite bounds.
+//!
+//! Layout (`K` = [`ObsConfig::max_agents`], `M` = [`ObsConfig::map_chunks`],
+//! `P` = [`ObsConfig::chunk_points`], `R` = route look-ahead points):
+//!
+//! | block  | size      | features |
+//! |--------|-----------|----------|
+//! | ego    | 8         | speed (m/s, signed), acceleration (m/s^2), yaw rate (rad/s), length, width (m), goal x, goal y (m), goal known (0/1) |
+//! | route  | 3 R       | per look-ahead distance: x, y (m), valid |
+//! | agents | 12 K      | nearest first: valid, x, y (m), cos and sin of relative heading, vx, vy (m/s, agent frame), length, width (m), vehicle, pedestrian, cyclist (one-hot) |
+//! | map    | (8 + 2P) M | nearest first: valid, P points x, y (m), lane, road line, road edge, crosswalk (one-hot), signal stop, caution, go (one-hot, lanes with a signal) |
+//!
+//! Unused rows are all zero (valid = 0).
+
+use super::config::ObsConfig;
+use super::map_chunks::{ChunkKind, MapChunks};
+use crate::dynamics::{DT, signed_speed};
+use crate::geometry::wrap_angle;
+use crate::scenario::{ObjectType, SignalState, TrackState};
+use crate::sim::Simulator;
+
+/// Bound of positions in the agent's frame (m).
+pub const POSITION_BOUND_M: f32 = 200.0;
+/// Bound of speeds and velocity components (m/s).
+pub const SPEED_BOUND_MPS: f32 = 60.0;
+/// Bound of accelerations (m/s^2).
+pub const ACCEL_BOUND: f32 = 30.0;
+/// Bound of yaw rates (rad/s).
+pub const YAW_RATE_BOUND: f32 = 10.0;
+/// Bound of box sizes (m).
+pub const SIZE_BOUND_M: f32 = 30.0;
+
+/// Features per ego block.
+pub const EGO_FEATURES: usize = 8;
+/// Features per route point.
+pub const ROUTE_FEATURES: usize = 3;
+/// Features per observed agent.
+pub const AGENT_FEATURES: usize = 12;
+
+/// Where each block lies in an observation vector.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObsLayout {
+    config: ObsConfig,
+    /// Offset of the route block.
+    pub route: usize,
+    /// Offset of the agents block.
+    pub agents: usize,
+    /// Offset of the map block.
+    pub map: usize,
+    /// Features per map piece (`8 + 2P`).
+    pub map_features: usize,
+    /// Length of the vector.
+    pub dim: usize,
+}
+
+/// Reusable buffers of [`ObsLayout::observe`].
+#[derive(Clone, Debug, Default)]
+pub struct ObsScratch {
+    candidates: Vec<(f32, u32)>,
+    stamp: Vec<u32>,
+    generation: u32,
+}
+
+impl ObsLayout {
+    /// The layout for `config`.
+    pub fn new(config: &ObsConfig) -> Self {
+        let route = EGO_FEATURES;
+        let agents = route + ROUTE_FEATURES * config.route_lookahead_m.len();
+        let map = agents + AGENT_FEATURES * config.max_agents;
+        let map_features = 8 + 2 * config.chunk_points.max(2);
+        Self {
+            config: config.clone(),
+            route,
+            agents,
+            map,
+            map_features,
+            dim: map + map_features * config.map_chunks,
+        }
+    }
+
+    /// The observation settings.
+    pub fn config(&self) -> &ObsConfig {
+        &self.config
+    }
+
+    /// `(name, offset, length)` of each block: ego, route, agents, map.
+    pub fn blocks(&self) -> [(&'static str, usize, usize); 4] {
+        [
+            ("ego", 0, EGO_FEATURES),
+            ("route", self.route, self.agents - self.route),
+            ("agents", self.agents, self.map - self.agents),
+            ("map", self.map, self.dim - self.map),
+        ]
+    }
+
+    /// Lower and upper bound of every feature, `[dim]` each.
+    pub fn bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let (p, s, a, w, z) = (
+            POSITION_BOUND_M,
+            SPEED_BOUND_MPS,
+            ACCEL_BOUND,
+            YAW_RATE_BOUND,
+            SIZE_BOUND_M,
+        );
+        let mut lo = Vec::with_capacity(self.dim);
+        let mut hi = Vec::with_capacity(self.dim);
+        let mut push = |l: f32, h: f32| {
+            lo.push(l);
+            hi.push(h);
+        };
+        for (l, h) in [
+            (-s, s),
+            (-a, a),
+            (-w, w),
+            (0.0, z),
+            (0.0, z),
+            (-p, p),
+            (-p, p),
+            (0.0, 1.0),
+        ] {
+            push(l, h);
+        }
+        for _ in &self.config.route_lookahead_m {
+            for (l, h) in [(-p, p), (-p, p), (0.0, 1.0)] {
+                push(l, h);
+            }
+        }
+        for _ in 0..self.config.max_agents {
+            for (l, h) in [
+                (0.0, 1.0),
+                (-p, p),
+                (-p, p),
+                (-1.0, 1.0),
+                (-1.0, 1.0),
+                (-s, s),
+                (-s, s),
+                (0.0, z),
+                (0.0, z),
+                (0.0, 1.0),
+                (0.0, 1.0),
+                (0.0, 1.0),
+            ] {
+                push(l, h);
+            }
+        }
+        let pts = self.config.chunk_points.max(2);
+        for _ in 0..self.config.map_chunks {
+            push(0.0, 1.0);
+            for _ in 0..2 * pts {
+                push(-p, p);
+            }
+            for _ in 0..7 {
+                push(0.0, 1.0);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Writes the observation of track `i` of `sim` into `out` (`[dim]`),
+    /// clipped to [`ObsLayout::bounds`] given as `lo`, `hi`. An invalid
+    /// agent observes all zeros.
+    pub fn observe(
+        &self,
+        sim: &Simulator,
+        chunks: &MapChunks,
+        i: usize,
+        (lo, hi): (&[f32], &[f32]),
+        scratch: &mut ObsScratch,
+        out: &mut [f32],
+    ) {
+        out.fill(0.0);
+        let states = sim.states();
+        let me = states[i];
+        if !me.valid {
+            return;
+        }
+        let (sin, cos) = me.heading.sin_cos();
+        let local = |x: f32, y: f32| {
+            let (dx, dy) = (x - me.x, y - me.y);
+            (dx * cos + dy * sin, -dx * sin + dy * cos)
+        };
+        // Ego.
+        let speed = signed_speed(&me);
+        out[0] = speed;
+        let hist = sim.history();
+        if hist.len() >= 2 {
+            let prev = hist[hist.len() - 2][i];
+            if prev.valid {
+                out[1] = (speed - signed_speed(&prev)) / DT;
+                out[2] = wrap_angle(me.heading - prev.heading) / DT;
+            }
+        }
+        out[3] = me.length;
+        out[4] = me.width;
+        if let Some(g) = sim.goal(i) {
+            (out[5], out[6]) = local(g[0], g[1]);
+            out[7] = 1.0;
+        }
+        // Route ahead.
+        if let Some((path, s)) = sim.route_of(i) {
+            let mut hint = path.segment_at(s);
+            for (k, d) in self.config.route_lookahead_m.iter().enumerate() {
+                let q = path.at_near(s + d, &mut hint, true);
+                let o = self.route + ROUTE_FEATURES * k;
+                (out[o], out[o + 1]) = local(q.x, q.y);
+                out[o + 2] = 1.0;
+            }
+        }
+        // Nearest agents.
+        let r = self.config.agent_radius_m;
+        let cands = &mut scratch.candidates;
+        cands.clear();
+        sim.agent_grid()
+            .for_each_in_box([me.x - r, me.y - r, me.x + r, me.y + r], |j| {
+                let o = &states[j];
+                let d2 = (o.x - me.x).powi(2) + (o.y - me.y).powi(2);
+                if j != i && d2 <= r * r {
+                    cands.push((d2, j as u32));
+                }
+            });
+        nearest_first(cands, self.config.max_agents);
+        let types = &sim.scenario().tracks;
+        for (k, &(_, j)) in cands.iter().enumerate() {
+            let o: &TrackState = &states[j as usize];
+            let base = self.agents + AGENT_FEATURES * k;
+            let f = &mut out[base..base + AGENT_FEATURES];
+            f[0] = 1.0;
+            (f[1], f[2]) = local(o.x, o.y);
+            let (s2, c2) = (o.heading - me.heading).sin_cos();
+            f[3] = c2;
+            f[4] = s2;
+            f[5] = o.vx * cos + o.vy * sin;
+            f[6] = -o.vx * sin + o.vy * cos;
+            f[7] = o.length;
+            f[8] = o.width;
+            match types[j as usize].object_type {
+                ObjectType::Vehicle => f[9] = 1.0,
+                ObjectType::Pedestrian => f[10] = 1.0,
+                ObjectType::Cyclist => f[11] = 1.0,
+                ObjectType::Other => {}
+            }
+        }
+        // Nearest map pieces.
+        let r = self.config.map_radius_m;
+        scratch.stamp.resize(chunks.len(), 0);
+        scratch.generation = scratch.generation.wrapping_add(1);
+        if scratch.generation == 0 {
+            scratch.stamp.fill(0);
+            scratch.generation = 1;
+        }
+        let (stamp, generation) = (&mut scratch.stamp, scratch.generation);
+        cands.clear();
+        chunks.for_each_in_box([me.x - r, me.y - r, me.x + r, me.y + r], |c| {
+            if std::mem::replace(&mut stamp[c], generation) == generation {
+                return;
+            }
+            let d2 = chunks
+                .points(c)
+                .iter()
+                .map(|q| (q[0] - me.x).powi(2) + (q[1] - me.y).powi(2))
+                .fold(f32::INFINITY, f32::min);
+            if d2 <= r * r {
+                cands.push((d2, c as u32));
+            }
+        });
+        nearest_first(cands, self.config.map_chunks);
+        let signals = sim.map_index().signals.get(sim.t());
+        let pts = chunks.points_per_chunk();
+        for (k, &(_, c)) in cands.iter().enumerate() {
+            let base = self.map + self.map_features * k;
+            let f = &mut out[base..base + self.map_features];
+            f[0] = 1.0;
+            for (n, q) in chunks.points(c as usize).iter().enumerate() {
+                (f[1 + 2 * n], f[2 + 2 * n]) = local(q[0], q[1]);
+            }
+            let t = 1 + 2 * pts;
+            match chunks.kind(c as usize) {
+                ChunkKind::Lane(lane) => {
+                    f[t] = 1.0;
+                    let state = signals.and_then(|rows| {
+                        rows.binary_search_by_key(&lane, |row| row.0)
+                            .ok()
+                            .map(|x| rows[x].1)
+                    });
+                    match state {
+                        Some(
+                            SignalState::Stop | SignalState::ArrowStop | SignalState::FlashingStop,
+                        ) => f[t + 4] = 1.0,
+                        Some(
+                            SignalState::Caution
+                            | SignalState::ArrowCaution
+                            | SignalState::FlashingCaution,
+                        ) => f[t + 5] = 1.0,
+                        Some(SignalState::Go | SignalState::ArrowGo) => f[t + 6] = 1.0,
+                        Some(SignalState::Unknown) | None => {}
+                    }
+                }
+                ChunkKind::RoadLine => f[t + 1] = 1.0,
+                ChunkKind::RoadEdge => f[t + 2] = 1.0,
+                ChunkKind::Crosswalk => f[t + 3] = 1.0,
+            }
+        }
+        for ((v, l), h) in out.iter_mut().zip(lo).zip(hi) {
+            *v = v.clamp(*l, *h);
+        }
+    }
+}
+
+/// Keeps the `k` nearest of `cands` (`(squared distance, index)`), sorted
+/// nearest first with ties broken by index.
+fn nearest_first(cands: &mut Vec<(f32, u32)>, k: usize) {
+    let cmp = |a: &(f32, u32), b: &(f32, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    if cands.len() > k {
+        if k == 0 {
+            cands.clear();
+            return;
+        }
+        cands.select_nth_unstable_by(k - 1, cmp);
+        cands.truncate(k);
+    }
+    cands.sort_unstable_by(cmp);
+}

@@ -1,0 +1,292 @@
+//! Many scenes stepped together (rayon), every controlled agent of every
+//! scene one row of flat arrays, with automatic resets: the style of
+//! PufferLib and GPUDrive.
+//!
+//! Env `e` owns rows `e * slots .. (e + 1) * slots`; a scene with fewer
+//! agents than `slots` leaves its last rows empty (mask false, zeros). When
+//! a scene's episode ends, the rewards and done flags of its rows describe
+//! that final step, while its observation and mask rows already belong to
+//! the first step of its next episode (`episode_done[e]` says so). The next
+//! scenario of env `e` is a pure function of the seed, `e` and its episode
+//! count, so runs are reproducible on any number of threads.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::config::EnvConfig;
+use super::map_chunks::MapChunks;
+use super::multi_agent::MultiAgentEnv;
+use super::observation::ObsLayout;
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use crate::sim::MapIndex;
+
+/// The flat outputs of one step, rows `[num_envs * slots]`.
+pub struct VecOutputs<'a> {
+    /// `[rows * obs_dim]`.
+    pub obs: &'a mut [f32],
+    /// `[rows]`.
+    pub rewards: &'a mut [f32],
+    /// `[rows]`.
+    pub terminated: &'a mut [bool],
+    /// `[rows]`.
+    pub truncated: &'a mut [bool],
+    /// `[rows]`: the row holds an agent that acts at the next step.
+    pub mask: &'a mut [bool],
+    /// `[num_envs]`: the env finished an episode at this step and was reset.
+    pub episode_done: &'a mut [bool],
+}
+
+/// A batch of scenes with automatic resets.
+pub struct VecEnv {
+    config: EnvConfig,
+    scenarios: Vec<(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>)>,
+    envs: Vec<MultiAgentEnv>,
+    episodes: Vec<u64>,
+    slots: usize,
+    seed: u64,
+    layout: ObsLayout,
+    pool: rayon::ThreadPool,
+}
+
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl VecEnv {
+    /// `num_envs` scenes drawn from `scenarios`, at most `slots` controlled
+    /// agents each, stepped on `threads` threads. Every scenario is checked
+    /// here (a scenario whose selectors match nothing is an error naming it).
+    pub fn new(
+        scenarios: Vec<Arc<Scenario>>,
+        config: EnvConfig,
+        num_envs: usize,
+        slots: usize,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Self> {
+        if scenarios.is_empty() || num_envs == 0 || slots == 0 {
+            return Err(Error::Config(format!(
+                "a batch needs scenarios, envs and slots: got {} scenarios, {num_envs} envs, {slots} slots",
+                scenarios.len()
+            )));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .map_err(|e| Error::Config(format!("cannot start {threads} threads: {e}")))?;
+        let mut config = config;
+        config.sim.max_controlled = Some(config.sim.max_controlled.map_or(slots, |m| m.min(slots)));
+        let obs = config.obs.clone();
+        let scenarios: Vec<_> = pool.install(|| {
+            scenarios
+                .into_par_iter()
+                .map(|s| {
+                    let map = Arc::new(MapIndex::new(&s));
+                    let chunks = Arc::new(MapChunks::new(&s.map, &obs));
+                    (s, map, chunks)
+                })
+                .collect()
+        });
+        // Every scenario must make a valid env.
+        pool.install(|| {
+            scenarios
+                .par_iter()
+                .map(|(s, m, c)| {
+                    MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), config.clone()).map(|_| ())
+                })
+                .collect::<Result<Vec<()>>>()
+        })?;
+        let layout = ObsLayout::new(&config.obs);
+        let mut out = Self {
+            envs: Vec::with_capacity(num_envs),
+            episodes: vec![0; num_envs],
+            config,
+            scenarios,
+            slots,
+            seed,
+            layout,
+            pool,
+        };
+        out.envs = out.make_envs((0..num_envs).map(|e| out.pick(e, 0)).collect())?;
+        Ok(out)
+    }
+
+    fn pick(&self, env: usize, episode: u64) -> usize {
+        let n = self.scenarios.len() as u64;
+        (mix(self.seed ^ mix(env as u64 ^ mix(episode))) % n) as usize
+    }
+
+    fn make_envs(&self, picks: Vec<usize>) -> Result<Vec<MultiAgentEnv>> {
+        self.pool.install(|| {
+            picks
+                .into_par_iter()
+                .map(|j| {
+                    let (s, m, c) = &self.scenarios[j];
+                    MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), self.config.clone())
+                })
+                .collect()
+        })
+    }
+
+    /// Number of scenes.
+    pub fn num_envs(&self) -> usize {
+        self.episodes.len()
+    }
+
+    /// Rows per scene.
+    pub fn slots(&self) -> usize {
+        self.slots
+    }
+
+    /// Observation layout.
+    pub fn layout(&self) -> &ObsLayout {
+        &self.layout
+    }
+
+    /// The scenes.
+    pub fn envs(&self) -> &[MultiAgentEnv] {
+        &self.envs
+    }
+
+    /// Action components per row.
+    pub fn action_dim(&self) -> usize {
+        self.envs[0].action_scale().dim()
+    }
+
+    /// Restarts every scene from episode 0 of `seed`; writes the first
+    /// observations and masks.
+    pub fn reset(&mut self, seed: u64, obs: &mut [f32], mask: &mut [bool]) -> Result<()> {
+        self.check_outputs(obs.len(), mask.len(), None)?;
+        let saved = self.seed;
+        self.seed = seed;
+        match self.make_envs((0..self.num_envs()).map(|e| self.pick(e, 0)).collect()) {
+            Ok(envs) => self.envs = envs,
+            Err(e) => {
+                self.seed = saved;
+                return Err(e);
+            }
+        }
+        self.episodes.fill(0);
+        let (slots, d) = (self.slots, self.layout.dim);
+        let envs = &mut self.envs;
+        self.pool.install(|| {
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(slots * d))
+                .zip(mask.par_chunks_mut(slots))
+                .for_each(|((env, o), m)| write_start(env, o, m, slots));
+        });
+        Ok(())
+    }
+
+    fn check_outputs(&self, obs: usize, mask: usize, actions: Option<usize>) -> Result<()> {
+        let rows = self.num_envs() * self.slots;
+        let want = [
+            ("observations", obs, rows * self.layout.dim),
+            ("mask", mask, rows),
+        ];
+        for (name, got, want) in want {
+            if got != want {
+                return Err(Error::Config(format!(
+                    "{name} buffer holds {got} values, expected {want}"
+                )));
+            }
+        }
+        if let Some(a) = actions
+            && a != rows * self.action_dim()
+        {
+            return Err(Error::InvalidAction {
+                agent: -1,
+                detail: format!(
+                    "expected actions of shape ({rows}, {}) ({} values), got {a} values",
+                    self.action_dim(),
+                    rows * self.action_dim()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Steps every scene with `actions` (`[rows * action_dim]`, normalised;
+    /// rows that are not live are ignored) and writes the outputs. All
+    /// actions are checked before any scene moves; on error nothing changes.
+    pub fn step(&mut self, actions: &[f32], out: VecOutputs<'_>) -> Result<()> {
+        self.check_outputs(out.obs.len(), out.mask.len(), Some(actions.len()))?;
+        let rows = self.num_envs() * self.slots;
+        if out.rewards.len() != rows
+            || out.terminated.len() != rows
+            || out.truncated.len() != rows
+            || out.episode_done.len() != self.num_envs()
+        {
+            return Err(Error::Config("output buffers of the wrong length".into()));
+        }
+        let (slots, dim, d) = (self.slots, self.action_dim(), self.layout.dim);
+        for (e, env) in self.envs.iter().enumerate() {
+            let n = env.agents().len();
+            let a = &actions[e * slots * dim..(e * slots + n) * dim];
+            env.check(a).map_err(|err| match err {
+                Error::InvalidAction { agent, detail } => Error::InvalidAction {
+                    agent,
+                    detail: format!("env {e}: {detail}"),
+                },
+                other => other,
+            })?;
+        }
+        let envs = &mut self.envs;
+        let results: Vec<Result<bool>> = self.pool.install(|| {
+            envs.par_iter_mut()
+                .zip(actions.par_chunks(slots * dim))
+                .zip(out.rewards.par_chunks_mut(slots))
+                .zip(out.terminated.par_chunks_mut(slots))
+                .zip(out.truncated.par_chunks_mut(slots))
+                .map(|((((env, a), r), te), tr)| {
+                    let n = env.agents().len();
+                    env.step(&a[..n * dim])?;
+                    r.fill(0.0);
+                    te.fill(false);
+                    tr.fill(false);
+                    r[..n].copy_from_slice(env.rewards());
+                    te[..n].copy_from_slice(env.terminated());
+                    tr[..n].copy_from_slice(env.truncated());
+                    Ok(env.episode_over())
+                })
+                .collect()
+        });
+        let over: Vec<bool> = results.into_iter().collect::<Result<_>>()?;
+        // Scenes whose episode ended start their next one.
+        let picks: Vec<(usize, usize)> = over
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| **o)
+            .map(|(e, _)| (e, self.pick(e, self.episodes[e] + 1)))
+            .collect();
+        let fresh = self.make_envs(picks.iter().map(|p| p.1).collect())?;
+        for ((e, _), env) in picks.iter().zip(fresh) {
+            self.envs[*e] = env;
+            self.episodes[*e] += 1;
+        }
+        out.episode_done.copy_from_slice(&over);
+        let envs = &mut self.envs;
+        self.pool.install(|| {
+            envs.par_iter_mut()
+                .zip(out.obs.par_chunks_mut(slots * d))
+                .zip(out.mask.par_chunks_mut(slots))
+                .for_each(|((env, o), m)| write_start(env, o, m, slots));
+        });
+        Ok(())
+    }
+}
+
+/// Writes the observation and mask rows of one scene.
+fn write_start(env: &mut MultiAgentEnv, obs: &mut [f32], mask: &mut [bool], slots: usize) {
+    let n = env.agents().len().min(slots);
+    let d = env.layout().dim;
+    obs[n * d..].fill(0.0);
+    env.observe(&mut obs[..n * d]);
+    mask.fill(false);
+    mask[..n].copy_from_slice(&env.running()[..n]);
+}

@@ -1,0 +1,443 @@
+//! `Env` (one scene) and `VecEnv` (a batch with automatic resets): the
+//! Rust side of `mdgsim.parallel_env`, `mdgsim/Ego-v0` and
+//! `mdgsim.VectorEnv`. Every call that simulates, observes or renders runs
+//! with the GIL released.
+
+use std::sync::Arc;
+
+use mdgsim_env::render::{RenderConfig, View, render};
+use mdgsim_env::rl::{INFO_NAMES, MapChunks, MultiAgentEnv, VecEnv as CoreVecEnv};
+use mdgsim_env::sim::MapIndex;
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadwriteArray1,
+    PyReadwriteArray2,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::config::parse_env_config;
+use crate::errors::{raise, to_py};
+use crate::scenario::Scenario;
+
+/// Parses a render view: "sdc" (with a radius) or "scene".
+pub fn parse_view(view: &str, radius_m: f32) -> PyResult<View> {
+    match view {
+        "sdc" => Ok(View::Sdc { radius_m }),
+        "scene" => Ok(View::Scene),
+        other => Err(raise(
+            "ConfigError",
+            format!("unknown render view {other:?}: expected \"sdc\" or \"scene\""),
+            &[],
+        )),
+    }
+}
+
+type StepArrays<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray1<f32>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray2<f32>>,
+);
+
+/// One scene with controlled agents (see `mdgsim_env::rl::MultiAgentEnv`).
+#[pyclass(module = "mdgsim._core")]
+pub struct Env {
+    inner: MultiAgentEnv,
+}
+
+impl Env {
+    fn observations<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let (n, d) = (self.inner.agents().len(), self.inner.layout().dim);
+        let mut buf = vec![0.0f32; n * d];
+        let inner = &mut self.inner;
+        py.detach(|| inner.observe(&mut buf));
+        Array2::from_shape_vec((n, d), buf)
+            .expect("n x d values")
+            .into_pyarray(py)
+    }
+
+    fn infos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let n = self.inner.agents().len();
+        let flat: Vec<f32> = (0..n).flat_map(|k| self.inner.info(k)).collect();
+        Array2::from_shape_vec((n, INFO_NAMES.len()), flat)
+            .expect("n x infos")
+            .into_pyarray(py)
+    }
+}
+
+#[pymethods]
+impl Env {
+    /// An env over `scenario` with the flat `config` dict of `mdgsim.env.EnvConfig`.
+    #[new]
+    fn new(py: Python<'_>, scenario: &Scenario, config: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let config = parse_env_config(config)?;
+        let s = scenario.inner.clone();
+        let inner = py
+            .detach(|| {
+                let map = Arc::new(MapIndex::new(&s));
+                let chunks = Arc::new(MapChunks::new(&s.map, &config.obs));
+                MultiAgentEnv::new(s, map, chunks, config)
+            })
+            .map_err(to_py)?;
+        Ok(Self { inner })
+    }
+
+    /// Names of the columns of the info arrays.
+    #[staticmethod]
+    fn info_names() -> Vec<&'static str> {
+        INFO_NAMES.to_vec()
+    }
+
+    /// Track ids of the controlled agents, nearest the SDC first.
+    fn agent_ids(&self) -> Vec<i64> {
+        let tracks = &self.inner.sim().scenario().tracks;
+        self.inner.agents().iter().map(|&i| tracks[i].id).collect()
+    }
+
+    /// Object types of the controlled agents ("vehicle", "pedestrian", "cyclist", "other").
+    fn agent_types(&self) -> Vec<&'static str> {
+        let tracks = &self.inner.sim().scenario().tracks;
+        self.inner
+            .agents()
+            .iter()
+            .map(|&i| tracks[i].object_type.as_str())
+            .collect()
+    }
+
+    /// Length of an observation vector.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.inner.layout().dim
+    }
+
+    /// Components of an action.
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.inner.action_scale().dim()
+    }
+
+    /// `(low, high)` of every observation feature, `[obs_dim]` each.
+    fn obs_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        let (lo, hi) = self.inner.bounds();
+        (
+            Array1::from_vec(lo.to_vec()).into_pyarray(py),
+            Array1::from_vec(hi.to_vec()).into_pyarray(py),
+        )
+    }
+
+    /// `(name, offset, length)` of the observation blocks.
+    fn obs_blocks(&self) -> Vec<(&'static str, usize, usize)> {
+        self.inner.layout().blocks().to_vec()
+    }
+
+    /// Physical `(low, high)` of each action component (what -1 and +1 mean).
+    fn action_physical_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let (lo, hi) = self.inner.action_scale().physical_bounds();
+        (lo.to_vec(), hi.to_vec())
+    }
+
+    /// Current step index in the scenario.
+    #[getter]
+    fn t(&self) -> usize {
+        self.inner.sim().t()
+    }
+
+    /// Whether the episode is over.
+    #[getter]
+    fn episode_over(&self) -> bool {
+        self.inner.episode_over()
+    }
+
+    /// Whether each controlled agent still acts, `[num_agents]`.
+    fn running<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        Array1::from_vec(self.inner.running().to_vec()).into_pyarray(py)
+    }
+
+    /// Resets to the scenario's current time index; returns the
+    /// observations `[num_agents, obs_dim]` and infos `[num_agents, infos]`.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>)> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.reset()).map_err(to_py)?;
+        Ok((self.observations(py), self.infos(py)))
+    }
+
+    /// Steps with normalised actions `[num_agents, action_dim]` (rows of
+    /// finished agents ignored); returns fresh arrays `(obs, rewards,
+    /// terminated, truncated, infos)`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<StepArrays<'py>> {
+        let a = actions.as_slice().map_err(|_| {
+            raise(
+                "ActionError",
+                "actions must be a C-contiguous float32 array".into(),
+                &[],
+            )
+        })?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(a)).map_err(to_py)?;
+        let obs = self.observations(py);
+        Ok((
+            obs,
+            Array1::from_vec(self.inner.rewards().to_vec()).into_pyarray(py),
+            Array1::from_vec(self.inner.terminated().to_vec()).into_pyarray(py),
+            Array1::from_vec(self.inner.truncated().to_vec()).into_pyarray(py),
+            self.infos(py),
+        ))
+    }
+
+    /// Every track's state now, `[num_tracks, 8]`: x, y (m, scenario
+    /// frame), heading (rad), vx, vy (m/s), length, width (m), valid (0/1).
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let st = self.inner.sim().states();
+        let flat: Vec<f32> = st
+            .iter()
+            .flat_map(|s| {
+                [
+                    s.x,
+                    s.y,
+                    s.heading,
+                    s.vx,
+                    s.vy,
+                    s.length,
+                    s.width,
+                    s.valid as u8 as f32,
+                ]
+            })
+            .collect();
+        Array2::from_shape_vec((st.len(), 8), flat)
+            .expect("8 per track")
+            .into_pyarray(py)
+    }
+
+    /// Top-down frame `[height, width, 3]` uint8 of the current step.
+    #[pyo3(signature = (width=400, height=400, view="sdc", radius_m=50.0))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+        view: &str,
+        radius_m: f32,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let config = RenderConfig {
+            width,
+            height,
+            view: parse_view(view, radius_m)?,
+        };
+        let sim = self.inner.sim();
+        let rgb = py
+            .detach(|| render(sim, &config).map(|c| c.to_rgb()))
+            .map_err(to_py)?;
+        Ok(Array3::from_shape_vec((height, width, 3), rgb)
+            .expect("h x w x 3")
+            .into_pyarray(py))
+    }
+}
+
+/// Many scenes stepped together into caller-owned NumPy buffers (see
+/// `mdgsim_env::rl::VecEnv`).
+#[pyclass(module = "mdgsim._core")]
+pub struct VecEnv {
+    inner: CoreVecEnv,
+}
+
+fn contiguous<'a, T>(
+    r: Result<&'a mut [T], numpy::AsSliceError>,
+    name: &str,
+) -> PyResult<&'a mut [T]> {
+    r.map_err(|_| {
+        raise(
+            "ConfigError",
+            format!("the {name} buffer must be C-contiguous"),
+            &[],
+        )
+    })
+}
+
+#[pymethods]
+impl VecEnv {
+    /// `num_envs` scenes drawn from `scenarios`, `slots` rows each.
+    #[new]
+    fn new(
+        py: Python<'_>,
+        scenarios: Vec<PyRef<'_, Scenario>>,
+        config: &Bound<'_, PyDict>,
+        num_envs: usize,
+        slots: usize,
+        seed: u64,
+        threads: usize,
+    ) -> PyResult<Self> {
+        let config = parse_env_config(config)?;
+        let list: Vec<_> = scenarios.iter().map(|s| s.inner.clone()).collect();
+        let inner = py
+            .detach(|| CoreVecEnv::new(list, config, num_envs, slots, seed, threads))
+            .map_err(to_py)?;
+        Ok(Self { inner })
+    }
+
+    /// Length of an observation row.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.inner.layout().dim
+    }
+
+    /// Components of an action row.
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.inner.action_dim()
+    }
+
+    /// Number of scenes.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.num_envs()
+    }
+
+    /// Rows per scene.
+    #[getter]
+    fn slots(&self) -> usize {
+        self.inner.slots()
+    }
+
+    /// `(low, high)` of every observation feature.
+    fn obs_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        let (lo, hi) = self.inner.envs()[0].bounds();
+        (
+            Array1::from_vec(lo.to_vec()).into_pyarray(py),
+            Array1::from_vec(hi.to_vec()).into_pyarray(py),
+        )
+    }
+
+    /// Restarts every scene for `seed`, writing into `obs` `[rows, obs_dim]` and `mask` `[rows]`.
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        seed: u64,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut mask: PyReadwriteArray1<'_, bool>,
+    ) -> PyResult<()> {
+        let o = contiguous(obs.as_slice_mut(), "observation")?;
+        let m = contiguous(mask.as_slice_mut(), "mask")?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.reset(seed, o, m)).map_err(to_py)
+    }
+
+    /// Steps every scene with `actions` `[rows, action_dim]`, writing the
+    /// outputs into the given buffers.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f32>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut rewards: PyReadwriteArray1<'_, f32>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+        mut mask: PyReadwriteArray1<'_, bool>,
+        mut episode_done: PyReadwriteArray1<'_, bool>,
+    ) -> PyResult<()> {
+        let a = actions.as_slice().map_err(|_| {
+            raise(
+                "ActionError",
+                "actions must be a C-contiguous float32 array".into(),
+                &[],
+            )
+        })?;
+        let out = mdgsim_env::rl::vector::VecOutputs {
+            obs: contiguous(obs.as_slice_mut(), "observation")?,
+            rewards: contiguous(rewards.as_slice_mut(), "reward")?,
+            terminated: contiguous(terminated.as_slice_mut(), "terminated")?,
+            truncated: contiguous(truncated.as_slice_mut(), "truncated")?,
+            mask: contiguous(mask.as_slice_mut(), "mask")?,
+            episode_done: contiguous(episode_done.as_slice_mut(), "episode_done")?,
+        };
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(a, out)).map_err(to_py)
+    }
+}
+
+/// Runs `scenario` closed loop with built-in controllers and writes a GIF:
+/// the SDC driven by `sdc` (log, idm, constant_velocity, static), everyone
+/// else by `background` (log or idm); returns the number of frames.
+#[pyfunction]
+#[pyo3(signature = (scenario, path, sdc="idm", background="idm", width=400, height=400, view="sdc", radius_m=50.0, horizon=None, fps=10))]
+#[allow(clippy::too_many_arguments)]
+pub fn render_rollout(
+    py: Python<'_>,
+    scenario: &Scenario,
+    path: std::path::PathBuf,
+    sdc: &str,
+    background: &str,
+    width: usize,
+    height: usize,
+    view: &str,
+    radius_m: f32,
+    horizon: Option<usize>,
+    fps: u32,
+) -> PyResult<usize> {
+    use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
+    let controller = match sdc {
+        "log" => Controller::Log,
+        "idm" => Controller::Idm,
+        "constant_velocity" => Controller::ConstantVelocity,
+        "static" => Controller::Static,
+        other => {
+            return Err(raise(
+                "ConfigError",
+                format!(
+                    "unknown SDC controller {other:?}: expected log, idm, constant_velocity or static"
+                ),
+                &[],
+            ));
+        }
+    };
+    if fps == 0 || fps > 100 {
+        return Err(raise(
+            "ConfigError",
+            format!("fps must be between 1 and 100, got {fps}"),
+            &[],
+        ));
+    }
+    let config = SimConfig {
+        controlled: if scenario.inner.sdc_track_index.is_some() {
+            vec![Selector::Sdc]
+        } else {
+            vec![]
+        },
+        controller,
+        background: crate::config::parse_background(background)?,
+        horizon,
+        ..Default::default()
+    };
+    let render_config = RenderConfig {
+        width,
+        height,
+        view: parse_view(view, radius_m)?,
+    };
+    let s = scenario.inner.clone();
+    py.detach(|| -> mdgsim_env::Result<usize> {
+        let mut sim = Simulator::new(s, config)?;
+        let mut frames = vec![render(&sim, &render_config)?];
+        while !sim.done() {
+            sim.step(&[], &[], None)?;
+            frames.push(render(&sim, &render_config)?);
+        }
+        mdgsim_env::render::write_gif(&path, &frames, (100 / fps) as u16)?;
+        Ok(frames.len())
+    })
+    .map_err(to_py)
+}
