@@ -1,5 +1,9 @@
 """mdgsim: a fast Rust traffic simulator for driving research.
 
+Multi-agent driving as a PettingZoo parallel env (``mdgsim.parallel_env()``),
+the SDC alone as a Gymnasium env (``gymnasium.make("mdgsim/Ego-v0")``), and a
+batched API for training throughput (:class:`VectorEnv`).
+
 Load real driving logs (Waymo Open Motion Dataset TFRecord files, GPUDrive
 and Nocturne JSON) as :class:`Scenario` objects::
 
@@ -28,12 +32,30 @@ from .errors import (
     StateError,
     TruncatedFileError,
 )
+from .config import Builtin, EnvConfig
+from .ego import EgoEnv
 from .loading import FAMILIES, FORMATS, embedded, load_scenario, load_scenarios, save_scenarios
+from .parallel import MdgsimParallelEnv, parallel_env
+from .vector import VectorEnv
+
+def _register() -> None:
+    import gymnasium
+
+    if "mdgsim/Ego-v0" not in gymnasium.registry:
+        gymnasium.register(id="mdgsim/Ego-v0", entry_point="mdgsim.ego:EgoEnv")
+
+
+_register()
 
 __all__ = [
     "FAMILIES",
     "FORMATS",
     "ActionError",
+    "Builtin",
+    "EgoEnv",
+    "EnvConfig",
+    "MdgsimParallelEnv",
+    "VectorEnv",
     "ConfigError",
     "CorruptRecordError",
     "DataError",
@@ -53,5 +75,6 @@ __all__ = [
     "embedded",
     "load_scenario",
     "load_scenarios",
+    "parallel_env",
     "save_scenarios",
 ]

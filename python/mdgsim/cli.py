@@ -8,8 +8,9 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from .errors import MdgsimError
-from .loading import FORMATS, load_scenario
+from . import _core
+from .errors import ConfigError, MdgsimError
+from .loading import FAMILIES, FORMATS, embedded, load_scenario
 
 
 def _human(summary: dict[str, Any], path: str, index: int) -> str:
@@ -44,6 +45,38 @@ def _inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenario(spec: str, index: int, format: str | None) -> Any:
+    """A file path, or ``builtin:FAMILY[:SEED]``."""
+    if spec.startswith("builtin:"):
+        parts = spec.split(":")
+        if len(parts) not in (2, 3) or parts[1] not in FAMILIES:
+            raise ConfigError(f"built-in scenario {spec!r}: expected builtin:FAMILY[:SEED], FAMILY in {', '.join(FAMILIES)}")
+        try:
+            seed = int(parts[2]) if len(parts) == 3 else 0
+        except ValueError:
+            raise ConfigError(f"built-in scenario {spec!r}: the seed must be an int") from None
+        return embedded(parts[1], seed)
+    return load_scenario(spec, index=index, format=format)
+
+
+def _render(args: argparse.Namespace) -> int:
+    scenario = _scenario(args.scenario, args.index, args.format)
+    frames = _core.render_rollout(
+        scenario,
+        args.out,
+        sdc=args.sdc,
+        background=args.background,
+        width=args.width,
+        height=args.height,
+        view=args.view,
+        radius_m=args.radius,
+        horizon=args.horizon,
+        fps=args.fps,
+    )
+    print(f"wrote {args.out}: {frames} frames of {args.width}x{args.height}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mdgsim", description="mdgsim: fast traffic simulation on real driving logs")
     sub = p.add_subparsers(dest="command", required=True)
@@ -53,6 +86,25 @@ def _parser() -> argparse.ArgumentParser:
     ins.add_argument("--json", action="store_true", help="print a JSON object instead of a summary")
     ins.add_argument("--format", choices=FORMATS, default=None, help="file format (default: from the file name)")
     ins.set_defaults(func=_inspect)
+    ren = sub.add_parser(
+        "render",
+        help="write a GIF of a closed-loop rollout",
+        description="Run a scenario closed loop with built-in controllers and write a top-down GIF "
+        "(agents coloured by controller: blue log, orange IDM, grey constant velocity / static; the SDC outlined).",
+    )
+    ren.add_argument("scenario", help="scenario file, or builtin:FAMILY[:SEED] (" + ", ".join(FAMILIES) + ")")
+    ren.add_argument("--out", required=True, help="GIF file to write")
+    ren.add_argument("--index", type=int, default=0, help="which scenario of the file (0-based, default 0)")
+    ren.add_argument("--format", choices=FORMATS, default=None, help="file format (default: from the file name)")
+    ren.add_argument("--sdc", choices=("idm", "log", "constant_velocity", "static"), default="idm", help="SDC controller")
+    ren.add_argument("--background", choices=("idm", "log"), default="idm", help="everyone else (default idm)")
+    ren.add_argument("--view", choices=("sdc", "scene"), default="sdc", help="centre on the SDC or show everything")
+    ren.add_argument("--radius", type=float, default=50.0, help="metres from the SDC to the nearer border (view sdc)")
+    ren.add_argument("--width", type=int, default=400)
+    ren.add_argument("--height", type=int, default=400)
+    ren.add_argument("--horizon", type=int, default=None, help="steps to simulate (default: to the end of the log)")
+    ren.add_argument("--fps", type=int, default=10)
+    ren.set_defaults(func=_render)
     return p
 
 

@@ -1,0 +1,254 @@
+"""Configuration of the RL environments: one frozen dataclass, also accepted as keywords."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import Any, Union
+
+from ._core import Scenario
+from .errors import ConfigError
+from .loading import FAMILIES
+
+SELECTOR_NAMES = ("sdc", "tracks_to_predict", "objects_of_interest", "all_valid", "vehicles")
+BACKGROUNDS = ("log", "idm")
+DYNAMICS = ("unicycle", "bicycle", "delta")
+RENDER_MODES = (None, "rgb_array")
+RENDER_VIEWS = ("sdc", "scene")
+SCENARIO_ORDERS = ("cycle", "sample")
+
+
+@dataclass(frozen=True)
+class Builtin:
+    """Built-in procedural scenarios: every family in ``families`` for every seed in ``seeds``.
+
+    Scenario ``k`` of the set is family ``families[k % len(families)]`` with
+    seed ``seeds[k // len(families)]``; scenarios are generated when first
+    used (a few milliseconds each) and a few are kept in memory.
+    """
+
+    families: tuple[str, ...] = FAMILIES
+    seeds: Sequence[int] = range(100)
+
+    def __post_init__(self) -> None:
+        families = (self.families,) if isinstance(self.families, str) else tuple(self.families)
+        object.__setattr__(self, "families", families)
+        if not families:
+            raise ConfigError("Builtin needs at least one family")
+        for f in families:
+            if f not in FAMILIES:
+                raise ConfigError(f"unknown built-in family {f!r}: expected one of {', '.join(FAMILIES)}")
+        if len(self.seeds) == 0:
+            raise ConfigError("Builtin needs at least one seed")
+        for s in self.seeds:
+            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**64:
+                raise ConfigError(f"Builtin seeds must be ints in [0, 2**64), got {s!r}")
+
+    def __len__(self) -> int:
+        return len(self.families) * len(self.seeds)
+
+
+ScenarioSource = Union[str, "os.PathLike[str]", Builtin, Sequence[Scenario], None]
+Selector = Union[str, tuple[str, Any]]
+
+
+def _number(name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        raise ConfigError(f"{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
+    return float(value)
+
+
+def _count(name: str, value: Any, *, minimum: int = 0, optional: bool = False) -> int | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        kind = "an int or None" if optional else "an int"
+        raise ConfigError(f"{name} must be {kind} >= {minimum}, got {value!r}")
+    return value
+
+
+def _selectors(value: Any) -> tuple[Selector, ...]:
+    if isinstance(value, str) or _is_pair(value):
+        items: tuple[Any, ...] = (value,)
+    else:
+        try:
+            items = tuple(value)
+        except TypeError:
+            raise ConfigError(f"controlled must be a selector or a sequence of selectors, got {value!r}") from None
+    if not items:
+        raise ConfigError("controlled needs at least one selector")
+    out: list[Selector] = []
+    for it in items:
+        if isinstance(it, str):
+            if it not in SELECTOR_NAMES:
+                raise ConfigError(
+                    f"unknown selector {it!r} in controlled: expected one of {', '.join(SELECTOR_NAMES)}, "
+                    '("ids", [track ids]) or ("within_m", radius)'
+                )
+            out.append(it)
+        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "ids":
+            ids = list(it[1])
+            if not ids or any(isinstance(i, bool) or not isinstance(i, int) for i in ids):
+                raise ConfigError(f'selector ("ids", ...) needs a non-empty list of int track ids, got {it[1]!r}')
+            out.append(("ids", tuple(ids)))
+        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "within_m":
+            out.append(("within_m", _number('selector ("within_m", r)', it[1], positive=True, allow_zero=False)))
+        else:
+            raise ConfigError(f"cannot read selector {it!r} in controlled")
+    return tuple(out)
+
+
+def _is_pair(value: Any) -> bool:
+    return isinstance(value, tuple) and len(value) == 2 and value[0] in ("ids", "within_m")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of :func:`mdgsim.parallel_env`, ``mdgsim/Ego-v0`` and :class:`mdgsim.VectorEnv`.
+
+    Args:
+        scenarios: where episodes come from: a WOMD TFRecord or GPUDrive JSON
+            path or glob (every scenario of every matching file, loaded at
+            construction), a list of loaded :class:`Scenario` objects, a
+            :class:`Builtin` set, or a built-in family name. ``None``: every
+            built-in family with seeds 0..99.
+        controlled: which agents the caller drives: one selector or several
+            (union): ``"sdc"``, ``"tracks_to_predict"``, ``"objects_of_interest"``,
+            ``"all_valid"``, ``"vehicles"``, ``("ids", [track ids])``,
+            ``("within_m", r)`` (valid agents within r metres of the SDC).
+            Only agents valid at the scenario's current step are controlled.
+        max_agents: at most this many controlled agents, nearest the SDC first.
+        background: ``"idm"`` (reactive: vehicles follow lane-aware IDM) or
+            ``"log"`` (non-reactive replay).
+        dynamics: ``"unicycle"`` (acceleration, yaw rate), ``"bicycle"``
+            (acceleration, steering angle) or ``"delta"`` (dx, dy, dheading).
+        horizon: steps per episode; ``None`` runs to the end of the log.
+        goal_radius_m: distance to the goal (the agent's last logged position)
+            that counts as reaching it.
+        reward_progress, reward_collision, reward_offroad, reward_goal: reward
+            weights (per metre along the route, per step in collision, per
+            step off-road, once on reaching the goal).
+        terminate_on_collision, terminate_on_offroad, terminate_on_goal: which
+            events end an agent's episode.
+        obs_agents, obs_agent_radius_m: the K nearest agents within this radius.
+        obs_map_chunks, obs_chunk_points, obs_chunk_length_m, obs_map_radius_m:
+            the M nearest map pieces (lanes, road lines, road edges, crosswalk
+            outlines cut into pieces of at most this length, P points each).
+        obs_route_lookahead_m: distances along the route of the route points.
+        scenario_order: ``"cycle"`` (episode k of seed s plays scenario
+            (s + k) mod n) or ``"sample"`` (uniformly, from the seed).
+        render_mode: ``None`` or ``"rgb_array"``.
+        render_width, render_height, render_view, render_radius_m: frame size
+            and view (``"sdc"``: centred on the SDC, ``render_radius_m`` to the
+            nearer border; ``"scene"``: everything).
+    """
+
+    scenarios: ScenarioSource = None
+    controlled: Any = ("sdc", "tracks_to_predict")
+    max_agents: int | None = None
+    background: str = "idm"
+    dynamics: str = "unicycle"
+    horizon: int | None = None
+    goal_radius_m: float = 2.0
+    reward_progress: float = 0.01
+    reward_collision: float = -1.0
+    reward_offroad: float = -1.0
+    reward_goal: float = 1.0
+    terminate_on_collision: bool = True
+    terminate_on_offroad: bool = True
+    terminate_on_goal: bool = True
+    obs_agents: int = 8
+    obs_agent_radius_m: float = 50.0
+    obs_map_chunks: int = 16
+    obs_chunk_points: int = 4
+    obs_chunk_length_m: float = 10.0
+    obs_map_radius_m: float = 50.0
+    obs_route_lookahead_m: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 50.0)
+    scenario_order: str = "cycle"
+    render_mode: str | None = None
+    render_width: int = 400
+    render_height: int = 400
+    render_view: str = "sdc"
+    render_radius_m: float = 50.0
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("controlled", _selectors(self.controlled))
+        set_("max_agents", _count("max_agents", self.max_agents, minimum=1, optional=True))
+        for name, allowed in (
+            ("background", BACKGROUNDS),
+            ("dynamics", DYNAMICS),
+            ("scenario_order", SCENARIO_ORDERS),
+            ("render_view", RENDER_VIEWS),
+        ):
+            v = getattr(self, name)
+            if v not in allowed:
+                raise ConfigError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {v!r}")
+        if self.render_mode not in RENDER_MODES:
+            raise ConfigError(f"render_mode must be None or 'rgb_array', got {self.render_mode!r}")
+        set_("horizon", _count("horizon", self.horizon, minimum=1, optional=True))
+        set_("goal_radius_m", _number("goal_radius_m", self.goal_radius_m, positive=True))
+        for name in ("reward_progress", "reward_collision", "reward_offroad", "reward_goal"):
+            set_(name, _number(name, getattr(self, name)))
+        for name in ("terminate_on_collision", "terminate_on_offroad", "terminate_on_goal"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
+        set_("obs_agents", _count("obs_agents", self.obs_agents))
+        set_("obs_map_chunks", _count("obs_map_chunks", self.obs_map_chunks))
+        set_("obs_chunk_points", _count("obs_chunk_points", self.obs_chunk_points, minimum=2))
+        for name in ("obs_agent_radius_m", "obs_chunk_length_m", "obs_map_radius_m", "render_radius_m"):
+            set_(name, _number(name, getattr(self, name), positive=True, allow_zero=False))
+        look = tuple(_number("obs_route_lookahead_m", v) for v in self.obs_route_lookahead_m)
+        set_("obs_route_lookahead_m", look)
+        for name in ("render_width", "render_height"):
+            v = _count(name, getattr(self, name), minimum=1)
+            if v is not None and v > 8192:
+                raise ConfigError(f"{name} must be at most 8192, got {v}")
+
+    @classmethod
+    def build(cls, config: EnvConfig | None = None, **kwargs: Any) -> EnvConfig:
+        """``config`` with ``kwargs`` replacing its fields; unknown names are a :class:`ConfigError`."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(kwargs) - names)
+        if unknown:
+            raise ConfigError(
+                f"unknown config key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}; "
+                f"valid keys: {', '.join(sorted(names))}"
+            )
+        if config is None:
+            return cls(**kwargs)
+        if not isinstance(config, EnvConfig):
+            raise ConfigError(f"config must be an EnvConfig, got {type(config).__name__}")
+        return dataclasses.replace(config, **kwargs) if kwargs else config
+
+    def to_core(self) -> dict[str, Any]:
+        """The flat dict the Rust core reads."""
+        return {
+            "controlled": [
+                s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in self.controlled
+            ],
+            "max_agents": self.max_agents,
+            "background": self.background,
+            "dynamics": self.dynamics,
+            "horizon": self.horizon,
+            "goal_radius_m": self.goal_radius_m,
+            "reward_progress": self.reward_progress,
+            "reward_collision": self.reward_collision,
+            "reward_offroad": self.reward_offroad,
+            "reward_goal": self.reward_goal,
+            "terminate_on_collision": self.terminate_on_collision,
+            "terminate_on_offroad": self.terminate_on_offroad,
+            "terminate_on_goal": self.terminate_on_goal,
+            "obs_agents": self.obs_agents,
+            "obs_agent_radius_m": self.obs_agent_radius_m,
+            "obs_map_chunks": self.obs_map_chunks,
+            "obs_chunk_points": self.obs_chunk_points,
+            "obs_chunk_length_m": self.obs_chunk_length_m,
+            "obs_map_radius_m": self.obs_map_radius_m,
+            "obs_route_lookahead_m": list(self.obs_route_lookahead_m),
+        }

@@ -1,0 +1,94 @@
+"""The scenarios an environment draws its episodes from."""
+
+from __future__ import annotations
+
+import glob
+import os
+from collections import OrderedDict
+from collections.abc import Sequence
+
+from ._core import Scenario
+from .config import Builtin, ScenarioSource
+from .errors import ConfigError, ScenarioFileNotFoundError
+from .loading import FAMILIES, embedded, load_scenarios
+
+#: Generated built-in scenarios kept in memory per pool.
+BUILTIN_CACHE = 16
+
+
+class ScenarioPool:
+    """An indexable set of scenarios resolved from an :class:`EnvConfig` ``scenarios`` value.
+
+    Files are loaded when the pool is made (every scenario of every file a
+    path or glob matches, in sorted file order); built-in scenarios are
+    generated on first use and the most recent :data:`BUILTIN_CACHE` kept.
+    """
+
+    def __init__(self, source: ScenarioSource) -> None:
+        self._builtin: Builtin | None = None
+        self._loaded: list[Scenario] = []
+        self._cache: OrderedDict[int, Scenario] = OrderedDict()
+        if source is None:
+            self._builtin = Builtin()
+        elif isinstance(source, Builtin):
+            self._builtin = source
+        elif isinstance(source, (str, os.PathLike)):
+            path = os.fspath(source)
+            if isinstance(path, bytes):
+                raise ConfigError("scenarios paths must be str, not bytes")
+            if not os.path.exists(path) and path in FAMILIES:
+                self._builtin = Builtin(families=(path,))
+            else:
+                files = sorted(glob.glob(path)) if glob.has_magic(path) else [path]
+                if not files or not all(os.path.exists(f) for f in files):
+                    missing = path if not files else next(f for f in files if not os.path.exists(f))
+                    raise ScenarioFileNotFoundError(
+                        f"scenarios: no such file {missing!r}"
+                        + (f" (built-in families: {', '.join(FAMILIES)})" if not glob.has_magic(path) else ""),
+                        filename=missing,
+                    )
+                for f in files:
+                    self._loaded.extend(load_scenarios(f))
+                if not self._loaded:
+                    raise ConfigError(f"scenarios: {path!r} holds no scenario")
+        elif isinstance(source, Sequence):
+            items = list(source)
+            bad = [i for i, s in enumerate(items) if not isinstance(s, Scenario)]
+            if bad:
+                raise ConfigError(
+                    f"scenarios[{bad[0]}] is a {type(items[bad[0]]).__name__}, not a Scenario "
+                    "(pass a path, a Builtin, or a list of loaded scenarios)"
+                )
+            if not items:
+                raise ConfigError("scenarios is an empty list")
+            self._loaded = items
+        else:
+            raise ConfigError(
+                f"scenarios must be a path, glob, Builtin, family name or list of Scenario, got {type(source).__name__}"
+            )
+
+    def __len__(self) -> int:
+        return len(self._builtin) if self._builtin is not None else len(self._loaded)
+
+    def __getitem__(self, k: int) -> Scenario:
+        n = len(self)
+        if isinstance(k, bool) or not isinstance(k, int) or not -n <= k < n:
+            raise ConfigError(f"scenario index {k!r} out of range for {n} scenarios")
+        k %= n
+        if self._builtin is None:
+            return self._loaded[k]
+        hit = self._cache.get(k)
+        if hit is not None:
+            self._cache.move_to_end(k)
+            return hit
+        fam = self._builtin.families[k % len(self._builtin.families)]
+        seed = self._builtin.seeds[k // len(self._builtin.families)]
+        s = embedded(fam, seed)
+        self._cache[k] = s
+        if len(self._cache) > BUILTIN_CACHE:
+            self._cache.popitem(last=False)
+        return s
+
+    def all(self) -> list[Scenario]:
+        """Every scenario (built-ins generated now)."""
+        return [self[k] for k in range(len(self))]

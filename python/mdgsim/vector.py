@@ -1,0 +1,140 @@
+"""The batched multi-agent API: many scenes stepped together in Rust.
+
+Every controlled agent of every scene is one row of flat NumPy arrays that
+Rust writes in place (no copies), PufferLib / GPUDrive style::
+
+    venv = mdgsim.VectorEnv(num_envs=16, agents_per_env=32, threads=2)
+    obs, mask = venv.reset(seed=0)
+    while training:
+        actions = policy(obs)                  # (rows, action_dim)
+        obs, rewards, terminated, truncated, mask, episode_done = venv.step(actions)
+
+The returned arrays are the same objects on every call (copy them to keep
+a step's values). Scenes restart automatically: when scene ``e`` finishes
+an episode, ``episode_done[e]`` is set, its rows' rewards and done flags
+describe the final step, and its observation and mask rows already belong
+to the first step of its next episode.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from . import _core
+from .config import EnvConfig
+from .errors import ActionError, ConfigError, StateError
+from .scenario_pool import ScenarioPool
+
+
+class VectorEnv:
+    """``num_envs`` scenes with up to ``agents_per_env`` controlled agents each.
+
+    Args:
+        config: an :class:`EnvConfig` (its ``scenarios`` are all loaded or
+            generated now; its fields can also be given as keywords).
+        num_envs: scenes stepped together.
+        agents_per_env: rows per scene (a scene's controlled agents beyond
+            this are left to their log / IDM; fewer leave rows masked out).
+        threads: worker threads (default: all cores).
+        seed: seed of the scenario draws (each scene's next scenario is a
+            function of the seed, the scene and its episode count).
+
+    Attributes:
+        observations: ``(rows, obs_dim)`` float32, rows = num_envs * agents_per_env.
+        rewards: ``(rows,)`` float32.
+        terminated, truncated: ``(rows,)`` bool, for the step just taken.
+        mask: ``(rows,)`` bool: the row holds an agent that acts next step.
+        episode_done: ``(num_envs,)`` bool: the scene was reset at this step.
+    """
+
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        *,
+        num_envs: int = 16,
+        agents_per_env: int = 64,
+        threads: int | None = None,
+        seed: int = 0,
+        **kwargs: Any,
+    ) -> None:
+        for name, v in (("num_envs", num_envs), ("agents_per_env", agents_per_env)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{name} must be a positive int, got {v!r}")
+        if threads is None:
+            threads = os.cpu_count() or 1
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ConfigError(f"threads must be a positive int, got {threads!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+            raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
+        self.config = EnvConfig.build(config, **kwargs)
+        scenarios = ScenarioPool(self.config.scenarios).all()
+        self._core = _core.VecEnv(scenarios, self.config.to_core(), num_envs, agents_per_env, seed, threads)
+        self._seed = seed
+        self.num_envs = num_envs
+        self.agents_per_env = agents_per_env
+        self.threads = threads
+        rows = num_envs * agents_per_env
+        self.num_rows = rows
+        lo, hi = self._core.obs_bounds()
+        self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self._core.action_dim,), dtype=np.float32)
+        self.observations = np.zeros((rows, self._core.obs_dim), dtype=np.float32)
+        self.rewards = np.zeros(rows, dtype=np.float32)
+        self.terminated = np.zeros(rows, dtype=bool)
+        self.truncated = np.zeros(rows, dtype=bool)
+        self.mask = np.zeros(rows, dtype=bool)
+        self.episode_done = np.zeros(num_envs, dtype=bool)
+        self._actions = np.zeros((rows, self._core.action_dim), dtype=np.float32)
+        self._started = False
+
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Restarts every scene; returns ``(observations, mask)``."""
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+                raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
+            self._seed = seed
+        self._core.reset(self._seed, self.observations, self.mask)
+        self.rewards[:] = 0.0
+        self.terminated[:] = False
+        self.truncated[:] = False
+        self.episode_done[:] = False
+        self._started = True
+        return self.observations, self.mask
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Steps every scene with ``actions`` ``(rows, action_dim)`` (normalised,
+        clipped to [-1, 1]; rows where ``mask`` is false are ignored).
+
+        Returns ``(observations, rewards, terminated, truncated, mask, episode_done)``.
+        """
+        if not self._started:
+            raise StateError("step() called before reset()")
+        a = np.asarray(actions)
+        if a.dtype.kind != "f":
+            raise ActionError(f"actions have dtype {a.dtype}, expected a floating-point array")
+        if a.shape != self._actions.shape:
+            raise ActionError(f"actions have shape {a.shape}, expected {self._actions.shape}")
+        live = a[self.mask]
+        if not np.all(np.isfinite(live)):
+            row = int(np.flatnonzero(self.mask)[np.flatnonzero(~np.isfinite(live).all(axis=1))[0]])
+            env, slot = divmod(row, self.agents_per_env)
+            raise ActionError(
+                f"non-finite action in row {row} (env {env}, slot {slot}): {a[row].tolist()}", agent=row
+            )
+        np.clip(np.nan_to_num(a, nan=0.0, posinf=1.0, neginf=-1.0), -1.0, 1.0, out=self._actions)
+        self._core.step(
+            self._actions,
+            self.observations,
+            self.rewards,
+            self.terminated,
+            self.truncated,
+            self.mask,
+            self.episode_done,
+        )
+        return self.observations, self.rewards, self.terminated, self.truncated, self.mask, self.episode_done
