@@ -13,7 +13,7 @@ from . import _core
 from .actions import check_action
 from .config import EnvConfig
 from .errors import ConfigError, StateError
-from .parallel import ScenarioSelector, info_dicts
+from .parallel import ScenarioSelector
 from .scenario_pool import ScenarioPool
 
 
@@ -92,7 +92,7 @@ class EgoEnv(gymnasium.Env):
         obs, info = self._core.reset()
         self._started = True
         self._over = False
-        return obs[0], info_dicts(info)[0]
+        return obs[0], info[0]
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if not self._started:
@@ -104,7 +104,7 @@ class EgoEnv(gymnasium.Env):
         obs, rew, term, trunc, info = self._core.step(a[None, :])
         terminated, truncated = bool(term[0]), bool(trunc[0])
         self._over = terminated or truncated
-        return obs[0], float(rew[0]), terminated, truncated, info_dicts(info)[0]
+        return obs[0], float(rew[0]), terminated, truncated, info[0]
 
     def render(self) -> np.ndarray | None:
         """The current top-down frame ``(H, W, 3)`` uint8 when ``render_mode="rgb_array"``."""

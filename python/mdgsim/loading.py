@@ -50,13 +50,15 @@ def save_scenarios(path: str | os.PathLike[str], scenarios: Iterable[Scenario], 
 FAMILIES = ("intersection", "t_junction", "highway")
 
 
-def embedded(family: str = "intersection", seed: int = 0) -> Scenario:
+def embedded(family: str = "intersection", seed: int = 0, density: float = 1.0) -> Scenario:
     """A built-in procedural scenario, deterministic per ``(family, seed)``.
 
     Families: ``"intersection"`` (signalised four-way with turn lanes and
     crosswalks), ``"t_junction"`` (all-way stop), ``"highway"`` (three lanes
     and an on-ramp merge). Each holds a full map and a 91-step log recorded
-    from a simulation of varied traffic; no download needed.
+    from a simulation of varied traffic; no download needed. ``density``
+    multiplies every arrival rate (busier scenes for stress tests and
+    benchmarks; a highway saturates at about 85 vehicles).
     """
     from .errors import ConfigError
 
@@ -64,4 +66,6 @@ def embedded(family: str = "intersection", seed: int = 0) -> Scenario:
         raise ConfigError(f"unknown built-in family {family!r}: expected one of {', '.join(FAMILIES)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
         raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
-    return _core.embedded(family, seed)
+    if isinstance(density, bool) or not isinstance(density, (int, float)) or not 0 < density <= 16:
+        raise ConfigError(f"density must be a number in (0, 16], got {density!r}")
+    return _core.embedded(family, seed, float(density))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium
@@ -16,24 +15,10 @@ from .config import EnvConfig
 from .errors import ActionError, ConfigError, StateError
 from .scenario_pool import ScenarioPool
 
-#: Info keys whose values are booleans (the others are floats); a value that
-#: does not apply (e.g. off-road for a pedestrian) is ``None``.
-BOOL_INFOS = frozenset(
-    {"collision", "offroad", "at_fault_collision", "goal_reached", "comfortable", "kinematic_infeasible"}
-)
+#: Per-agent info keys (booleans: collision, offroad, at_fault_collision,
+#: goal_reached, comfortable, kinematic_infeasible; the others floats;
+#: ``None`` where a metric does not apply, e.g. off-road for a pedestrian).
 INFO_NAMES: tuple[str, ...] = tuple(_core.Env.info_names())
-_IS_BOOL = tuple(n in BOOL_INFOS for n in INFO_NAMES)
-
-
-def info_dicts(rows: np.ndarray) -> list[dict[str, Any]]:
-    """Per-agent info dicts (fresh objects) from the core's info array ``[n, len(INFO_NAMES)]``."""
-    out = []
-    for row in rows.tolist():
-        d: dict[str, Any] = {}
-        for name, is_bool, v in zip(INFO_NAMES, _IS_BOOL, row):
-            d[name] = None if math.isnan(v) else (v != 0.0 if is_bool else v)
-        out.append(d)
-    return out
 
 
 class ScenarioSelector:
@@ -182,6 +167,7 @@ class MdgsimParallelEnv(ParallelEnv):
         lo, hi = self._core.obs_bounds()
         self._obs_space = spaces.Box(lo, hi, dtype=np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (self._core.action_dim,), dtype=np.float32)
+        self._act_shape = (self._core.action_dim,)
         self._set_agents()
         self.agents = []
         self._started = False
@@ -191,6 +177,11 @@ class MdgsimParallelEnv(ParallelEnv):
         self._index = {a: k for k, a in enumerate(self.possible_agents)}
         self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
+        self._batch = np.zeros((len(self.possible_agents), self._core.action_dim), dtype=np.float32)
+
+    def _rows_of(self, actions: dict[str, Any]) -> list[int]:
+        index = self._index
+        return [index[a] for a in actions]
 
     def observation_space(self, agent: str) -> spaces.Box:
         """The observation space (one object shared by every agent)."""
@@ -221,7 +212,7 @@ class MdgsimParallelEnv(ParallelEnv):
         self._set_agents()
         self.agents = list(self.possible_agents)
         self._started = True
-        infos = info_dicts(info)
+        infos = info
         return (
             {a: obs[i] for i, a in enumerate(self.possible_agents)},
             {a: infos[i] for i, a in enumerate(self.possible_agents)},
@@ -251,19 +242,31 @@ class MdgsimParallelEnv(ParallelEnv):
                 f"no action for live agent {missing[0]!r} ({len(missing)} missing): every live agent acts each step",
                 agent=missing[0],
             )
-        dim = self._act_space.shape[0]
-        batch = np.zeros((len(self.possible_agents), dim), dtype=np.float32)
-        for a, v in actions.items():
-            batch[self._index[a]] = check_action(a, v, dim)
-        obs, rew, term, trunc, info = self._core.step(batch)
-        infos = info_dicts(info)
+        batch = self._batch
+        batch[:] = 0.0
+        rows = self._rows_of(actions)
+        fast = all(type(v) is np.ndarray and v.dtype.kind == "f" and v.shape == self._act_shape for v in actions.values())
+        if fast and actions:
+            stacked = np.stack(list(actions.values()))
+            ok = np.isfinite(stacked).all(axis=1)
+            if not ok.all():
+                bad = list(actions)[int(np.flatnonzero(~ok)[0])]
+                check_action(bad, actions[bad], self._act_shape[0])  # raises, naming the agent
+            np.clip(stacked, -1.0, 1.0, out=stacked)
+            batch[rows] = stacked
+        else:
+            for a, v in actions.items():
+                batch[self._index[a]] = check_action(a, v, self._act_shape[0])
+        obs, rew, term, trunc, infos = self._core.step(batch)
         index = self._index
-        out_obs = {a: obs[index[a]] for a in self.agents}
-        rewards = {a: float(rew[index[a]]) for a in self.agents}
-        terminations = {a: bool(term[index[a]]) for a in self.agents}
-        truncations = {a: bool(trunc[index[a]]) for a in self.agents}
-        out_infos = {a: infos[index[a]] for a in self.agents}
-        self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
+        live_rows = [index[a] for a in self.agents]
+        rew_l, term_l, trunc_l = rew.tolist(), term.tolist(), trunc.tolist()
+        out_obs = {a: obs[k] for a, k in zip(self.agents, live_rows)}
+        rewards = {a: rew_l[k] for a, k in zip(self.agents, live_rows)}
+        terminations = {a: term_l[k] for a, k in zip(self.agents, live_rows)}
+        truncations = {a: trunc_l[k] for a, k in zip(self.agents, live_rows)}
+        out_infos = {a: infos[k] for a, k in zip(self.agents, live_rows)}
+        self.agents = [a for a, k in zip(self.agents, live_rows) if not (term_l[k] or trunc_l[k])]
         return out_obs, rewards, terminations, truncations, out_infos
 
     def state(self) -> np.ndarray:

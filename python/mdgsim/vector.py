@@ -44,6 +44,7 @@ class VectorEnv:
             function of the seed, the scene and its episode count).
 
     Attributes:
+        scenarios: every scenario the scenes draw from.
         observations: ``(rows, obs_dim)`` float32, rows = num_envs * agents_per_env.
         rewards: ``(rows,)`` float32.
         terminated, truncated: ``(rows,)`` bool, for the step just taken.
@@ -72,6 +73,7 @@ class VectorEnv:
             raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
         self.config = EnvConfig.build(config, **kwargs)
         scenarios = ScenarioPool(self.config.scenarios).all()
+        self.scenarios = scenarios
         self._core = _core.VecEnv(scenarios, self.config.to_core(), num_envs, agents_per_env, seed, threads)
         self._seed = seed
         self.num_envs = num_envs
@@ -90,6 +92,10 @@ class VectorEnv:
         self.episode_done = np.zeros(num_envs, dtype=bool)
         self._actions = np.zeros((rows, self._core.action_dim), dtype=np.float32)
         self._started = False
+
+    def scenario_indices(self) -> list[int]:
+        """Index into :attr:`scenarios` of the scenario each scene is playing."""
+        return self._core.scenario_indices()
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Restarts every scene; returns ``(observations, mask)``."""

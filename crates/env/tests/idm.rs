@@ -222,3 +222,26 @@ fn per_agent_parameters_override_the_default() {
         .is_err()
     );
 }
+
+#[test]
+fn lane_context_agrees_with_the_separate_queries() {
+    use mdgsim_env::builtin::{Family, generate};
+    use mdgsim_env::idm::LaneIndex;
+    for fam in Family::ALL {
+        let s = generate(fam, 3);
+        let lanes = LaneIndex::new(&s.map);
+        let mut hits = 0;
+        for track in &s.tracks {
+            for st in track.states.iter().filter(|st| st.valid) {
+                for dh in [0.0f32, 0.5, 3.0] {
+                    let h = st.heading + dh;
+                    let (lane, dir) = lanes.lane_context(st.x, st.y, h);
+                    assert_eq!(lane, lanes.nearest_lane(st.x, st.y, h).map(|l| l.0));
+                    assert_eq!(dir, lanes.nearest_centreline(st.x, st.y).map(|c| c.2));
+                    hits += lane.is_some() as usize;
+                }
+            }
+        }
+        assert!(hits > 100, "{fam:?}: {hits} matches");
+    }
+}

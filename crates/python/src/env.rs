@@ -14,7 +14,7 @@ use numpy::{
     PyReadwriteArray2,
 };
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyString};
 
 use crate::config::parse_env_config;
 use crate::errors::{raise, to_py};
@@ -38,8 +38,13 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<f32>>,
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<bool>>,
-    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyList>,
 );
+
+/// Which of [`INFO_NAMES`] are booleans.
+const INFO_IS_BOOL: [bool; INFO_NAMES.len()] = [
+    true, true, true, true, false, false, false, false, false, false, true, true,
+];
 
 /// One scene with controlled agents (see `mdgsim_env::rl::MultiAgentEnv`).
 #[pyclass(module = "mdgsim._core")]
@@ -58,12 +63,26 @@ impl Env {
             .into_pyarray(py)
     }
 
-    fn infos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        let n = self.inner.agents().len();
-        let flat: Vec<f32> = (0..n).flat_map(|k| self.inner.info(k)).collect();
-        Array2::from_shape_vec((n, INFO_NAMES.len()), flat)
-            .expect("n x infos")
-            .into_pyarray(py)
+    /// One fresh dict per agent: booleans for the flag metrics, floats for
+    /// the others, `None` where a metric does not apply.
+    fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let keys: Vec<Bound<'py, PyString>> =
+            INFO_NAMES.iter().map(|k| PyString::new(py, k)).collect();
+        let out = PyList::empty(py);
+        for k in 0..self.inner.agents().len() {
+            let d = PyDict::new(py);
+            for ((key, v), is_bool) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_BOOL) {
+                if v.is_nan() {
+                    d.set_item(key, py.None())?;
+                } else if is_bool {
+                    d.set_item(key, v != 0.0)?;
+                } else {
+                    d.set_item(key, v)?;
+                }
+            }
+            out.append(d)?;
+        }
+        Ok(out)
     }
 }
 
@@ -159,14 +178,14 @@ impl Env {
     }
 
     /// Resets to the scenario's current time index; returns the
-    /// observations `[num_agents, obs_dim]` and infos `[num_agents, infos]`.
+    /// observations `[num_agents, obs_dim]` and one info dict per agent.
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>)> {
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyList>)> {
         let inner = &mut self.inner;
         py.detach(|| inner.reset()).map_err(to_py)?;
-        Ok((self.observations(py), self.infos(py)))
+        Ok((self.observations(py), self.infos(py)?))
     }
 
     /// Steps with normalised actions `[num_agents, action_dim]` (rows of
@@ -192,7 +211,7 @@ impl Env {
             Array1::from_vec(self.inner.rewards().to_vec()).into_pyarray(py),
             Array1::from_vec(self.inner.terminated().to_vec()).into_pyarray(py),
             Array1::from_vec(self.inner.truncated().to_vec()).into_pyarray(py),
-            self.infos(py),
+            self.infos(py)?,
         ))
     }
 
@@ -308,6 +327,11 @@ impl VecEnv {
     #[getter]
     fn slots(&self) -> usize {
         self.inner.slots()
+    }
+
+    /// Index of the scenario each scene is playing, `[num_envs]`.
+    fn scenario_indices(&self) -> Vec<usize> {
+        self.inner.scenario_indices().to_vec()
     }
 
     /// `(low, high)` of every observation feature.

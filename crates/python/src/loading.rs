@@ -100,11 +100,20 @@ pub fn save_scenarios(
 }
 
 /// Generates the built-in scenario of `family` ("intersection", "t_junction",
-/// "highway") for `seed`; deterministic per (family, seed).
+/// "highway") for `seed`, with every arrival rate times `density`;
+/// deterministic per (family, seed, density).
 #[pyfunction]
-pub fn embedded(py: Python<'_>, family: &str, seed: u64) -> PyResult<Scenario> {
+#[pyo3(signature = (family, seed, density=1.0))]
+pub fn embedded(py: Python<'_>, family: &str, seed: u64, density: f32) -> PyResult<Scenario> {
     let family = mdgsim_env::builtin::Family::from_name(family).map_err(to_py)?;
-    Ok(Scenario::new(
-        py.detach(|| mdgsim_env::builtin::generate(family, seed)),
-    ))
+    if !(density.is_finite() && density > 0.0 && density <= 16.0) {
+        return Err(crate::errors::raise(
+            "ConfigError",
+            format!("density must be in (0, 16], got {density}"),
+            &[],
+        ));
+    }
+    Ok(Scenario::new(py.detach(|| {
+        mdgsim_env::builtin::generate_with_density(family, seed, density)
+    })))
 }

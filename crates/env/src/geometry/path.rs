@@ -186,8 +186,9 @@ impl Path {
         self.heading_on(s, self.segment_at(s))
     }
 
-    /// [`Path::heading_at`] on segment `i`, which must be [`Path::segment_at`]`(s)`.
-    fn heading_on(&self, s: f32, i: usize) -> f32 {
+    /// [`Path::heading_at`] on segment `i`, which must hold `s` (at a
+    /// vertex, either of the segments meeting there gives the same blend).
+    pub fn heading_on(&self, s: f32, i: usize) -> f32 {
         let n = self.xy.len();
         if n < 2 {
             return 0.0;

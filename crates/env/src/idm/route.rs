@@ -199,6 +199,42 @@ impl LaneIndex {
         best.map(|(_, l, s)| (l, s))
     }
 
+    /// [`LaneIndex::nearest_lane`]'s lane and the direction `[cos, sin]`
+    /// of [`LaneIndex::nearest_centreline`], in one pass over the grid
+    /// (what the per-step metrics of agents off any route need).
+    pub fn lane_context(&self, x: f32, y: f32, heading: f32) -> (Option<usize>, Option<[f32; 2]>) {
+        // Both answers are the smallest (distance, lane, segment) among
+        // their candidates, so the grid's order and repeats do not matter.
+        let mut lane_best: Option<(f32, usize, usize)> = None;
+        let mut any_best: Option<(f32, usize, usize)> = None;
+        let better = |b: Option<(f32, usize, usize)>, c: (f32, usize, usize)| {
+            b.is_none_or(|b| (c.0, c.1, c.2) < (b.0, b.1, b.2))
+        };
+        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
+            let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
+            let p = &self.lanes[lane].path;
+            let pr = p.project(x, y, Some((seg, seg)));
+            let d = pr.lateral.abs();
+            if d > MATCH_DISTANCE_M {
+                return;
+            }
+            if better(any_best, (d, lane, seg)) {
+                any_best = Some((d, lane, seg));
+            }
+            let inside = pr.s > 0.0 && pr.s < p.length() || d < 0.5;
+            if inside
+                && better(lane_best, (d, lane, seg))
+                && wrap_angle(p.heading_on(pr.s, seg) - heading).abs() <= MATCH_HEADING_RAD
+            {
+                lane_best = Some((d, lane, seg));
+            }
+        });
+        (
+            lane_best.map(|b| b.1),
+            any_best.map(|b| self.lanes[b.1].path.segment_direction(b.2)),
+        )
+    }
+
     /// The nearest lane centreline within [`MATCH_DISTANCE_M`] in any
     /// direction: `(lane, s, direction [cos, sin] there)`.
     pub fn nearest_centreline(&self, x: f32, y: f32) -> Option<(usize, f32, [f32; 2])> {

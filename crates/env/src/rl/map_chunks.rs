@@ -1,7 +1,7 @@
 //! Map polylines (lanes, road lines, road edges, crosswalk outlines) cut
 //! into pieces of at most [`ObsConfig::chunk_length_m`], each resampled at
 //! [`ObsConfig::chunk_points`] evenly spaced points, with a grid over the
-//! points for nearest-piece queries.
+//! pieces' centres for nearest-piece queries.
 
 use super::config::ObsConfig;
 use crate::geometry::Path;
@@ -33,8 +33,10 @@ pub struct MapChunks {
     points: Vec<[f32; 2]>,
     /// `[num_chunks]`.
     kinds: Vec<ChunkKind>,
-    /// Grid over every piece point (item: piece index).
+    /// Grid over the pieces' centres (the mean of their points).
     grid: PointGrid,
+    /// Largest distance from a piece's centre to one of its points (m).
+    max_reach: f32,
 }
 
 impl MapChunks {
@@ -63,13 +65,23 @@ impl MapChunks {
             }
             out.add(&ring, ChunkKind::Crosswalk, config.chunk_length_m);
         }
+        let centres: Vec<[f32; 2]> = out
+            .points
+            .chunks(p)
+            .map(|c| {
+                let n = c.len() as f32;
+                let (sx, sy) = c.iter().fold((0.0, 0.0), |a, q| (a.0 + q[0], a.1 + q[1]));
+                [sx / n, sy / n]
+            })
+            .collect();
+        out.max_reach = out
+            .points
+            .chunks(p)
+            .zip(&centres)
+            .flat_map(|(c, m)| c.iter().map(move |q| (q[0] - m[0]).hypot(q[1] - m[1])))
+            .fold(0.0, f32::max);
         let mut grid = PointGrid::new(CHUNK_GRID_CELL_M);
-        grid.rebuild(
-            out.points
-                .iter()
-                .enumerate()
-                .map(|(k, q)| (k / p, q[0], q[1])),
-        );
+        grid.rebuild(centres.iter().enumerate().map(|(k, m)| (k, m[0], m[1])));
         out.grid = grid;
         out
     }
@@ -118,9 +130,11 @@ impl MapChunks {
         self.kinds[c]
     }
 
-    /// Calls `f(piece)` for pieces with a point in the cells that the box
-    /// `[x0, y0, x1, y1]` touches (a piece may be reported more than once).
+    /// Calls `f(piece)` once for every piece that may have a point inside
+    /// the box `[x0, y0, x1, y1]` (a superset of them).
     pub fn for_each_in_box(&self, b: [f32; 4], f: impl FnMut(usize)) {
-        self.grid.for_each_in_box(b, f);
+        let r = self.max_reach;
+        self.grid
+            .for_each_in_box([b[0] - r, b[1] - r, b[2] + r, b[3] + r], f);
     }
 }

@@ -32,6 +32,12 @@ pub const YAW_RATE_BOUND: f32 = 10.0;
 /// Bound of box sizes (m).
 pub const SIZE_BOUND_M: f32 = 30.0;
 
+/// Half side of the first box searched for agents (m), doubled as for map pieces.
+const AGENT_SEARCH_START_M: f32 = 20.0;
+/// Half side of the first box searched for map pieces (m), doubled until
+/// it holds enough pieces or reaches the map radius.
+const MAP_SEARCH_START_M: f32 = 12.0;
+
 /// Features per ego block.
 pub const EGO_FEATURES: usize = 8;
 /// Features per route point.
@@ -59,8 +65,6 @@ pub struct ObsLayout {
 #[derive(Clone, Debug, Default)]
 pub struct ObsScratch {
     candidates: Vec<(f32, u32)>,
-    stamp: Vec<u32>,
-    generation: u32,
 }
 
 impl ObsLayout {
@@ -209,17 +213,28 @@ impl ObsLayout {
             }
         }
         // Nearest agents.
+        // As for map pieces below: a small box first, widened until it
+        // holds the K nearest.
         let r = self.config.agent_radius_m;
         let cands = &mut scratch.candidates;
-        cands.clear();
-        sim.agent_grid()
-            .for_each_in_box([me.x - r, me.y - r, me.x + r, me.y + r], |j| {
-                let o = &states[j];
-                let d2 = (o.x - me.x).powi(2) + (o.y - me.y).powi(2);
-                if j != i && d2 <= r * r {
-                    cands.push((d2, j as u32));
-                }
-            });
+        let mut reach = r.min(AGENT_SEARCH_START_M);
+        loop {
+            cands.clear();
+            sim.agent_grid().for_each_in_box(
+                [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
+                |j| {
+                    let o = &states[j];
+                    let d2 = (o.x - me.x).powi(2) + (o.y - me.y).powi(2);
+                    if j != i && d2 <= reach * reach {
+                        cands.push((d2, j as u32));
+                    }
+                },
+            );
+            if cands.len() >= self.config.max_agents || reach >= r {
+                break;
+            }
+            reach = (2.0 * reach).min(r);
+        }
         nearest_first(cands, self.config.max_agents);
         let types = &sim.scenario().tracks;
         for (k, &(_, j)) in cands.iter().enumerate() {
@@ -243,28 +258,31 @@ impl ObsLayout {
             }
         }
         // Nearest map pieces.
+        // Search a small box first and widen it until it holds the M
+        // nearest: every piece with a point within `reach` of the agent is
+        // found, so once M of them lie within it they are the nearest.
         let r = self.config.map_radius_m;
-        scratch.stamp.resize(chunks.len(), 0);
-        scratch.generation = scratch.generation.wrapping_add(1);
-        if scratch.generation == 0 {
-            scratch.stamp.fill(0);
-            scratch.generation = 1;
+        let mut reach = r.min(MAP_SEARCH_START_M);
+        loop {
+            cands.clear();
+            chunks.for_each_in_box(
+                [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
+                |c| {
+                    let d2 = chunks
+                        .points(c)
+                        .iter()
+                        .map(|q| (q[0] - me.x).powi(2) + (q[1] - me.y).powi(2))
+                        .fold(f32::INFINITY, f32::min);
+                    if d2 <= reach * reach {
+                        cands.push((d2, c as u32));
+                    }
+                },
+            );
+            if cands.len() >= self.config.map_chunks || reach >= r {
+                break;
+            }
+            reach = (2.0 * reach).min(r);
         }
-        let (stamp, generation) = (&mut scratch.stamp, scratch.generation);
-        cands.clear();
-        chunks.for_each_in_box([me.x - r, me.y - r, me.x + r, me.y + r], |c| {
-            if std::mem::replace(&mut stamp[c], generation) == generation {
-                return;
-            }
-            let d2 = chunks
-                .points(c)
-                .iter()
-                .map(|q| (q[0] - me.x).powi(2) + (q[1] - me.y).powi(2))
-                .fold(f32::INFINITY, f32::min);
-            if d2 <= r * r {
-                cands.push((d2, c as u32));
-            }
-        });
         nearest_first(cands, self.config.map_chunks);
         let signals = sim.map_index().signals.get(sim.t());
         let pts = chunks.points_per_chunk();

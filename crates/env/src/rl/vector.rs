@@ -43,6 +43,8 @@ pub struct VecEnv {
     config: EnvConfig,
     scenarios: Vec<(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>)>,
     envs: Vec<MultiAgentEnv>,
+    /// Index into `scenarios` of each env's current episode.
+    current: Vec<usize>,
     episodes: Vec<u64>,
     slots: usize,
     seed: u64,
@@ -104,6 +106,7 @@ impl VecEnv {
         let layout = ObsLayout::new(&config.obs);
         let mut out = Self {
             envs: Vec::with_capacity(num_envs),
+            current: Vec::new(),
             episodes: vec![0; num_envs],
             config,
             scenarios,
@@ -112,7 +115,8 @@ impl VecEnv {
             layout,
             pool,
         };
-        out.envs = out.make_envs((0..num_envs).map(|e| out.pick(e, 0)).collect())?;
+        out.current = (0..num_envs).map(|e| out.pick(e, 0)).collect();
+        out.envs = out.make_envs(out.current.clone())?;
         Ok(out)
     }
 
@@ -131,6 +135,12 @@ impl VecEnv {
                 })
                 .collect()
         })
+    }
+
+    /// Index (into the scenarios given to [`VecEnv::new`]) of the scenario
+    /// each scene is playing, `[num_envs]`.
+    pub fn scenario_indices(&self) -> &[usize] {
+        &self.current
     }
 
     /// Number of scenes.
@@ -164,8 +174,12 @@ impl VecEnv {
         self.check_outputs(obs.len(), mask.len(), None)?;
         let saved = self.seed;
         self.seed = seed;
-        match self.make_envs((0..self.num_envs()).map(|e| self.pick(e, 0)).collect()) {
-            Ok(envs) => self.envs = envs,
+        let picks: Vec<usize> = (0..self.num_envs()).map(|e| self.pick(e, 0)).collect();
+        match self.make_envs(picks.clone()) {
+            Ok(envs) => {
+                self.envs = envs;
+                self.current = picks;
+            }
             Err(e) => {
                 self.seed = saved;
                 return Err(e);
@@ -265,9 +279,10 @@ impl VecEnv {
             .map(|(e, _)| (e, self.pick(e, self.episodes[e] + 1)))
             .collect();
         let fresh = self.make_envs(picks.iter().map(|p| p.1).collect())?;
-        for ((e, _), env) in picks.iter().zip(fresh) {
-            self.envs[*e] = env;
-            self.episodes[*e] += 1;
+        for (&(e, j), env) in picks.iter().zip(fresh) {
+            self.envs[e] = env;
+            self.current[e] = j;
+            self.episodes[e] += 1;
         }
         out.episode_done.copy_from_slice(&over);
         let envs = &mut self.envs;

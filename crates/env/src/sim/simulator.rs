@@ -98,11 +98,12 @@ struct Reference {
 }
 
 impl Reference {
-    /// Projects near the previous arc length (from 3 m before to 8 m after:
-    /// more than anything moves in 0.1 s).
-    fn advance(path: &Path, last: &mut (f32, usize), x: f32, y: f32) -> f32 {
-        let lo = path.segment_near(last.0 - 3.0, last.1);
-        let hi = path.segment_near(last.0 + 8.0, lo);
+    /// Projects near the previous arc length: from 2 m before to 2 m plus
+    /// three steps at `speed` (m/s) after it, more than the point moves in
+    /// one step of 0.1 s.
+    fn advance(path: &Path, last: &mut (f32, usize), x: f32, y: f32, speed: f32) -> f32 {
+        let lo = path.segment_near(last.0 - 2.0, last.1);
+        let hi = path.segment_near(last.0 + 2.0 + 3.0 * DT * speed, lo);
         let s = path.project(x, y, Some((lo, hi))).s;
         *last = (s, lo);
         s
@@ -742,7 +743,7 @@ impl Simulator {
         self.reference[i] = route.map(|r| {
             let st = &track.states[t];
             let s0 = r.path.project(st.x, st.y, None).s;
-            let seg = r.path.segment_at(s0 - 3.0);
+            let seg = r.path.segment_at(s0 - 2.0);
             Reference {
                 path: r.path,
                 s0,
@@ -826,27 +827,21 @@ impl Simulator {
                 m.ttc[i] = time_to_collision(i, &self.states, &self.grid, &ttc_bounds);
             }
             if vehicle_like && !self.map.lanes.is_empty() {
-                let limit = match &self.idm[i] {
-                    Some(a) => a
-                        .route
-                        .span_at(a.s)
-                        .map(|sp| self.map.lanes.lanes[sp.lane].speed_limit),
-                    None => self
-                        .map
-                        .lanes
-                        .nearest_lane(s.x, s.y, s.heading)
-                        .map(|(l, _)| self.map.lanes.lanes[l].speed_limit),
+                // IDM agents drive along lanes: their route gives the lane
+                // and its direction; others are matched to the map.
+                let (lane, dir) = match &self.idm[i] {
+                    Some(a) => (
+                        a.route.span_at(a.s).map(|sp| sp.lane),
+                        Some(a.route.path.segment_direction(a.segment())),
+                    ),
+                    None => self.map.lanes.lane_context(s.x, s.y, s.heading),
                 };
+                let limit = lane.map(|l| self.map.lanes.lanes[l].speed_limit);
                 if let Some(limit) = limit.filter(|&l| l > 0.0) {
                     m.speed_excess[i] = Some((norm(s.vx, s.vy) - limit).max(0.0));
                 }
                 if hist >= 2 {
                     let prev = self.history[hist - 2][i];
-                    // IDM agents drive along lanes: their route gives the lane direction.
-                    let dir = match &self.idm[i] {
-                        Some(a) => Some(a.route.path.segment_direction(a.segment())),
-                        None => self.map.lanes.nearest_centreline(s.x, s.y).map(|c| c.2),
-                    };
                     if prev.valid
                         && let Some(dir) = dir
                     {
@@ -859,12 +854,19 @@ impl Simulator {
                 // An IDM agent's reference is its own route: its arc length is known.
                 let progress = match &self.idm[i] {
                     Some(a) => a.s,
-                    None => Reference::advance(&r.path, &mut r.last, s.x, s.y),
+                    None => Reference::advance(&r.path, &mut r.last, s.x, s.y, norm(s.vx, s.vy)),
                 };
                 m.progress_m[i] = Some(progress - r.s0);
                 if log.valid {
-                    m.log_progress_m[i] =
-                        Some(Reference::advance(&r.path, &mut r.last_log, log.x, log.y) - r.s0);
+                    m.log_progress_m[i] = Some(
+                        Reference::advance(
+                            &r.path,
+                            &mut r.last_log,
+                            log.x,
+                            log.y,
+                            norm(log.vx, log.vy),
+                        ) - r.s0,
+                    );
                 }
             }
             let goal = self.goal_xy[i];
