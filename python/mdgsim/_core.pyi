@@ -6,7 +6,17 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Scenario", "ScenarioReader", "__version__", "embedded", "load_scenario", "save_scenarios"]
+__all__ = [
+    "Env",
+    "Scenario",
+    "ScenarioReader",
+    "VecEnv",
+    "__version__",
+    "embedded",
+    "load_scenario",
+    "render_rollout",
+    "save_scenarios",
+]
 __version__: str
 
 @final

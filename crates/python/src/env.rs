@@ -53,14 +53,27 @@ pub struct Env {
 }
 
 impl Env {
-    fn observations<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+    /// Runs `f` and then observes every agent, all in one release of the
+    /// GIL (each release and re-acquisition costs a thread hand-off when
+    /// several Python threads step envs).
+    fn run_and_observe<'py>(
+        &mut self,
+        py: Python<'py>,
+        f: impl FnOnce(&mut MultiAgentEnv) -> mdgsim_env::Result<()> + Send,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let (n, d) = (self.inner.agents().len(), self.inner.layout().dim);
-        let mut buf = vec![0.0f32; n * d];
         let inner = &mut self.inner;
-        py.detach(|| inner.observe(&mut buf));
-        Array2::from_shape_vec((n, d), buf)
+        let buf = py
+            .detach(|| {
+                f(inner)?;
+                let mut buf = vec![0.0f32; n * d];
+                inner.observe(&mut buf);
+                Ok(buf)
+            })
+            .map_err(to_py)?;
+        Ok(Array2::from_shape_vec((n, d), buf)
             .expect("n x d values")
-            .into_pyarray(py)
+            .into_pyarray(py))
     }
 
     /// One fresh dict per agent: booleans for the flag metrics, floats for
@@ -183,9 +196,8 @@ impl Env {
         &mut self,
         py: Python<'py>,
     ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyList>)> {
-        let inner = &mut self.inner;
-        py.detach(|| inner.reset()).map_err(to_py)?;
-        Ok((self.observations(py), self.infos(py)?))
+        let obs = self.run_and_observe(py, |e| e.reset())?;
+        Ok((obs, self.infos(py)?))
     }
 
     /// Steps with normalised actions `[num_agents, action_dim]` (rows of
@@ -203,9 +215,7 @@ impl Env {
                 &[],
             )
         })?;
-        let inner = &mut self.inner;
-        py.detach(|| inner.step(a)).map_err(to_py)?;
-        let obs = self.observations(py);
+        let obs = self.run_and_observe(py, |e| e.step(a))?;
         Ok((
             obs,
             Array1::from_vec(self.inner.rewards().to_vec()).into_pyarray(py),

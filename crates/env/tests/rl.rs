@@ -1,0 +1,240 @@
+//! The RL layer: observations in bounds and in the agent's frame, action
+//! scaling and clipping, rewards and terminations, rejected steps leaving
+//! state unchanged, batches equal to scenes stepped alone; and rendering.
+
+use std::sync::Arc;
+
+use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::render::{Colour, RenderConfig, View, render};
+use mdgsim_env::rl::vector::VecOutputs;
+use mdgsim_env::rl::{EnvConfig, MapChunks, MultiAgentEnv, VecEnv};
+use mdgsim_env::sim::{BackgroundMode, Controller, MapIndex, Selector, SimConfig};
+use mdgsim_env::{Error, Scenario};
+
+fn config(background: BackgroundMode) -> EnvConfig {
+    EnvConfig {
+        sim: SimConfig {
+            controlled: vec![Selector::Sdc, Selector::TracksToPredict],
+            controller: Controller::External,
+            background,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+fn env(s: &Arc<Scenario>, c: EnvConfig) -> MultiAgentEnv {
+    let map = Arc::new(MapIndex::new(s));
+    let chunks = Arc::new(MapChunks::new(&s.map, &c.obs));
+    MultiAgentEnv::new(s.clone(), map, chunks, c).unwrap()
+}
+
+fn observe(e: &mut MultiAgentEnv) -> Vec<f32> {
+    let mut o = vec![0.0; e.agents().len() * e.layout().dim];
+    e.observe(&mut o);
+    o
+}
+
+#[test]
+fn observations_stay_in_bounds_and_are_ego_centric() {
+    for fam in Family::ALL {
+        let s = Arc::new(generate(fam, 5));
+        let mut e = env(&s, config(BackgroundMode::Idm));
+        let (lo, hi) = (e.bounds().0.to_vec(), e.bounds().1.to_vec());
+        let d = e.layout().dim;
+        let n = e.agents().len();
+        let mut steps = 0;
+        while !e.episode_over() {
+            let o = observe(&mut e);
+            for (k, v) in o.iter().enumerate() {
+                let f = k % d;
+                assert!(
+                    v.is_finite() && *v >= lo[f] && *v <= hi[f],
+                    "feature {f} = {v}"
+                );
+            }
+            // The nearest observed agent is where the states say, in the agent's frame.
+            let me = e.sim().states()[e.agents()[0]];
+            let a = e.layout().agents;
+            if o[a] == 1.0 {
+                let (x, y) = (o[a + 1], o[a + 2]);
+                let r = x.hypot(y);
+                let found = e
+                    .sim()
+                    .states()
+                    .iter()
+                    .any(|st| st.valid && ((st.x - me.x).hypot(st.y - me.y) - r).abs() < 1e-3);
+                assert!(found, "observed agent at range {r} matches no state");
+            }
+            e.step(&vec![0.2; n * 2]).unwrap();
+            steps += 1;
+        }
+        assert!(steps > 0);
+    }
+}
+
+#[test]
+fn rejected_steps_change_nothing_and_finished_agents_are_ignored() {
+    let s = Arc::new(generate(Family::Intersection, 2));
+    let mut e = env(&s, config(BackgroundMode::Log));
+    let n = e.agents().len();
+    let before = observe(&mut e);
+    let mut bad = vec![0.0; n * 2];
+    bad[1] = f32::NAN;
+    match e.step(&bad) {
+        Err(Error::InvalidAction { agent, .. }) => assert_eq!(agent, s.tracks[e.agents()[0]].id),
+        other => panic!("expected InvalidAction, got {other:?}"),
+    }
+    assert!(matches!(
+        e.step(&[0.0; 3]),
+        Err(Error::InvalidAction { .. })
+    ));
+    assert_eq!(
+        observe(&mut e),
+        before,
+        "state unchanged after a rejected step"
+    );
+    assert_eq!(e.sim().t(), s.current_time_index);
+    // Out-of-range finite actions are clipped: the same as the bounds.
+    let mut e2 = env(&s, config(BackgroundMode::Log));
+    e.step(&vec![5.0; n * 2]).unwrap();
+    e2.step(&vec![1.0; n * 2]).unwrap();
+    assert_eq!(observe(&mut e), observe(&mut e2));
+}
+
+#[test]
+fn collisions_terminate_and_cost_reward() {
+    // Drive the SDC at full acceleration with a hard turn until something ends it.
+    let s = Arc::new(generate(Family::Intersection, 1));
+    let mut c = config(BackgroundMode::Log);
+    c.sim.controlled = vec![Selector::Sdc];
+    let mut e = env(&s, c);
+    let mut total = 0.0;
+    while !e.episode_over() {
+        e.step(&[1.0, 1.0]).unwrap();
+        total += e.rewards()[0];
+        if e.terminated()[0] {
+            let info = e.info(0);
+            assert!(
+                info[0] == 1.0 || info[1] == 1.0 || info[3] == 1.0,
+                "{info:?}"
+            );
+        }
+    }
+    assert!(!e.running()[0]);
+    assert!(total.is_finite());
+    assert!(matches!(e.step(&[0.0, 0.0]), Err(Error::State(_))));
+}
+
+#[test]
+fn a_batch_equals_its_scenes_stepped_alone_on_any_thread_count() {
+    let scen: Vec<Arc<Scenario>> = (0..3u64)
+        .map(|k| Arc::new(generate(Family::ALL[k as usize], 10 + k)))
+        .collect();
+    let c = config(BackgroundMode::Idm);
+    let (num_envs, slots) = (4, 8);
+    let run = |threads: usize| {
+        let mut v = VecEnv::new(scen.clone(), c.clone(), num_envs, slots, 7, threads).unwrap();
+        let rows = num_envs * slots;
+        let d = v.layout().dim;
+        let (mut obs, mut rew, mut te, mut tr, mut mask, mut done) = (
+            vec![0.0; rows * d],
+            vec![0.0; rows],
+            vec![false; rows],
+            vec![false; rows],
+            vec![false; rows],
+            vec![false; num_envs],
+        );
+        v.reset(7, &mut obs, &mut mask).unwrap();
+        let picks = v.scenario_indices().to_vec();
+        let mut trace = vec![obs.clone()];
+        for k in 0..30 {
+            let a: Vec<f32> = (0..rows * 2)
+                .map(|i| ((i + k) % 7) as f32 / 7.0 - 0.4)
+                .collect();
+            v.step(
+                &a,
+                VecOutputs {
+                    obs: &mut obs,
+                    rewards: &mut rew,
+                    terminated: &mut te,
+                    truncated: &mut tr,
+                    mask: &mut mask,
+                    episode_done: &mut done,
+                },
+            )
+            .unwrap();
+            trace.push(obs.clone());
+            trace.push(rew.clone());
+        }
+        (picks, trace)
+    };
+    let (picks, one) = run(1);
+    let (_, two) = run(2);
+    assert_eq!(one, two, "1 and 2 threads agree bit for bit");
+    // Env 0 alone, with the same actions.
+    let mut e = env(&scen[picks[0]], {
+        let mut c = c.clone();
+        c.sim.max_controlled = Some(slots);
+        c
+    });
+    let n = e.agents().len();
+    let d = e.layout().dim;
+    assert_eq!(&observe(&mut e)[..], &one[0][..n * d]);
+    for k in 0..30 {
+        if e.episode_over() {
+            break;
+        }
+        let a: Vec<f32> = (0..slots * 2)
+            .map(|i| ((i + k) % 7) as f32 / 7.0 - 0.4)
+            .take(n * 2)
+            .collect();
+        e.step(&a).unwrap();
+        assert_eq!(&observe(&mut e)[..], &one[1 + 2 * k][..n * d], "step {k}");
+        assert_eq!(e.rewards(), &one[2 + 2 * k][..n], "step {k}");
+    }
+}
+
+#[test]
+fn rendered_agents_carry_their_controller_colour() {
+    let s = Arc::new(generate(Family::Highway, 4));
+    let mut c = config(BackgroundMode::Idm);
+    c.sim.controlled = vec![Selector::Sdc];
+    let e = env(&s, c);
+    let cfg = RenderConfig {
+        width: 200,
+        height: 160,
+        view: View::Sdc { radius_m: 40.0 },
+    };
+    let canvas = render(e.sim(), &cfg).unwrap();
+    assert_eq!(canvas.to_rgb().len(), 200 * 160 * 3);
+    // The SDC sits at the centre of the frame.
+    assert_eq!(canvas.get(100, 80), Colour::External);
+    let sdc = e.sim().states()[s.sdc_track_index.unwrap()];
+    let controllers = e.sim().controllers();
+    let mut checked = 0;
+    for (i, st) in e.sim().states().iter().enumerate() {
+        if !st.valid || Some(i) == s.sdc_track_index {
+            continue;
+        }
+        let p = canvas.to_pixel(st.x, st.y);
+        let (col, row) = (p[0].floor(), p[1].floor());
+        let alone = e.sim().states().iter().enumerate().all(|(j, o)| {
+            j == i || !o.valid || (o.x - st.x).hypot(o.y - st.y) > o.length.max(st.length)
+        });
+        if alone && col >= 0.0 && row >= 0.0 && col < 200.0 && row < 160.0 {
+            assert_eq!(
+                canvas.get(col as usize, row as usize),
+                Colour::of(controllers[i])
+            );
+            checked += 1;
+        }
+    }
+    assert!(
+        checked > 0,
+        "no isolated agent in view (SDC at {}, {})",
+        sdc.x,
+        sdc.y
+    );
+    assert!(render(e.sim(), &RenderConfig { width: 0, ..cfg }).is_err());
+}

@@ -1,0 +1,101 @@
+"""The batched API: arrays written in place, a done mask with automatic
+resets, the same results as stepping each scene alone, and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mdgsim
+from mdgsim import ActionError, ConfigError, StateError
+from mdgsim._core import Env
+
+SCENES = [mdgsim.embedded(f, s) for s in range(2) for f in mdgsim.FAMILIES]
+
+
+def make(threads=1, **kw):
+    return mdgsim.VectorEnv(scenarios=SCENES, num_envs=4, agents_per_env=8, threads=threads, seed=3, **kw)
+
+
+def actions_at(k, rows):
+    return (np.sin(np.arange(rows * 2, dtype=np.float32) * 0.37 + k) * 0.6).reshape(rows, 2)
+
+
+def test_buffers_are_shared_and_shaped():
+    v = make()
+    obs, mask = v.reset()
+    assert obs is v.observations and mask is v.mask
+    assert obs.shape == (32, v.single_observation_space.shape[0]) and obs.dtype == np.float32
+    out = v.step(actions_at(0, 32))
+    assert out[0] is obs and out[4] is mask and out[1].dtype == np.float32 and out[2].dtype == bool
+    assert v.single_observation_space.contains(obs[mask][0])
+
+
+def test_batched_equals_each_scene_alone_and_threads_agree():
+    traces = []
+    for threads in (1, 2):
+        v = make(threads)
+        v.reset()
+        picks = v.scenario_indices()
+        trace = [v.observations.copy()]
+        for k in range(25):
+            v.step(actions_at(k, v.num_rows))
+            trace += [v.observations.copy(), v.rewards.copy(), v.terminated.copy(), v.mask.copy()]
+        traces.append(trace)
+    for a, b in zip(*traces):
+        assert np.array_equal(a, b)
+    trace = traces[0]
+    core_cfg = mdgsim.EnvConfig(scenarios=SCENES, max_agents=8).to_core()
+    for e, j in enumerate(picks):
+        env = Env(SCENES[j], core_cfg)
+        obs, _ = env.reset()
+        n = obs.shape[0]
+        rows = slice(e * 8, e * 8 + n)
+        assert np.array_equal(trace[0][rows], obs)
+        for k in range(25):
+            if env.episode_over:
+                break
+            o, r, te, _, _ = env.step(actions_at(k, 32)[rows])
+            assert np.array_equal(trace[1 + 4 * k][rows], o), (e, k)
+            assert np.array_equal(trace[2 + 4 * k][rows], r)
+            assert np.array_equal(trace[3 + 4 * k][rows], te)
+
+
+def test_done_scenes_restart_automatically():
+    v = mdgsim.VectorEnv(scenarios=SCENES, num_envs=2, agents_per_env=4, threads=1, horizon=5)
+    v.reset(seed=0)
+    for k in range(5):
+        v.step(np.zeros((8, 2), np.float32))
+    assert v.episode_done.all() and v.truncated[v.mask].all() or v.episode_done.all()
+    assert v.mask.any(), "restarted scenes act again"
+    v.step(np.zeros((8, 2), np.float32))
+    assert not v.episode_done.any()
+
+
+def test_masked_rows_are_ignored_and_bad_actions_rejected():
+    v = make()
+    v.reset()
+    a = actions_at(0, 32)
+    a[~v.mask] = np.nan  # rows without an agent may hold anything
+    v.step(a)
+    before = v.observations.copy()
+    row = int(np.flatnonzero(v.mask)[0])
+    a = actions_at(1, 32)
+    a[row, 0] = np.inf
+    with pytest.raises(ActionError, match=f"row {row}"):
+        v.step(a)
+    with pytest.raises(ActionError, match="shape"):
+        v.step(np.zeros((31, 2), np.float32))
+    with pytest.raises(ActionError, match="dtype"):
+        v.step(np.zeros((32, 2), np.int32))
+    assert np.array_equal(v.observations, before)
+    v.step(actions_at(1, 32))
+
+
+def test_bad_arguments():
+    with pytest.raises(StateError):
+        make().step(np.zeros((32, 2), np.float32))
+    with pytest.raises(ConfigError, match="num_envs"):
+        mdgsim.VectorEnv(scenarios=SCENES, num_envs=0)
+    with pytest.raises(ConfigError, match="unknown config key"):
+        mdgsim.VectorEnv(scenarios=SCENES, flavour=1)
