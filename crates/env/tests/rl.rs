@@ -238,3 +238,56 @@ fn rendered_agents_carry_their_controller_colour() {
     );
     assert!(render(e.sim(), &RenderConfig { width: 0, ..cfg }).is_err());
 }
+
+#[test]
+fn reused_envs_start_episodes_exactly_like_new_ones() {
+    let scen: Vec<Arc<Scenario>> = (0..2u64)
+        .map(|k| Arc::new(generate(Family::ALL[k as usize], 20 + k)))
+        .collect();
+    let mut c = config(BackgroundMode::Idm);
+    c.sim.horizon = Some(3);
+    let (num_envs, slots) = (3, 6);
+    let mut v = VecEnv::new(scen.clone(), c.clone(), num_envs, slots, 1, 2).unwrap();
+    let rows = num_envs * slots;
+    let d = v.layout().dim;
+    let (mut obs, mut rew, mut te, mut tr, mut mask, mut done) = (
+        vec![0.0; rows * d],
+        vec![0.0; rows],
+        vec![false; rows],
+        vec![false; rows],
+        vec![false; rows],
+        vec![false; num_envs],
+    );
+    v.reset(1, &mut obs, &mut mask).unwrap();
+    let mut fresh_obs = Vec::new();
+    for s in &scen {
+        let mut c = c.clone();
+        c.sim.max_controlled = Some(slots);
+        let mut e = env(s, c);
+        fresh_obs.push(observe(&mut e));
+    }
+    let mut restarts = 0;
+    for _ in 0..20 {
+        let a = vec![0.3; rows * 2];
+        v.step(
+            &a,
+            VecOutputs {
+                obs: &mut obs,
+                rewards: &mut rew,
+                terminated: &mut te,
+                truncated: &mut tr,
+                mask: &mut mask,
+                episode_done: &mut done,
+            },
+        )
+        .unwrap();
+        for e in 0..num_envs {
+            if done[e] {
+                let first = &fresh_obs[v.scenario_indices()[e]];
+                assert_eq!(&obs[e * slots * d..e * slots * d + first.len()], &first[..]);
+                restarts += 1;
+            }
+        }
+    }
+    assert!(restarts >= num_envs * 4, "{restarts} restarts");
+}

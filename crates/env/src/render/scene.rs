@@ -132,7 +132,7 @@ pub fn render(sim: &Simulator, config: &RenderConfig) -> Result<Canvas> {
         }
     }
     if let Some(i) = sdc
-        && let Some((path, s_now)) = sim.route_of(i)
+        && let Some((path, s_now, _)) = sim.route_of(i)
     {
         let ahead: Vec<[f32; 2]> = (0..=60)
             .map(|k| {

@@ -86,7 +86,7 @@ impl Default for TerminationConfig {
 /// An RL environment: the simulator's config (selectors choose the agents
 /// the caller controls, which must be driven by `external`) plus
 /// observation, reward and termination settings.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct EnvConfig {
     /// The simulation; its `controller` must be [`crate::sim::Controller::External`].
     pub sim: SimConfig,
@@ -96,15 +96,4 @@ pub struct EnvConfig {
     pub reward: RewardConfig,
     /// Terminations.
     pub termination: TerminationConfig,
-}
-
-impl Default for EnvConfig {
-    fn default() -> Self {
-        Self {
-            sim: SimConfig::default(),
-            obs: ObsConfig::default(),
-            reward: RewardConfig::default(),
-            termination: TerminationConfig::default(),
-        }
-    }
 }

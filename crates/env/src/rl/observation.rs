@@ -203,8 +203,7 @@ impl ObsLayout {
             out[7] = 1.0;
         }
         // Route ahead.
-        if let Some((path, s)) = sim.route_of(i) {
-            let mut hint = path.segment_at(s);
+        if let Some((path, s, mut hint)) = sim.route_of(i) {
             for (k, d) in self.config.route_lookahead_m.iter().enumerate() {
                 let q = path.at_near(s + d, &mut hint, true);
                 let o = self.route + ROUTE_FEATURES * k;

@@ -43,6 +43,9 @@ pub struct VecEnv {
     config: EnvConfig,
     scenarios: Vec<(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>)>,
     envs: Vec<MultiAgentEnv>,
+    /// Finished envs per scenario, reset and reused by later episodes of
+    /// that scenario (their routes are already built).
+    idle: Vec<Vec<MultiAgentEnv>>,
     /// Index into `scenarios` of each env's current episode.
     current: Vec<usize>,
     episodes: Vec<u64>,
@@ -106,6 +109,7 @@ impl VecEnv {
         let layout = ObsLayout::new(&config.obs);
         let mut out = Self {
             envs: Vec::with_capacity(num_envs),
+            idle: (0..scenarios.len()).map(|_| Vec::new()).collect(),
             current: Vec::new(),
             episodes: vec![0; num_envs],
             config,
@@ -278,9 +282,27 @@ impl VecEnv {
             .filter(|(_, o)| **o)
             .map(|(e, _)| (e, self.pick(e, self.episodes[e] + 1)))
             .collect();
-        let fresh = self.make_envs(picks.iter().map(|p| p.1).collect())?;
+        // An idle env of the picked scenario is reset (its routes are
+        // built); otherwise a new one is made. Either gives the same episode.
+        let jobs: Vec<(usize, Option<MultiAgentEnv>)> = picks
+            .iter()
+            .map(|&(_, j)| (j, self.idle[j].pop()))
+            .collect();
+        let (scenarios, config) = (&self.scenarios, &self.config);
+        let fresh: Vec<Result<MultiAgentEnv>> = self.pool.install(|| {
+            jobs.into_par_iter()
+                .map(|(j, idle)| match idle {
+                    Some(mut env) => env.reset().map(|_| env),
+                    None => {
+                        let (s, m, c) = &scenarios[j];
+                        MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), config.clone())
+                    }
+                })
+                .collect()
+        });
         for (&(e, j), env) in picks.iter().zip(fresh) {
-            self.envs[e] = env;
+            let old = std::mem::replace(&mut self.envs[e], env?);
+            self.idle[self.current[e]].push(old);
             self.current[e] = j;
             self.episodes[e] += 1;
         }

@@ -91,10 +91,13 @@ impl MapIndex {
 struct Reference {
     path: Path,
     s0: f32,
-    /// Last arc length of the agent and its path segment 3 m before it.
+    /// Last arc length of the agent and its path segment 2 m before it.
     last: (f32, usize),
-    /// The same for the agent's log.
-    last_log: (f32, usize),
+    /// Step the reference starts at.
+    t0: usize,
+    /// Arc length of the agent's logged position at each step from `t0`
+    /// (`None` where the log is invalid): fixed by the log, so computed once.
+    log_s: Vec<Option<f32>>,
 }
 
 impl Reference {
@@ -134,6 +137,8 @@ pub struct Simulator {
     /// Routes built so far per agent, by start step (an agent can start
     /// several times per episode when it reappears in the log).
     route_cache: Vec<Vec<(usize, Route)>>,
+    /// Reference routes built so far per agent, by start step (likewise).
+    reference_cache: Vec<Vec<(usize, Option<Reference>)>>,
     /// Metrics after every step since the start, `[steps]`.
     metrics_history: Vec<StepMetrics>,
     /// Buffers of earlier episodes, reused so that steady stepping does not
@@ -264,6 +269,7 @@ impl Simulator {
             scratch_off: Vec::new(),
             offroad: OffroadState::default(),
             route_cache: vec![Vec::new(); n],
+            reference_cache: vec![Vec::new(); n],
             metrics_history: Vec::new(),
             spare_metrics: Vec::new(),
             spare_rows: Vec::new(),
@@ -405,13 +411,14 @@ impl Simulator {
         &self.grid
     }
 
-    /// The route agent `i` follows and its arc length on it now: an IDM
+    /// The route agent `i` follows, its arc length on it now and a segment
+    /// index near that arc length (a hint for [`Path::at_near`]): an IDM
     /// agent's route, else the reference route of a driven agent (its log
     /// map-matched onto the lanes); `None` for log-replayed agents.
-    pub fn route_of(&self, i: usize) -> Option<(&Path, f32)> {
+    pub fn route_of(&self, i: usize) -> Option<(&Path, f32, usize)> {
         match (self.idm.get(i)?, self.reference.get(i)?) {
-            (Some(a), _) => Some((&a.route.path, a.s)),
-            (None, Some(r)) => Some((&r.path, r.last.0)),
+            (Some(a), _) => Some((&a.route.path, a.s, a.segment())),
+            (None, Some(r)) => Some((&r.path, r.last.0, r.last.1)),
             (None, None) => None,
         }
     }
@@ -734,6 +741,12 @@ impl Simulator {
     /// Reference route of a driven agent: its IDM route, else its log
     /// map-matched from `t` (its logged positions where no lane matches).
     fn set_reference(&mut self, i: usize, t: usize) {
+        // Like routes, references depend only on the scenario, the agent's
+        // controller and the start step: reuse them across resets.
+        if let Some((_, r)) = self.reference_cache[i].iter().find(|c| c.0 == t) {
+            self.reference[i] = r.clone();
+            return;
+        }
         let track = &self.scenario.tracks[i];
         let route = match &self.idm[i] {
             Some(a) => Some(a.route.clone()),
@@ -744,13 +757,24 @@ impl Simulator {
             let st = &track.states[t];
             let s0 = r.path.project(st.x, st.y, None).s;
             let seg = r.path.segment_at(s0 - 2.0);
+            let mut last_log = (s0, seg);
+            let log_s = track.states[t..]
+                .iter()
+                .map(|l| {
+                    l.valid.then(|| {
+                        Reference::advance(&r.path, &mut last_log, l.x, l.y, norm(l.vx, l.vy))
+                    })
+                })
+                .collect();
             Reference {
                 path: r.path,
                 s0,
                 last: (s0, seg),
-                last_log: (s0, seg),
+                t0: t,
+                log_s,
             }
         });
+        self.reference_cache[i].push((t, self.reference[i].clone()));
     }
 
     /// Puts the valid agents' current centres into the agent grid.
@@ -857,17 +881,12 @@ impl Simulator {
                     None => Reference::advance(&r.path, &mut r.last, s.x, s.y, norm(s.vx, s.vy)),
                 };
                 m.progress_m[i] = Some(progress - r.s0);
-                if log.valid {
-                    m.log_progress_m[i] = Some(
-                        Reference::advance(
-                            &r.path,
-                            &mut r.last_log,
-                            log.x,
-                            log.y,
-                            norm(log.vx, log.vy),
-                        ) - r.s0,
-                    );
-                }
+                m.log_progress_m[i] = r
+                    .log_s
+                    .get(self.t - r.t0)
+                    .copied()
+                    .flatten()
+                    .map(|s| s - r.s0);
             }
             let goal = self.goal_xy[i];
             m.goal_distance[i] = goal.map(|g| norm(s.x - g[0], s.y - g[1]));
