@@ -10,7 +10,10 @@ Rust writes in place (no copies), PufferLib / GPUDrive style::
         obs, rewards, terminated, truncated, mask, episode_done = venv.step(actions)
 
 The returned arrays are the same objects on every call (copy them to keep
-a step's values). Scenes restart automatically: when scene ``e`` finishes
+a step's values). The batch returns no per-agent infos, so it computes only
+the metrics that rewards and terminations need (collisions, off-road,
+progress, goal distance), which makes it faster per agent than the
+PettingZoo env. Scenes restart automatically: when scene ``e`` finishes
 an episode, ``episode_done[e]`` is set, its rows' rewards and done flags
 describe the final step, and its observation and mask rows already belong
 to the first step of its next episode.

@@ -8,7 +8,9 @@
 //! that final step, while its observation and mask rows already belong to
 //! the first step of its next episode (`episode_done[e]` says so). The next
 //! scenario of env `e` is a pure function of the seed, `e` and its episode
-//! count, so runs are reproducible on any number of threads.
+//! count, so runs are reproducible on any number of threads. A batch
+//! returns no per-agent infos, so its simulators compute only the metrics
+//! that rewards and terminations need ([`crate::sim::MetricSet::Essential`]).
 
 use std::sync::Arc;
 
@@ -85,6 +87,8 @@ impl VecEnv {
             .build()
             .map_err(|e| Error::Config(format!("cannot start {threads} threads: {e}")))?;
         let mut config = config;
+        // A batch returns no infos: only the metrics of rewards and terminations are needed.
+        config.sim.metrics = crate::sim::MetricSet::Essential;
         config.sim.max_controlled = Some(config.sim.max_controlled.map_or(slots, |m| m.min(slots)));
         let obs = config.obs.clone();
         let scenarios: Vec<_> = pool.install(|| {

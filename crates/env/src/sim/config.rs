@@ -66,6 +66,19 @@ impl Controller {
     }
 }
 
+/// Which per-step metrics the simulator computes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MetricSet {
+    /// Every metric of [`crate::metrics::StepMetrics`].
+    #[default]
+    Full,
+    /// What rewards and terminations need: collisions (with fault), off-road,
+    /// log displacement, progress and goal distance; comfort, kinematic
+    /// feasibility, TTC, speed limit and driving direction stay `None` /
+    /// infinite. For training loops that read no other metric.
+    Essential,
+}
+
 /// Simulator configuration; build with `..Default::default()`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
@@ -98,6 +111,8 @@ pub struct SimConfig {
     pub goal_radius_m: f32,
     /// Comfort bounds of the comfort metric.
     pub comfort: ComfortBounds,
+    /// Which metrics to compute each step.
+    pub metrics: MetricSet,
 }
 
 impl SimConfig {
@@ -134,6 +149,7 @@ impl Default for SimConfig {
             goals: Vec::new(),
             goal_radius_m: 2.0,
             comfort: ComfortBounds::default(),
+            metrics: MetricSet::Full,
         }
     }
 }

@@ -13,7 +13,7 @@ pub mod select;
 pub mod simulator;
 
 pub use batch::BatchSimulator;
-pub use config::{BackgroundMode, Controller, Selector, SimConfig};
+pub use config::{BackgroundMode, Controller, MetricSet, Selector, SimConfig};
 pub use policy::{Plan, Policy, SceneView};
 pub use select::select_agents;
 pub use simulator::{MapIndex, Simulator};

@@ -821,6 +821,7 @@ impl Simulator {
         }
         let ttc_bounds = TtcBounds::of(&self.states);
         let hist = self.history.len();
+        let full = self.config.metrics == super::config::MetricSet::Full;
         for (i, s) in self.states.iter().enumerate() {
             m.live[i] = s.valid;
             let track = &self.scenario.tracks[i];
@@ -836,7 +837,7 @@ impl Simulator {
                 continue;
             }
             let vehicle_like = matches!(self.types[i], ObjectType::Vehicle | ObjectType::Cyclist);
-            if vehicle_like && hist >= 2 {
+            if full && vehicle_like && hist >= 2 {
                 let mut window = [TrackState::default(); 4];
                 let from = hist.saturating_sub(4);
                 for (w, h) in window.iter_mut().zip(&self.history[from..]) {
@@ -847,10 +848,10 @@ impl Simulator {
                 m.comfortable[i] = mo.comfortable(&self.config.comfort);
                 m.infeasible[i] = mo.infeasible();
             }
-            if vehicle_like {
+            if full && vehicle_like {
                 m.ttc[i] = time_to_collision(i, &self.states, &self.grid, &ttc_bounds);
             }
-            if vehicle_like && !self.map.lanes.is_empty() {
+            if full && vehicle_like && !self.map.lanes.is_empty() {
                 // IDM agents drive along lanes: their route gives the lane
                 // and its direction; others are matched to the map.
                 let (lane, dir) = match &self.idm[i] {
