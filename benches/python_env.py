@@ -50,7 +50,9 @@ def pettingzoo(env, seconds: float) -> tuple[float, int]:
             r = time.perf_counter()
             env.reset()
             elapsed_reset += time.perf_counter() - r
-        actions = {a: rng.uniform(-0.3, 0.3, 2).astype(np.float32) for a in env.agents}
+        # One batch from the "policy" per step, split into per-agent rows.
+        batch = rng.uniform(-0.3, 0.3, (len(env.agents), 2)).astype(np.float32)
+        actions = dict(zip(env.agents, batch))
         n += len(actions)
         env.step(actions)
     return n / (time.perf_counter() - t0 - elapsed_reset), len(env.possible_agents)

@@ -94,6 +94,17 @@ class Env:
         npt.NDArray[np.bool_],
         list[dict[str, Any]],
     ]: ...
+    def set_names(self, names: list[str]) -> None: ...
+    def step_named(
+        self, actions: dict[str, Any], check: Any
+    ) -> tuple[
+        dict[str, npt.NDArray[np.float32]],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+        list[str],
+    ]: ...
     def state(self) -> npt.NDArray[np.float32]: ...
     def render(
         self, width: int = 400, height: int = 400, view: str = "sdc", radius_m: float = 50.0

@@ -177,11 +177,7 @@ class MdgsimParallelEnv(ParallelEnv):
         self._index = {a: k for k, a in enumerate(self.possible_agents)}
         self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
-        self._batch = np.zeros((len(self.possible_agents), self._core.action_dim), dtype=np.float32)
-
-    def _rows_of(self, actions: dict[str, Any]) -> list[int]:
-        index = self._index
-        return [index[a] for a in actions]
+        self._core.set_names(self.possible_agents)
 
     def observation_space(self, agent: str) -> spaces.Box:
         """The observation space (one object shared by every agent)."""
@@ -231,43 +227,12 @@ class MdgsimParallelEnv(ParallelEnv):
             raise StateError("every agent has finished: call reset() to start a new episode")
         if not isinstance(actions, dict):
             raise ActionError(f"actions must be a dict from agent name to action, got {type(actions).__name__}")
-        live = set(self.agents)
-        for a in actions:
-            if a not in live:
-                why = "finished at an earlier step" if a in self._index else "not an agent of this episode"
-                raise ActionError(f"action for agent {a!r}, which is {why}; live agents: {len(live)}", agent=a)
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ActionError(
-                f"no action for live agent {missing[0]!r} ({len(missing)} missing): every live agent acts each step",
-                agent=missing[0],
-            )
-        batch = self._batch
-        batch[:] = 0.0
-        rows = self._rows_of(actions)
-        fast = all(type(v) is np.ndarray and v.dtype.kind == "f" and v.shape == self._act_shape for v in actions.values())
-        if fast and actions:
-            stacked = np.stack(list(actions.values()))
-            ok = np.isfinite(stacked).all(axis=1)
-            if not ok.all():
-                bad = list(actions)[int(np.flatnonzero(~ok)[0])]
-                check_action(bad, actions[bad], self._act_shape[0])  # raises, naming the agent
-            np.clip(stacked, -1.0, 1.0, out=stacked)
-            batch[rows] = stacked
-        else:
-            for a, v in actions.items():
-                batch[self._index[a]] = check_action(a, v, self._act_shape[0])
-        obs, rew, term, trunc, infos = self._core.step(batch)
-        index = self._index
-        live_rows = [index[a] for a in self.agents]
-        rew_l, term_l, trunc_l = rew.tolist(), term.tolist(), trunc.tolist()
-        out_obs = {a: obs[k] for a, k in zip(self.agents, live_rows)}
-        rewards = {a: rew_l[k] for a, k in zip(self.agents, live_rows)}
-        terminations = {a: term_l[k] for a, k in zip(self.agents, live_rows)}
-        truncations = {a: trunc_l[k] for a, k in zip(self.agents, live_rows)}
-        out_infos = {a: infos[k] for a, k in zip(self.agents, live_rows)}
-        self.agents = [a for a, k in zip(self.agents, live_rows) if not (term_l[k] or trunc_l[k])]
-        return out_obs, rewards, terminations, truncations, out_infos
+        # Checks (unknown, finished and missing agents, shapes, dtypes,
+        # non-finite values, all naming the agent), the step and the output
+        # dicts happen in Rust; other array-likes go through check_action.
+        obs, rewards, terminations, truncations, infos, still = self._core.step_named(actions, check_action)
+        self.agents = still
+        return obs, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
         """Global view: every track's state, ``[num_tracks, 8]`` float32:

@@ -48,7 +48,7 @@ fn main() {
     let c0 = cpu();
     let mut total = 0usize;
     let mut best = 0.0f64;
-    for _ in 0..4 {
+    for _ in 0..12 {
         let t0 = std::time::Instant::now();
         let mut n = 0;
         for _ in 0..160 {

@@ -10,7 +10,7 @@ use mdgsim_env::rl::{INFO_NAMES, MapChunks, MultiAgentEnv, VecEnv as CoreVecEnv}
 use mdgsim_env::sim::MapIndex;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadwriteArray1,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadwriteArray1,
     PyReadwriteArray2,
 };
 use pyo3::prelude::*;
@@ -50,6 +50,26 @@ const INFO_IS_BOOL: [bool; INFO_NAMES.len()] = [
 #[pyclass(module = "mdgsim._core")]
 pub struct Env {
     inner: MultiAgentEnv,
+    /// Agent names for [`Env::step_named`], `[num_agents]`, and their rows.
+    names: Vec<Py<PyString>>,
+    rows: std::collections::HashMap<String, usize>,
+    /// Scratch for the actions of [`Env::step_named`].
+    batch: Vec<f32>,
+}
+
+/// The per-step outputs of [`Env::step_named`]: dicts keyed by agent name
+/// and the names still acting.
+type NamedOutputs<'py> = (
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyList>,
+);
+
+fn action_error(message: String, agent: &Bound<'_, PyAny>) -> PyErr {
+    raise("ActionError", message, &[("agent", agent.clone().unbind())])
 }
 
 impl Env {
@@ -113,7 +133,155 @@ impl Env {
                 MultiAgentEnv::new(s, map, chunks, config)
             })
             .map_err(to_py)?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            names: Vec::new(),
+            rows: Default::default(),
+            batch: Vec::new(),
+        })
+    }
+
+    /// Sets the agent names that [`Env::step_named`] reads and writes.
+    fn set_names(&mut self, py: Python<'_>, names: Vec<String>) -> PyResult<()> {
+        if names.len() != self.inner.agents().len() {
+            return Err(raise(
+                "ConfigError",
+                format!(
+                    "{} names for {} agents",
+                    names.len(),
+                    self.inner.agents().len()
+                ),
+                &[],
+            ));
+        }
+        self.names = names
+            .iter()
+            .map(|n| PyString::new(py, n).unbind())
+            .collect();
+        self.rows = names.into_iter().enumerate().map(|(k, n)| (n, k)).collect();
+        Ok(())
+    }
+
+    /// The PettingZoo step: `actions` maps the name of every live agent to
+    /// its action (float32 / float64 arrays of shape `(action_dim,)` are read
+    /// directly; anything else goes through `check`, which converts it or
+    /// raises). Returns dicts keyed by the names of the agents that were
+    /// live (observations, rewards, terminations, truncations, infos) and
+    /// the names still live. Errors name the agent; nothing changes on error.
+    fn step_named<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyDict>,
+        check: &Bound<'py, PyAny>,
+    ) -> PyResult<NamedOutputs<'py>> {
+        let n = self.inner.agents().len();
+        let dim = self.inner.action_scale().dim();
+        if self.names.len() != n {
+            return Err(raise("StateError", "agent names are not set".into(), &[]));
+        }
+        let running = self.inner.running().to_vec();
+        let live = running.iter().filter(|r| **r).count();
+        let rows = &self.rows;
+        let index = |key: &Bound<'py, PyAny>| -> Option<usize> {
+            let k = key.cast::<PyString>().ok()?;
+            rows.get(k.to_str().ok()?).copied()
+        };
+        self.batch.clear();
+        self.batch.resize(n * dim, 0.0);
+        let mut given = vec![false; n];
+        for (key, value) in actions.iter() {
+            let Some(k) = index(&key).filter(|&k| running[k]) else {
+                let why = if index(&key).is_some() {
+                    "finished at an earlier step"
+                } else {
+                    "not an agent of this episode"
+                };
+                return Err(action_error(
+                    format!(
+                        "action for agent {}, which is {why}; live agents: {live}",
+                        key.repr()?
+                    ),
+                    &key,
+                ));
+            };
+            given[k] = true;
+            let row = &mut self.batch[k * dim..(k + 1) * dim];
+            let fast = if let Ok(a) = value.cast::<numpy::PyArray1<f32>>() {
+                let a = a.readonly();
+                let s = a
+                    .as_slice()
+                    .ok()
+                    .filter(|s| s.len() == dim && s.iter().all(|v| v.is_finite()));
+                s.map(|s| {
+                    for (r, v) in row.iter_mut().zip(s) {
+                        *r = v.clamp(-1.0, 1.0);
+                    }
+                })
+                .is_some()
+            } else if let Ok(a) = value.cast::<numpy::PyArray1<f64>>() {
+                let a = a.readonly();
+                let s = a
+                    .as_slice()
+                    .ok()
+                    .filter(|s| s.len() == dim && s.iter().all(|v| v.is_finite()));
+                s.map(|s| {
+                    for (r, v) in row.iter_mut().zip(s) {
+                        *r = v.clamp(-1.0, 1.0) as f32;
+                    }
+                })
+                .is_some()
+            } else {
+                false
+            };
+            if !fast {
+                // Converts array-likes, or raises the error that names the problem.
+                let checked = check.call1((key.clone(), value, dim))?;
+                let a = checked.cast::<numpy::PyArray1<f32>>()?.readonly();
+                row.copy_from_slice(a.as_slice()?);
+            }
+        }
+        if let Some(k) = (0..n).find(|&k| running[k] && !given[k]) {
+            let missing = (0..n).filter(|&k| running[k] && !given[k]).count();
+            let name = self.names[k].bind(py).clone().into_any();
+            return Err(action_error(
+                format!(
+                    "no action for live agent {} ({missing} missing): every live agent acts each step",
+                    name.repr()?
+                ),
+                &name,
+            ));
+        }
+        let batch = std::mem::take(&mut self.batch);
+        let obs = self.run_and_observe(py, |e| e.step(&batch));
+        self.batch = batch;
+        let obs = obs?;
+        let infos = self.infos(py)?;
+        let (o, r, te, tr, inf, still) = (
+            PyDict::new(py),
+            PyDict::new(py),
+            PyDict::new(py),
+            PyDict::new(py),
+            PyDict::new(py),
+            PyList::empty(py),
+        );
+        let (rew, term, trunc) = (
+            self.inner.rewards(),
+            self.inner.terminated(),
+            self.inner.truncated(),
+        );
+        let now = self.inner.running();
+        for k in (0..n).filter(|&k| running[k]) {
+            let name = self.names[k].bind(py);
+            o.set_item(name, obs.get_item(k)?)?;
+            r.set_item(name, rew[k] as f64)?;
+            te.set_item(name, term[k])?;
+            tr.set_item(name, trunc[k])?;
+            inf.set_item(name, infos.get_item(k)?)?;
+            if now[k] {
+                still.append(name)?;
+            }
+        }
+        Ok((o, r, te, tr, inf, still))
     }
 
     /// Names of the columns of the info arrays.

@@ -319,8 +319,9 @@ impl ObsLayout {
                 ChunkKind::Crosswalk => f[t + 3] = 1.0,
             }
         }
+        // max / min rather than clamp: no bounds check, so the loop vectorises.
         for ((v, l), h) in out.iter_mut().zip(lo).zip(hi) {
-            *v = v.clamp(*l, *h);
+            *v = v.max(*l).min(*h);
         }
     }
 }
