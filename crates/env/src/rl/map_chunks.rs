@@ -37,6 +37,8 @@ pub struct MapChunks {
     grid: PointGrid,
     /// Largest distance from a piece's centre to one of its points (m).
     max_reach: f32,
+    /// Per piece: centre x, y and the largest distance from it to a point (m).
+    bounds: Vec<[f32; 3]>,
 }
 
 impl MapChunks {
@@ -74,12 +76,19 @@ impl MapChunks {
                 [sx / n, sy / n]
             })
             .collect();
-        out.max_reach = out
+        out.bounds = out
             .points
             .chunks(p)
             .zip(&centres)
-            .flat_map(|(c, m)| c.iter().map(move |q| (q[0] - m[0]).hypot(q[1] - m[1])))
-            .fold(0.0, f32::max);
+            .map(|(c, m)| {
+                let r = c
+                    .iter()
+                    .map(|q| (q[0] - m[0]).hypot(q[1] - m[1]))
+                    .fold(0.0, f32::max);
+                [m[0], m[1], r]
+            })
+            .collect();
+        out.max_reach = out.bounds.iter().map(|b| b[2]).fold(0.0, f32::max);
         let mut grid = PointGrid::new(CHUNK_GRID_CELL_M);
         grid.rebuild(centres.iter().enumerate().map(|(k, m)| (k, m[0], m[1])));
         out.grid = grid;
@@ -123,6 +132,12 @@ impl MapChunks {
     /// The points of piece `c`, `[points_per_chunk][x, y]`.
     pub fn points(&self, c: usize) -> &[[f32; 2]] {
         &self.points[c * self.points_per_chunk..(c + 1) * self.points_per_chunk]
+    }
+
+    /// Centre `(x, y)` of piece `c` and the largest distance from it to one
+    /// of the piece's points (m): a bound on the piece's distance.
+    pub fn bound(&self, c: usize) -> [f32; 3] {
+        self.bounds[c]
     }
 
     /// What piece `c` belongs to.

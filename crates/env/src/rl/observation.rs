@@ -64,7 +64,46 @@ pub struct ObsLayout {
 /// Reusable buffers of [`ObsLayout::observe`].
 #[derive(Clone, Debug, Default)]
 pub struct ObsScratch {
-    candidates: Vec<(f32, u32)>,
+    nearest: TopK,
+}
+
+/// The `k` smallest `(squared distance, index)` offered so far, sorted
+/// (ties broken by index): the same selection as sorting every candidate.
+#[derive(Clone, Debug, Default)]
+struct TopK {
+    k: usize,
+    items: Vec<(f32, u32)>,
+}
+
+impl TopK {
+    fn reset(&mut self, k: usize) {
+        self.k = k;
+        self.items.clear();
+    }
+
+    /// The largest kept squared distance once `k` are kept.
+    fn bound(&self) -> f32 {
+        if self.items.len() < self.k {
+            f32::INFINITY
+        } else {
+            self.items.last().map_or(f32::INFINITY, |x| x.0)
+        }
+    }
+
+    fn offer(&mut self, d2: f32, i: u32) {
+        let key = (d2, i);
+        let less = |a: &(f32, u32), b: &(f32, u32)| a.0 < b.0 || (a.0 == b.0 && a.1 < b.1);
+        if self.items.len() == self.k {
+            match self.items.last() {
+                Some(last) if less(&key, last) => {
+                    self.items.pop();
+                }
+                _ => return,
+            }
+        }
+        let at = self.items.partition_point(|x| less(x, &key));
+        self.items.insert(at, key);
+    }
 }
 
 impl ObsLayout {
@@ -215,28 +254,27 @@ impl ObsLayout {
         // As for map pieces below: a small box first, widened until it
         // holds the K nearest.
         let r = self.config.agent_radius_m;
-        let cands = &mut scratch.candidates;
+        let top = &mut scratch.nearest;
         let mut reach = r.min(AGENT_SEARCH_START_M);
         loop {
-            cands.clear();
+            top.reset(self.config.max_agents);
             sim.agent_grid().for_each_in_box(
                 [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
                 |j| {
                     let o = &states[j];
                     let d2 = (o.x - me.x).powi(2) + (o.y - me.y).powi(2);
                     if j != i && d2 <= reach * reach {
-                        cands.push((d2, j as u32));
+                        top.offer(d2, j as u32);
                     }
                 },
             );
-            if cands.len() >= self.config.max_agents || reach >= r {
+            if top.items.len() >= self.config.max_agents || reach >= r {
                 break;
             }
             reach = (2.0 * reach).min(r);
         }
-        nearest_first(cands, self.config.max_agents);
         let types = &sim.scenario().tracks;
-        for (k, &(_, j)) in cands.iter().enumerate() {
+        for (k, &(_, j)) in top.items.iter().enumerate() {
             let o: &TrackState = &states[j as usize];
             let base = self.agents + AGENT_FEATURES * k;
             let f = &mut out[base..base + AGENT_FEATURES];
@@ -263,29 +301,34 @@ impl ObsLayout {
         let r = self.config.map_radius_m;
         let mut reach = r.min(MAP_SEARCH_START_M);
         loop {
-            cands.clear();
+            top.reset(self.config.map_chunks);
             chunks.for_each_in_box(
                 [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
                 |c| {
+                    // A piece lies no nearer than its centre's distance minus its reach.
+                    let [cx, cy, rc] = chunks.bound(c);
+                    let lower = (((cx - me.x).powi(2) + (cy - me.y).powi(2)).sqrt() - rc).max(0.0);
+                    if lower > reach || lower * lower > top.bound() {
+                        return;
+                    }
                     let d2 = chunks
                         .points(c)
                         .iter()
                         .map(|q| (q[0] - me.x).powi(2) + (q[1] - me.y).powi(2))
                         .fold(f32::INFINITY, f32::min);
                     if d2 <= reach * reach {
-                        cands.push((d2, c as u32));
+                        top.offer(d2, c as u32);
                     }
                 },
             );
-            if cands.len() >= self.config.map_chunks || reach >= r {
+            if top.items.len() >= self.config.map_chunks || reach >= r {
                 break;
             }
             reach = (2.0 * reach).min(r);
         }
-        nearest_first(cands, self.config.map_chunks);
         let signals = sim.map_index().signals.get(sim.t());
         let pts = chunks.points_per_chunk();
-        for (k, &(_, c)) in cands.iter().enumerate() {
+        for (k, &(_, c)) in top.items.iter().enumerate() {
             let base = self.map + self.map_features * k;
             let f = &mut out[base..base + self.map_features];
             f[0] = 1.0;
@@ -324,19 +367,4 @@ impl ObsLayout {
             *v = v.max(*l).min(*h);
         }
     }
-}
-
-/// Keeps the `k` nearest of `cands` (`(squared distance, index)`), sorted
-/// nearest first with ties broken by index.
-fn nearest_first(cands: &mut Vec<(f32, u32)>, k: usize) {
-    let cmp = |a: &(f32, u32), b: &(f32, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-    if cands.len() > k {
-        if k == 0 {
-            cands.clear();
-            return;
-        }
-        cands.select_nth_unstable_by(k - 1, cmp);
-        cands.truncate(k);
-    }
-    cands.sort_unstable_by(cmp);
 }
