@@ -13,7 +13,7 @@ from . import _core
 from .actions import check_action
 from .config import EnvConfig
 from .errors import ConfigError, StateError
-from .parallel import ScenarioSelector
+from .parallel import ScenarioSelector, render_frame
 from .scenario_pool import ScenarioPool
 
 
@@ -108,10 +108,4 @@ class EgoEnv(gymnasium.Env):
 
     def render(self) -> np.ndarray | None:
         """The current top-down frame ``(H, W, 3)`` uint8 when ``render_mode="rgb_array"``."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called with render_mode=None: nothing to render")
-            return None
-        if not self._started:
-            raise StateError("render() called before reset()")
-        c = self.config
-        return self._core.render(c.render_width, c.render_height, c.render_view, c.render_radius_m)
+        return render_frame(self._core, self.config, self._started)

@@ -56,6 +56,16 @@ class ScenarioSelector:
         return k
 
 
+def render_frame(core: _core.Env, config: EnvConfig, started: bool) -> np.ndarray | None:
+    """``core``'s current frame with ``config``'s render settings (``None``, with a warning, without a render mode)."""
+    if config.render_mode is None:
+        gymnasium.logger.warn("render() called with render_mode=None: nothing to render")
+        return None
+    if not started:
+        raise StateError("render() called before reset()")
+    return core.render(config.render_width, config.render_height, config.render_view, config.render_radius_m)
+
+
 def agent_names(core: _core.Env) -> list[str]:
     """``"<type>_<track id>"`` of each controlled agent, e.g. ``"vehicle_1234"``."""
     return [f"{t}_{i}" for t, i in zip(core.agent_types(), core.agent_ids())]
@@ -243,13 +253,7 @@ class MdgsimParallelEnv(ParallelEnv):
 
     def render(self) -> np.ndarray | None:
         """The current top-down frame ``(H, W, 3)`` uint8 when ``render_mode="rgb_array"``."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called with render_mode=None: nothing to render")
-            return None
-        if not self._started:
-            raise StateError("render() called before reset()")
-        c = self.config
-        return self._core.render(c.render_width, c.render_height, c.render_view, c.render_radius_m)
+        return render_frame(self._core, self.config, self._started)
 
     def close(self) -> None:
         """Nothing to release."""

@@ -29,6 +29,41 @@ fn env(s: &Arc<Scenario>, c: EnvConfig) -> MultiAgentEnv {
     MultiAgentEnv::new(s.clone(), map, chunks, c).unwrap()
 }
 
+/// Output buffers of a batch.
+struct Buffers {
+    obs: Vec<f32>,
+    rew: Vec<f32>,
+    te: Vec<bool>,
+    tr: Vec<bool>,
+    mask: Vec<bool>,
+    done: Vec<bool>,
+}
+
+impl Buffers {
+    fn new(v: &VecEnv) -> Self {
+        let rows = v.num_envs() * v.slots();
+        Self {
+            obs: vec![0.0; rows * v.layout().dim],
+            rew: vec![0.0; rows],
+            te: vec![false; rows],
+            tr: vec![false; rows],
+            mask: vec![false; rows],
+            done: vec![false; v.num_envs()],
+        }
+    }
+
+    fn outputs(&mut self) -> VecOutputs<'_> {
+        VecOutputs {
+            obs: &mut self.obs,
+            rewards: &mut self.rew,
+            terminated: &mut self.te,
+            truncated: &mut self.tr,
+            mask: &mut self.mask,
+            episode_done: &mut self.done,
+        }
+    }
+}
+
 fn observe(e: &mut MultiAgentEnv) -> Vec<f32> {
     let mut o = vec![0.0; e.agents().len() * e.layout().dim];
     e.observe(&mut o);
@@ -136,36 +171,17 @@ fn a_batch_equals_its_scenes_stepped_alone_on_any_thread_count() {
     let run = |threads: usize| {
         let mut v = VecEnv::new(scen.clone(), c.clone(), num_envs, slots, 7, threads).unwrap();
         let rows = num_envs * slots;
-        let d = v.layout().dim;
-        let (mut obs, mut rew, mut te, mut tr, mut mask, mut done) = (
-            vec![0.0; rows * d],
-            vec![0.0; rows],
-            vec![false; rows],
-            vec![false; rows],
-            vec![false; rows],
-            vec![false; num_envs],
-        );
-        v.reset(7, &mut obs, &mut mask).unwrap();
+        let mut b = Buffers::new(&v);
+        v.reset(7, &mut b.obs, &mut b.mask).unwrap();
         let picks = v.scenario_indices().to_vec();
-        let mut trace = vec![obs.clone()];
+        let mut trace = vec![b.obs.clone()];
         for k in 0..30 {
             let a: Vec<f32> = (0..rows * 2)
                 .map(|i| ((i + k) % 7) as f32 / 7.0 - 0.4)
                 .collect();
-            v.step(
-                &a,
-                VecOutputs {
-                    obs: &mut obs,
-                    rewards: &mut rew,
-                    terminated: &mut te,
-                    truncated: &mut tr,
-                    mask: &mut mask,
-                    episode_done: &mut done,
-                },
-            )
-            .unwrap();
-            trace.push(obs.clone());
-            trace.push(rew.clone());
+            v.step(&a, b.outputs()).unwrap();
+            trace.push(b.obs.clone());
+            trace.push(b.rew.clone());
         }
         (picks, trace)
     };
@@ -250,15 +266,8 @@ fn reused_envs_start_episodes_exactly_like_new_ones() {
     let mut v = VecEnv::new(scen.clone(), c.clone(), num_envs, slots, 1, 2).unwrap();
     let rows = num_envs * slots;
     let d = v.layout().dim;
-    let (mut obs, mut rew, mut te, mut tr, mut mask, mut done) = (
-        vec![0.0; rows * d],
-        vec![0.0; rows],
-        vec![false; rows],
-        vec![false; rows],
-        vec![false; rows],
-        vec![false; num_envs],
-    );
-    v.reset(1, &mut obs, &mut mask).unwrap();
+    let mut b = Buffers::new(&v);
+    v.reset(1, &mut b.obs, &mut b.mask).unwrap();
     let mut fresh_obs = Vec::new();
     for s in &scen {
         let mut c = c.clone();
@@ -269,22 +278,14 @@ fn reused_envs_start_episodes_exactly_like_new_ones() {
     let mut restarts = 0;
     for _ in 0..20 {
         let a = vec![0.3; rows * 2];
-        v.step(
-            &a,
-            VecOutputs {
-                obs: &mut obs,
-                rewards: &mut rew,
-                terminated: &mut te,
-                truncated: &mut tr,
-                mask: &mut mask,
-                episode_done: &mut done,
-            },
-        )
-        .unwrap();
+        v.step(&a, b.outputs()).unwrap();
         for e in 0..num_envs {
-            if done[e] {
+            if b.done[e] {
                 let first = &fresh_obs[v.scenario_indices()[e]];
-                assert_eq!(&obs[e * slots * d..e * slots * d + first.len()], &first[..]);
+                assert_eq!(
+                    &b.obs[e * slots * d..e * slots * d + first.len()],
+                    &first[..]
+                );
                 restarts += 1;
             }
         }

@@ -68,6 +68,28 @@ type NamedOutputs<'py> = (
     Bound<'py, PyList>,
 );
 
+/// Copies `value` into `row` clipped to [-1, 1] when it is a contiguous 1-D
+/// array of `T` with `row.len()` finite values; false otherwise.
+fn read_row<T: numpy::Element + Copy + Into<f64>>(
+    value: &Bound<'_, PyAny>,
+    row: &mut [f32],
+) -> bool {
+    let Ok(a) = value.cast::<numpy::PyArray1<T>>() else {
+        return false;
+    };
+    let a = a.readonly();
+    let Ok(s) = a.as_slice() else {
+        return false;
+    };
+    if s.len() != row.len() || !s.iter().all(|&v| v.into().is_finite()) {
+        return false;
+    }
+    for (r, &v) in row.iter_mut().zip(s) {
+        *r = v.into().clamp(-1.0, 1.0) as f32;
+    }
+    true
+}
+
 fn action_error(message: String, agent: &Bound<'_, PyAny>) -> PyErr {
     raise("ActionError", message, &[("agent", agent.clone().unbind())])
 }
@@ -206,33 +228,7 @@ impl Env {
             };
             given[k] = true;
             let row = &mut self.batch[k * dim..(k + 1) * dim];
-            let fast = if let Ok(a) = value.cast::<numpy::PyArray1<f32>>() {
-                let a = a.readonly();
-                let s = a
-                    .as_slice()
-                    .ok()
-                    .filter(|s| s.len() == dim && s.iter().all(|v| v.is_finite()));
-                s.map(|s| {
-                    for (r, v) in row.iter_mut().zip(s) {
-                        *r = v.clamp(-1.0, 1.0);
-                    }
-                })
-                .is_some()
-            } else if let Ok(a) = value.cast::<numpy::PyArray1<f64>>() {
-                let a = a.readonly();
-                let s = a
-                    .as_slice()
-                    .ok()
-                    .filter(|s| s.len() == dim && s.iter().all(|v| v.is_finite()));
-                s.map(|s| {
-                    for (r, v) in row.iter_mut().zip(s) {
-                        *r = v.clamp(-1.0, 1.0) as f32;
-                    }
-                })
-                .is_some()
-            } else {
-                false
-            };
+            let fast = read_row::<f32>(&value, row) || read_row::<f64>(&value, row);
             if !fast {
                 // Converts array-likes, or raises the error that names the problem.
                 let checked = check.call1((key.clone(), value, dim))?;

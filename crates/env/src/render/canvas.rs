@@ -68,18 +68,20 @@ impl Canvas {
         }
     }
 
-    /// A 1-pixel line between world points `a` and `b`.
-    pub fn line(&mut self, a: [f32; 2], b: [f32; 2], c: Colour) {
+    /// A line between world points `a` and `b` drawn with a square brush
+    /// of `2 r + 1` pixels.
+    fn stroke(&mut self, a: [f32; 2], b: [f32; 2], r: i64, c: Colour) {
         let (p, q) = (self.to_pixel(a[0], a[1]), self.to_pixel(b[0], b[1]));
-        let (w, h) = (self.width as f32, self.height as f32);
-        // Skip lines wholly outside the frame (and absurd lengths).
-        if (p[0] < 0.0 && q[0] < 0.0)
-            || (p[1] < 0.0 && q[1] < 0.0)
-            || (p[0] >= w && q[0] >= w)
-            || (p[1] >= h && q[1] >= h)
+        let (m, w, h) = (r as f32, self.width as f32, self.height as f32);
+        // Skip lines wholly outside the frame.
+        if (p[0] < -m && q[0] < -m)
+            || (p[1] < -m && q[1] < -m)
+            || (p[0] >= w + m && q[0] >= w + m)
+            || (p[1] >= h + m && q[1] >= h + m)
         {
             return;
         }
+        // One step per pixel along the longer axis (at most 8192).
         let n = (q[0] - p[0])
             .abs()
             .max((q[1] - p[1]).abs())
@@ -87,10 +89,19 @@ impl Canvas {
             .min(8192.0) as i64;
         for k in 0..=n {
             let t = if n == 0 { 0.0 } else { k as f32 / n as f32 };
-            let x = p[0] + t * (q[0] - p[0]);
-            let y = p[1] + t * (q[1] - p[1]);
-            self.put(x.floor() as i64, y.floor() as i64, c);
+            let x = (p[0] + t * (q[0] - p[0])).floor() as i64;
+            let y = (p[1] + t * (q[1] - p[1])).floor() as i64;
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    self.put(x + dx, y + dy, c);
+                }
+            }
         }
+    }
+
+    /// A 1-pixel line between world points `a` and `b`.
+    pub fn line(&mut self, a: [f32; 2], b: [f32; 2], c: Colour) {
+        self.stroke(a, b, 0, c);
     }
 
     /// A polyline through world points.
@@ -100,29 +111,10 @@ impl Canvas {
         }
     }
 
-    /// A polyline drawn `width` pixels wide (square brush).
+    /// A polyline drawn `width` pixels wide (square brush; odd widths are exact).
     pub fn thick_polyline(&mut self, pts: &[[f32; 2]], width: usize, c: Colour) {
-        let r = (width / 2) as i64;
         for w in pts.windows(2) {
-            let (p, q) = (
-                self.to_pixel(w[0][0], w[0][1]),
-                self.to_pixel(w[1][0], w[1][1]),
-            );
-            let n = (q[0] - p[0])
-                .abs()
-                .max((q[1] - p[1]).abs())
-                .ceil()
-                .min(8192.0) as i64;
-            for k in 0..=n {
-                let t = if n == 0 { 0.0 } else { k as f32 / n as f32 };
-                let x = (p[0] + t * (q[0] - p[0])).floor() as i64;
-                let y = (p[1] + t * (q[1] - p[1])).floor() as i64;
-                for dy in -r..=r {
-                    for dx in -r..=r {
-                        self.put(x + dx, y + dy, c);
-                    }
-                }
-            }
+            self.stroke(w[0], w[1], (width / 2) as i64, c);
         }
     }
 
