@@ -65,7 +65,15 @@ pub struct ObsLayout {
 #[derive(Clone, Debug, Default)]
 pub struct ObsScratch {
     nearest: TopK,
+    /// Per track, the search reach that is likely to suffice for its next
+    /// observation (agents, map pieces): the last K-th distance plus a margin
+    /// for motion. Only a starting point: results never depend on it.
+    reach: Vec<[f32; 2]>,
 }
+
+/// Added to the last K-th distance to start the next search (m): more than
+/// anything moves in one step, so one search usually suffices.
+const REACH_MARGIN_M: f32 = 4.0;
 
 /// The `k` smallest `(squared distance, index)` offered so far, sorted
 /// (ties broken by index): the same selection as sorting every candidate.
@@ -73,12 +81,15 @@ pub struct ObsScratch {
 struct TopK {
     k: usize,
     items: Vec<(f32, u32)>,
+    /// Square root of [`TopK::bound`] (infinite until `k` are kept).
+    bound_sqrt: f32,
 }
 
 impl TopK {
     fn reset(&mut self, k: usize) {
         self.k = k;
         self.items.clear();
+        self.bound_sqrt = f32::INFINITY;
     }
 
     /// The largest kept squared distance once `k` are kept.
@@ -103,6 +114,9 @@ impl TopK {
         }
         let at = self.items.partition_point(|x| less(x, &key));
         self.items.insert(at, key);
+        if self.items.len() == self.k {
+            self.bound_sqrt = self.bound().sqrt();
+        }
     }
 }
 
@@ -253,9 +267,14 @@ impl ObsLayout {
         // Nearest agents.
         // As for map pieces below: a small box first, widened until it
         // holds the K nearest.
+        if scratch.reach.len() < states.len() {
+            scratch
+                .reach
+                .resize(states.len(), [AGENT_SEARCH_START_M, MAP_SEARCH_START_M]);
+        }
         let r = self.config.agent_radius_m;
         let top = &mut scratch.nearest;
-        let mut reach = r.min(AGENT_SEARCH_START_M);
+        let mut reach = r.min(scratch.reach[i][0]);
         loop {
             top.reset(self.config.max_agents);
             sim.agent_grid().for_each_in_box(
@@ -273,6 +292,7 @@ impl ObsLayout {
             }
             reach = (2.0 * reach).min(r);
         }
+        scratch.reach[i][0] = (top.bound_sqrt + REACH_MARGIN_M).clamp(AGENT_SEARCH_START_M, r);
         let types = &sim.scenario().tracks;
         for (k, &(_, j)) in top.items.iter().enumerate() {
             let o: &TrackState = &states[j as usize];
@@ -299,16 +319,18 @@ impl ObsLayout {
         // nearest: every piece with a point within `reach` of the agent is
         // found, so once M of them lie within it they are the nearest.
         let r = self.config.map_radius_m;
-        let mut reach = r.min(MAP_SEARCH_START_M);
+        let mut reach = r.min(scratch.reach[i][1]);
         loop {
             top.reset(self.config.map_chunks);
             chunks.for_each_in_box(
                 [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
                 |c| {
-                    // A piece lies no nearer than its centre's distance minus its reach.
+                    // A piece lies no nearer than its centre's distance minus
+                    // its reach: skip it when that is beyond the search reach
+                    // or the K-th nearest so far (compared squared).
                     let [cx, cy, rc] = chunks.bound(c);
-                    let lower = (((cx - me.x).powi(2) + (cy - me.y).powi(2)).sqrt() - rc).max(0.0);
-                    if lower > reach || lower * lower > top.bound() {
+                    let far = rc + reach.min(top.bound_sqrt);
+                    if (cx - me.x).powi(2) + (cy - me.y).powi(2) > far * far {
                         return;
                     }
                     let d2 = chunks
@@ -326,6 +348,7 @@ impl ObsLayout {
             }
             reach = (2.0 * reach).min(r);
         }
+        scratch.reach[i][1] = (top.bound_sqrt + REACH_MARGIN_M).clamp(MAP_SEARCH_START_M, r);
         let signals = sim.map_index().signals.get(sim.t());
         let pts = chunks.points_per_chunk();
         for (k, &(_, c)) in top.items.iter().enumerate() {

@@ -89,6 +89,7 @@ impl VecEnv {
         let mut config = config;
         // A batch returns no infos: only the metrics of rewards and terminations are needed.
         config.sim.metrics = crate::sim::MetricSet::Essential;
+        config.sim.keep_metrics_history = false;
         config.sim.max_controlled = Some(config.sim.max_controlled.map_or(slots, |m| m.min(slots)));
         let obs = config.obs.clone();
         let scenarios: Vec<_> = pool.install(|| {

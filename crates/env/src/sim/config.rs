@@ -113,6 +113,9 @@ pub struct SimConfig {
     pub comfort: ComfortBounds,
     /// Which metrics to compute each step.
     pub metrics: MetricSet,
+    /// Keep every step's metrics (what [`super::Simulator::metrics_history`]
+    /// and [`super::Simulator::summary`] read); without, only the last step's.
+    pub keep_metrics_history: bool,
 }
 
 impl SimConfig {
@@ -150,6 +153,7 @@ impl Default for SimConfig {
             goal_radius_m: 2.0,
             comfort: ComfortBounds::default(),
             metrics: MetricSet::Full,
+            keep_metrics_history: true,
         }
     }
 }

@@ -792,7 +792,8 @@ impl Simulator {
         let n = self.states.len();
         // After the start, this step's metrics go to the history (in a
         // recycled buffer); at the start they are kept apart.
-        let mut m = if self.t > self.start {
+        let keep = self.t > self.start && self.config.keep_metrics_history;
+        let mut m = if keep {
             self.spare_metrics.pop().unwrap_or_default()
         } else {
             std::mem::take(&mut self.metrics)
@@ -892,7 +893,7 @@ impl Simulator {
             let goal = self.goal_xy[i];
             m.goal_distance[i] = goal.map(|g| norm(s.x - g[0], s.y - g[1]));
         }
-        if self.t > self.start {
+        if keep {
             self.metrics_history.push(m);
         } else {
             self.metrics = m;
