@@ -47,7 +47,7 @@ pub struct VecEnv {
     envs: Vec<MultiAgentEnv>,
     /// Finished envs per scenario, reset and reused by later episodes of
     /// that scenario (their routes are already built).
-    idle: Vec<Vec<MultiAgentEnv>>,
+    idle: Vec<std::sync::Mutex<Vec<MultiAgentEnv>>>,
     /// Index into `scenarios` of each env's current episode.
     current: Vec<usize>,
     episodes: Vec<u64>,
@@ -114,7 +114,7 @@ impl VecEnv {
         let layout = ObsLayout::new(&config.obs);
         let mut out = Self {
             envs: Vec::with_capacity(num_envs),
-            idle: (0..scenarios.len()).map(|_| Vec::new()).collect(),
+            idle: (0..scenarios.len()).map(|_| Default::default()).collect(),
             current: Vec::new(),
             episodes: vec![0; num_envs],
             config,
@@ -259,14 +259,28 @@ impl VecEnv {
                 other => other,
             })?;
         }
-        let envs = &mut self.envs;
+        // One parallel pass: each scene steps and is observed while its data
+        // are in cache; a scene whose episode ended restarts on its next
+        // scenario first (an idle env of that scenario reset, its routes
+        // already built, or a new one: either gives the same episode).
+        let picks: Vec<usize> = (0..self.num_envs())
+            .map(|e| self.pick(e, self.episodes[e] + 1))
+            .collect();
+        let (scenarios, config, idle) = (&self.scenarios, &self.config, &self.idle);
+        let lock = |j: usize| idle[j].lock().unwrap_or_else(|p| p.into_inner());
+        let (envs, current, episodes) = (&mut self.envs, &mut self.current, &mut self.episodes);
         let results: Vec<Result<bool>> = self.pool.install(|| {
             envs.par_iter_mut()
+                .zip(current.par_iter_mut())
+                .zip(episodes.par_iter_mut())
+                .zip(picks.par_iter())
                 .zip(actions.par_chunks(slots * dim))
                 .zip(out.rewards.par_chunks_mut(slots))
                 .zip(out.terminated.par_chunks_mut(slots))
                 .zip(out.truncated.par_chunks_mut(slots))
-                .map(|((((env, a), r), te), tr)| {
+                .zip(out.obs.par_chunks_mut(slots * d))
+                .zip(out.mask.par_chunks_mut(slots))
+                .map(|(((((((((env, cur), ep), &j), a), r), te), tr), o), m)| {
                     let n = env.agents().len();
                     env.step(&a[..n * dim])?;
                     r.fill(0.0);
@@ -275,50 +289,36 @@ impl VecEnv {
                     r[..n].copy_from_slice(env.rewards());
                     te[..n].copy_from_slice(env.terminated());
                     tr[..n].copy_from_slice(env.truncated());
-                    Ok(env.episode_over())
+                    let over = env.episode_over();
+                    if over {
+                        let reused = lock(j).pop();
+                        let fresh = match reused {
+                            Some(mut e) => {
+                                e.reset()?;
+                                e
+                            }
+                            None => {
+                                let (s, mi, c) = &scenarios[j];
+                                MultiAgentEnv::new(
+                                    s.clone(),
+                                    mi.clone(),
+                                    c.clone(),
+                                    config.clone(),
+                                )?
+                            }
+                        };
+                        let old = std::mem::replace(env, fresh);
+                        lock(*cur).push(old);
+                        *cur = j;
+                        *ep += 1;
+                    }
+                    write_start(env, o, m, slots);
+                    Ok(over)
                 })
                 .collect()
         });
         let over: Vec<bool> = results.into_iter().collect::<Result<_>>()?;
-        // Scenes whose episode ended start their next one.
-        let picks: Vec<(usize, usize)> = over
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| **o)
-            .map(|(e, _)| (e, self.pick(e, self.episodes[e] + 1)))
-            .collect();
-        // An idle env of the picked scenario is reset (its routes are
-        // built); otherwise a new one is made. Either gives the same episode.
-        let jobs: Vec<(usize, Option<MultiAgentEnv>)> = picks
-            .iter()
-            .map(|&(_, j)| (j, self.idle[j].pop()))
-            .collect();
-        let (scenarios, config) = (&self.scenarios, &self.config);
-        let fresh: Vec<Result<MultiAgentEnv>> = self.pool.install(|| {
-            jobs.into_par_iter()
-                .map(|(j, idle)| match idle {
-                    Some(mut env) => env.reset().map(|_| env),
-                    None => {
-                        let (s, m, c) = &scenarios[j];
-                        MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), config.clone())
-                    }
-                })
-                .collect()
-        });
-        for (&(e, j), env) in picks.iter().zip(fresh) {
-            let old = std::mem::replace(&mut self.envs[e], env?);
-            self.idle[self.current[e]].push(old);
-            self.current[e] = j;
-            self.episodes[e] += 1;
-        }
         out.episode_done.copy_from_slice(&over);
-        let envs = &mut self.envs;
-        self.pool.install(|| {
-            envs.par_iter_mut()
-                .zip(out.obs.par_chunks_mut(slots * d))
-                .zip(out.mask.par_chunks_mut(slots))
-                .for_each(|((env, o), m)| write_start(env, o, m, slots));
-        });
         Ok(())
     }
 }
