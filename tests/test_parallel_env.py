@@ -271,3 +271,15 @@ def test_two_threads_run_faster_than_one_after_the_other(womd_path):
         if ratios[-1] < 0.8:
             break
     assert min(ratios) < 0.8, f"threaded / sequential time: {ratios}"
+
+
+def test_documented_action_bounds_match_the_models():
+    for dynamics, bounds in {
+        "unicycle": ([-10.0, -3.0], [6.0, 3.0]),
+        "bicycle": ([-10.0, -0.7], [6.0, 0.7]),
+        "delta": ([-6.0, -6.0, -1.0], [6.0, 6.0, 1.0]),
+    }.items():
+        env = mdgsim.parallel_env(scenarios=BUILTIN, dynamics=dynamics)
+        lo, hi = env.action_physical_bounds()
+        assert np.allclose(lo, bounds[0]) and np.allclose(hi, bounds[1]), dynamics
+        assert f"{bounds[0][0]:g}, {bounds[1][0]:g}" in type(env).__doc__.replace("[", "").replace("]", "")

@@ -90,9 +90,10 @@ class MdgsimParallelEnv(ParallelEnv):
 
     ``Box(-1, 1, (d,), float32)`` per agent, normalised: 0 is the physical
     zero, +1 the dynamics model's upper bound, -1 its lower bound (piecewise
-    linear). Unicycle (default, d = 2): acceleration in [-6, 4] m/s^2 and yaw
-    rate in [-1, 1] rad/s; bicycle: acceleration and steering angle;
-    delta: dx, dy in [-6, 6] m and dheading in [-1, 1] rad per step
+    linear). Unicycle (default, d = 2): acceleration in [-10, 6] m/s^2 and
+    yaw rate in [-3, 3] rad/s; bicycle: acceleration in [-10, 6] m/s^2 and
+    steering angle in [-0.7, 0.7] rad; delta: dx, dy in [-6, 6] m and
+    dheading in [-1, 1] rad per step
     (``action_physical_bounds()`` gives the exact bounds). Finite values
     outside the box are clipped to it; NaN, infinite, wrongly shaped or
     non-floating actions raise :class:`ActionError` naming the agent.

@@ -1,0 +1,152 @@
+//! Model and training settings, with the paper's preset and one sized for a
+//! 2-core CPU.
+
+/// MDG settings. Shapes: actions `[N, T_a, 2]` with `T_a = horizon / chunk`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MdgConfig {
+    /// Model width D.
+    pub dim: usize,
+    /// Query-centric Transformer layers of the scene encoder.
+    pub encoder_layers: usize,
+    /// MLP-Mixer layers per input modality.
+    pub mixer_layers: usize,
+    /// Denoiser blocks ...
+    pub denoiser_blocks: usize,
+    /// ... of this many layers each.
+    pub layers_per_block: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Feed-forward width.
+    pub feed_forward: usize,
+    /// Dropout probability in training.
+    pub dropout: f32,
+    /// Agents per scene in training (N).
+    pub agents: usize,
+    /// Map polylines per scene (N_m) ...
+    pub polylines: usize,
+    /// ... of this many waypoints (N_w).
+    pub waypoints: usize,
+    /// Traffic lights per scene (N_s).
+    pub signals: usize,
+    /// History steps including the current one (H).
+    pub history: usize,
+    /// Future steps of 0.1 s (T).
+    pub horizon: usize,
+    /// Simulator steps per action step.
+    pub chunk: usize,
+    /// Highest noise level (K); level 0 is clean.
+    pub levels: usize,
+    /// Modes of the auxiliary predictor (M).
+    pub modes: usize,
+    /// Mean of the (acceleration, yaw rate) actions, for normalisation.
+    pub action_mean: [f32; 2],
+    /// Standard deviation of the actions, for normalisation.
+    pub action_std: [f32; 2],
+    /// Weight of the auxiliary prediction loss (lambda).
+    pub prediction_weight: f32,
+    /// AdamW learning rate.
+    pub learning_rate: f64,
+    /// AdamW weight decay.
+    pub weight_decay: f64,
+    /// Linear warm-up steps.
+    pub warmup_steps: usize,
+    /// The learning rate is multiplied by `lr_decay` every `lr_decay_every` steps.
+    pub lr_decay: f64,
+    /// See `lr_decay`.
+    pub lr_decay_every: usize,
+    /// Gradient-norm clip.
+    pub grad_clip: f64,
+}
+
+impl MdgConfig {
+    /// The paper's size: D = 256, 6 encoder layers, 2 blocks of 3 denoiser
+    /// layers, 8 heads, about 10 M parameters.
+    pub fn paper() -> Self {
+        Self {
+            dim: 256,
+            encoder_layers: 6,
+            mixer_layers: 2,
+            denoiser_blocks: 2,
+            layers_per_block: 3,
+            heads: 8,
+            feed_forward: 1024,
+            dropout: 0.1,
+            agents: 64,
+            polylines: 320,
+            waypoints: 16,
+            signals: 16,
+            history: 11,
+            horizon: 80,
+            chunk: 2,
+            levels: 5,
+            modes: 6,
+            action_mean: [0.0, 0.0],
+            action_std: [1.0, 0.5],
+            prediction_weight: 5.0,
+            learning_rate: 2e-4,
+            weight_decay: 0.01,
+            warmup_steps: 1000,
+            lr_decay: 0.98,
+            lr_decay_every: 2000,
+            grad_clip: 1.0,
+        }
+    }
+
+    /// A preset for training on a 2-core CPU within an hour: D = 64, fewer
+    /// layers, agents and polylines; the method's constants unchanged.
+    pub fn cpu_small() -> Self {
+        Self {
+            dim: 64,
+            encoder_layers: 2,
+            mixer_layers: 1,
+            denoiser_blocks: 1,
+            layers_per_block: 3,
+            heads: 4,
+            feed_forward: 128,
+            dropout: 0.0,
+            agents: 32,
+            polylines: 96,
+            waypoints: 8,
+            signals: 8,
+            warmup_steps: 200,
+            lr_decay_every: 500,
+            learning_rate: 5e-4,
+            ..Self::paper()
+        }
+    }
+
+    /// Action steps `T_a = horizon / chunk`.
+    pub fn action_steps(&self) -> usize {
+        self.horizon / self.chunk
+    }
+
+    /// Checks that the settings fit together.
+    pub fn validate(&self) -> crate::Result<()> {
+        let bad = |m: String| Err(crate::Error::Config(m));
+        if self.chunk == 0 || !self.horizon.is_multiple_of(self.chunk) {
+            return bad(format!(
+                "horizon {} must be a positive multiple of chunk {}",
+                self.horizon, self.chunk
+            ));
+        }
+        if self.heads == 0 || !self.dim.is_multiple_of(self.heads) {
+            return bad(format!(
+                "dim {} must be a multiple of heads {}",
+                self.dim, self.heads
+            ));
+        }
+        if self.levels == 0 {
+            return bad("levels (K) must be at least 1".into());
+        }
+        if self.action_std.iter().any(|s| s.is_nan() || *s <= 0.0) {
+            return bad(format!("action_std {:?} must be positive", self.action_std));
+        }
+        Ok(())
+    }
+}
+
+impl Default for MdgConfig {
+    fn default() -> Self {
+        Self::cpu_small()
+    }
+}

@@ -1,0 +1,28 @@
+//! The crate's error type.
+
+/// What can go wrong in the policy crate.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A setting or argument is out of range.
+    #[error("config: {0}")]
+    Config(String),
+    /// A tensor or mask has the wrong shape.
+    #[error("{what}: expected shape {expected}, got {got}")]
+    Shape {
+        /// What was passed.
+        what: String,
+        /// The shape wanted.
+        expected: String,
+        /// The shape given.
+        got: String,
+    },
+    /// A mask schedule is not valid (named step and reason).
+    #[error("schedule: {0}")]
+    Schedule(String),
+    /// An error from candle.
+    #[error("candle: {0}")]
+    Candle(#[from] candle_core::Error),
+}
+
+/// Result with [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,31 @@
+//! # mdgsim-policy
+//!
+//! MDG (Masked Denoising Generation, Huang et al., CVPR 2026) for mdgsim:
+//! a multi-agent behaviour model that denoises the future actions of all
+//! agents, `x: [N agents, T_a action steps, 2]` (acceleration, yaw rate,
+//! normalised), under a noise-level mask `m: [N, T_a]` in `0..=K`.
+//!
+//! This crate holds the parts that fix the method's arithmetic:
+//! - [`config`]: model and training settings, presets `paper` and `cpu-small`;
+//! - [`noise`]: the noise schedule `a(m)` and the corruption / re-noising formula;
+//! - [`masks`]: training masks (temporal and agent masking, rates spread over a batch);
+//! - [`schedule`]: inference mask schedules (one-step, along time, along
+//!   agents, user-given);
+//! - [`dynamics`]: the differentiable unicycle layer (actions to states),
+//!   proven equal to the simulator's unicycle model by test.
+//!
+//! The scene encoder, denoiser, training loop and shipped checkpoint are
+//! not written yet.
+
+pub mod config;
+pub mod dynamics;
+pub mod error;
+pub mod masks;
+pub mod noise;
+pub mod schedule;
+
+pub use config::MdgConfig;
+pub use error::{Error, Result};
+pub use masks::{Mask, MaskKind, training_masks};
+pub use noise::NoiseSchedule;
+pub use schedule::Schedule;
