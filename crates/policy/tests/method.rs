@@ -25,7 +25,7 @@ fn noise_levels_and_the_renoising_formula() {
     let z: Vec<Vec<Vec<f32>>> = z.to_vec3().unwrap();
     assert_eq!(z[0][0], vec![1.0, -2.0], "level 0 is clean");
     let (a, b) = (0.01f32.sqrt(), 0.99f32.sqrt());
-    assert!((z[0][1][0] - (a * 0.5 + b * -1.0)).abs() < 1e-6);
+    assert!((z[0][1][0] - (a * 0.5 - b)).abs() < 1e-6);
     assert!((z[0][1][1] - (a * 0.25 + b * 2.0)).abs() < 1e-6);
     let re = s
         .renoise(&x, &[0, 5], &eps)
