@@ -12,16 +12,20 @@
 //! - [`schedule`]: inference mask schedules (one-step, along time, along
 //!   agents, user-given);
 //! - [`dynamics`]: the differentiable unicycle layer (actions to states),
-//!   proven equal to the simulator's unicycle model by test.
+//!   proven equal to the simulator's unicycle model by test;
+//! - [`scene`]: scene tensors (agent histories in their own frames, map
+//!   pieces in their first point's frame, relative poses) and the training
+//!   targets, from a simulator state at any step.
 //!
-//! The scene encoder, denoiser, training loop and shipped checkpoint are
-//! not written yet.
+//! The scene encoder, denoiser, predictor, training loop, evaluation and
+//! the shipped checkpoint are not written yet.
 
 pub mod config;
 pub mod dynamics;
 pub mod error;
 pub mod masks;
 pub mod noise;
+pub mod scene;
 pub mod schedule;
 
 pub use config::MdgConfig;

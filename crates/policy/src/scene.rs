@@ -1,0 +1,268 @@
+//! Scene tensorisation: the inputs of MDG's encoder, and the training
+//! targets, from a simulator state at any step.
+//!
+//! - Agents: the `N` valid agents nearest the SDC (the SDC first), each
+//!   with `H` steps of history in its own current frame (x forward, y
+//!   left): `[N, H, 7]` = x, y, heading, speed, length, width, height.
+//! - Map: the `N_m` map pieces nearest the SDC (lanes, road lines, road
+//!   edges, crosswalk outlines cut into pieces of `N_w` points, the same
+//!   pieces as the RL observations), each in its first point's frame:
+//!   `[N_m, N_w, 3]` = x, y, heading of the segment; with kind and the
+//!   lane's signal state.
+//! - Poses `[x, y, heading]` (scenario frame) of every agent and piece, for
+//!   the relative-pose encodings `e_ij` ([`relative_poses`]).
+//! - Targets (while the log lasts): each agent's future actions over
+//!   `T_a` action steps, the unicycle expert actions between logged states
+//!   averaged over each chunk and normalised, `[N, T_a, 2]`, with validity.
+//!
+//! Padding rows are zero with validity false.
+
+use mdgsim_env::dynamics::{DynamicsModel, signed_speed};
+use mdgsim_env::geometry::wrap_angle;
+use mdgsim_env::rl::{ChunkKind, MapChunks, ObsConfig};
+use mdgsim_env::scenario::{ObjectType, Scenario, SignalState, TrackState};
+use mdgsim_env::sim::Simulator;
+
+use crate::config::MdgConfig;
+
+/// Features per history step.
+pub const AGENT_FEATURES: usize = 7;
+/// Features per polyline point.
+pub const POLYLINE_FEATURES: usize = 3;
+
+/// The tensors of one scene (flat, row-major; shapes in the field docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneTensors {
+    /// Track index of each agent row, `[N]` (`None`: padding).
+    pub agents: Vec<Option<usize>>,
+    /// `[N, H, 7]`.
+    pub history: Vec<f32>,
+    /// `[N, H]`.
+    pub history_valid: Vec<bool>,
+    /// Current pose of each agent, `[N][x, y, heading]` (scenario frame).
+    pub agent_pose: Vec<[f32; 3]>,
+    /// `[N]`: 0 vehicle, 1 pedestrian, 2 cyclist, 3 other (padding 3).
+    pub agent_type: Vec<u8>,
+    /// Current state of each agent for the dynamics layer, `[N][x, y, heading, speed]`.
+    pub agent_state: Vec<[f32; 4]>,
+    /// `[N_m, N_w, 3]`.
+    pub polylines: Vec<f32>,
+    /// `[N_m]`: the piece exists.
+    pub polyline_valid: Vec<bool>,
+    /// First point and heading of each piece, `[N_m][x, y, heading]`.
+    pub polyline_pose: Vec<[f32; 3]>,
+    /// `[N_m]`: 0 lane, 1 road line, 2 road edge, 3 crosswalk.
+    pub polyline_type: Vec<u8>,
+    /// `[N_m]`: 0 none, 1 stop, 2 caution, 3 go (signalised lanes).
+    pub polyline_signal: Vec<u8>,
+    /// Normalised future actions `[N, T_a, 2]` (zero where unknown).
+    pub target_actions: Vec<f32>,
+    /// `[N, T_a]`: the log covers the action step.
+    pub target_valid: Vec<bool>,
+}
+
+/// Builds [`SceneTensors`] for a config (its `agents`, `polylines`,
+/// `waypoints`, `history`, `horizon`, `chunk`); the map pieces are built
+/// once per scenario.
+#[derive(Clone, Debug)]
+pub struct SceneBuilder {
+    config: MdgConfig,
+    chunks: MapChunks,
+}
+
+impl SceneBuilder {
+    /// A builder for `scenario`'s map.
+    pub fn new(scenario: &Scenario, config: &MdgConfig) -> Self {
+        let obs = ObsConfig {
+            chunk_points: config.waypoints,
+            chunk_length_m: 2.0 * config.waypoints as f32,
+            ..ObsConfig::default()
+        };
+        Self {
+            config: config.clone(),
+            chunks: MapChunks::new(&scenario.map, &obs),
+        }
+    }
+
+    /// The tensors of `sim`'s current step.
+    pub fn build(&self, sim: &Simulator) -> SceneTensors {
+        let c = &self.config;
+        let (n, h, nm, nw) = (c.agents, c.history, c.polylines, c.waypoints);
+        let t_a = c.action_steps();
+        let s = sim.scenario();
+        let states = sim.states();
+        let hist = sim.history();
+        let sdc = s.sdc_track_index.filter(|&i| states[i].valid);
+        let centre = sdc
+            .map(|i| (states[i].x, states[i].y))
+            .or_else(|| states.iter().find(|st| st.valid).map(|st| (st.x, st.y)))
+            .unwrap_or((0.0, 0.0));
+        let d2 = |x: f32, y: f32| (x - centre.0).powi(2) + (y - centre.1).powi(2);
+        // Agents: the SDC first, then by distance (ties by index).
+        let mut order: Vec<usize> = (0..states.len()).filter(|&i| states[i].valid).collect();
+        order.sort_by(|&a, &b| {
+            (Some(b) == sdc)
+                .cmp(&(Some(a) == sdc))
+                .then(d2(states[a].x, states[a].y).total_cmp(&d2(states[b].x, states[b].y)))
+                .then(a.cmp(&b))
+        });
+        order.truncate(n);
+        let mut out = SceneTensors {
+            agents: vec![None; n],
+            history: vec![0.0; n * h * AGENT_FEATURES],
+            history_valid: vec![false; n * h],
+            agent_pose: vec![[0.0; 3]; n],
+            agent_type: vec![3; n],
+            agent_state: vec![[0.0; 4]; n],
+            polylines: vec![0.0; nm * nw * POLYLINE_FEATURES],
+            polyline_valid: vec![false; nm],
+            polyline_pose: vec![[0.0; 3]; nm],
+            polyline_type: vec![0; nm],
+            polyline_signal: vec![0; nm],
+            target_actions: vec![0.0; n * t_a * 2],
+            target_valid: vec![false; n * t_a],
+        };
+        let model = DynamicsModel::default();
+        for (row, &i) in order.iter().enumerate() {
+            let me = states[i];
+            out.agents[row] = Some(i);
+            out.agent_pose[row] = [me.x, me.y, me.heading];
+            out.agent_state[row] = [me.x, me.y, me.heading, signed_speed(&me)];
+            out.agent_type[row] = match s.tracks[i].object_type {
+                ObjectType::Vehicle => 0,
+                ObjectType::Pedestrian => 1,
+                ObjectType::Cyclist => 2,
+                ObjectType::Other => 3,
+            };
+            let (sin, cos) = me.heading.sin_cos();
+            // History: the last H steps, oldest first, ending now.
+            let from = hist.len().saturating_sub(h);
+            for (k, step) in hist[from..].iter().enumerate() {
+                let st: &TrackState = &step[i];
+                let slot = h - (hist.len() - from) + k;
+                if !st.valid {
+                    continue;
+                }
+                let (dx, dy) = (st.x - me.x, st.y - me.y);
+                let f = &mut out.history[(row * h + slot) * AGENT_FEATURES..][..AGENT_FEATURES];
+                f[0] = dx * cos + dy * sin;
+                f[1] = -dx * sin + dy * cos;
+                f[2] = wrap_angle(st.heading - me.heading);
+                f[3] = signed_speed(st);
+                f[4] = st.length;
+                f[5] = st.width;
+                f[6] = st.height;
+                out.history_valid[row * h + slot] = true;
+            }
+            // Targets from the log: mean expert action over each chunk.
+            let track = &s.tracks[i].states;
+            let t0 = sim.t();
+            for k in 0..t_a {
+                let (mut sum, mut ok) = ([0.0f32; 2], true);
+                for q in 0..c.chunk {
+                    let (a, b) = (t0 + k * c.chunk + q, t0 + k * c.chunk + q + 1);
+                    match (track.get(a), track.get(b)) {
+                        (Some(x), Some(y)) if x.valid && y.valid => {
+                            let e = model.expert_action(x, y);
+                            sum[0] += e[0];
+                            sum[1] += e[1];
+                        }
+                        _ => ok = false,
+                    }
+                }
+                if ok {
+                    let base = (row * t_a + k) * 2;
+                    for (d, total) in sum.iter().enumerate() {
+                        out.target_actions[base + d] =
+                            (total / c.chunk as f32 - c.action_mean[d]) / c.action_std[d];
+                    }
+                    out.target_valid[row * t_a + k] = true;
+                }
+            }
+        }
+        // Map pieces nearest the centre.
+        let mut pieces: Vec<(f32, usize)> = (0..self.chunks.len())
+            .map(|p| {
+                let d = self
+                    .chunks
+                    .points(p)
+                    .iter()
+                    .map(|q| d2(q[0], q[1]))
+                    .fold(f32::INFINITY, f32::min);
+                (d, p)
+            })
+            .collect();
+        pieces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let signals = sim.map_index().signals.get(sim.t());
+        for (row, &(_, p)) in pieces.iter().take(nm).enumerate() {
+            let pts = self.chunks.points(p);
+            let (x0, y0) = (pts[0][0], pts[0][1]);
+            let h0 = (pts[1][1] - y0).atan2(pts[1][0] - x0);
+            let (sin, cos) = h0.sin_cos();
+            out.polyline_valid[row] = true;
+            out.polyline_pose[row] = [x0, y0, h0];
+            for (k, q) in pts.iter().enumerate() {
+                let (dx, dy) = (q[0] - x0, q[1] - y0);
+                // Direction of the segment leaving the point (entering it, for the last).
+                let (u, v) = if k + 1 < pts.len() {
+                    (*q, pts[k + 1])
+                } else {
+                    (pts[k - 1], *q)
+                };
+                let seg = (v[1] - u[1]).atan2(v[0] - u[0]);
+                let f =
+                    &mut out.polylines[(row * nw + k) * POLYLINE_FEATURES..][..POLYLINE_FEATURES];
+                f[0] = dx * cos + dy * sin;
+                f[1] = -dx * sin + dy * cos;
+                f[2] = wrap_angle(seg - h0);
+            }
+            let (kind, signal) = match self.chunks.kind(p) {
+                ChunkKind::Lane(lane) => {
+                    let state = signals.and_then(|rows| {
+                        rows.binary_search_by_key(&lane, |r| r.0)
+                            .ok()
+                            .map(|x| rows[x].1)
+                    });
+                    let code = match state {
+                        Some(
+                            SignalState::Stop | SignalState::ArrowStop | SignalState::FlashingStop,
+                        ) => 1,
+                        Some(
+                            SignalState::Caution
+                            | SignalState::ArrowCaution
+                            | SignalState::FlashingCaution,
+                        ) => 2,
+                        Some(SignalState::Go | SignalState::ArrowGo) => 3,
+                        _ => 0,
+                    };
+                    (0, code)
+                }
+                ChunkKind::RoadLine => (1, 0),
+                ChunkKind::RoadEdge => (2, 0),
+                ChunkKind::Crosswalk => (3, 0),
+            };
+            out.polyline_type[row] = kind;
+            out.polyline_signal[row] = signal;
+        }
+        out
+    }
+}
+
+/// Pose of each of `others` in the frame of each of `tokens`:
+/// `[tokens.len(), others.len()][dx, dy, dheading]` (what the relative
+/// attention's `e_ij` embeds).
+pub fn relative_poses(tokens: &[[f32; 3]], others: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let mut out = Vec::with_capacity(tokens.len() * others.len());
+    for a in tokens {
+        let (sin, cos) = a[2].sin_cos();
+        for b in others {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            out.push([
+                dx * cos + dy * sin,
+                -dx * sin + dy * cos,
+                wrap_angle(b[2] - a[2]),
+            ]);
+        }
+    }
+    out
+}

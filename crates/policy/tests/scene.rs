@@ -1,0 +1,121 @@
+//! Scene tensors from simulator states: local frames, ordering, map pieces,
+//! and training targets that the dynamics layer turns back into the log.
+
+use std::sync::Arc;
+
+use candle_core::{Device, Tensor};
+use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::sim::{SimConfig, Simulator};
+use mdgsim_policy::MdgConfig;
+use mdgsim_policy::dynamics::UnicycleLayer;
+use mdgsim_policy::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneBuilder, relative_poses};
+
+#[test]
+fn agents_and_pieces_are_in_their_own_frames() {
+    let config = MdgConfig::cpu_small();
+    for fam in Family::ALL {
+        let s = Arc::new(generate(fam, 2));
+        let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+        let scene = SceneBuilder::new(&s, &config).build(&sim);
+        let (n, h, nw) = (config.agents, config.history, config.waypoints);
+        assert_eq!(scene.agents[0], s.sdc_track_index, "SDC first");
+        let sdc = sim.states()[s.sdc_track_index.unwrap()];
+        let dist = |i: usize| {
+            let st = sim.states()[i];
+            (st.x - sdc.x).hypot(st.y - sdc.y)
+        };
+        let rows: Vec<usize> = scene.agents.iter().flatten().copied().collect();
+        assert!(
+            rows.windows(2).skip(1).all(|w| dist(w[0]) <= dist(w[1])),
+            "nearest first"
+        );
+        assert_eq!(
+            rows.len(),
+            n.min(sim.states().iter().filter(|st| st.valid).count())
+        );
+        for (row, a) in scene.agents.iter().enumerate() {
+            let now = &scene.history[(row * h + h - 1) * AGENT_FEATURES..][..AGENT_FEATURES];
+            if a.is_some() {
+                assert!(scene.history_valid[row * h + h - 1]);
+                assert!(
+                    now[0].abs() < 1e-4 && now[1].abs() < 1e-4 && now[2].abs() < 1e-6,
+                    "{now:?}"
+                );
+            } else {
+                assert!(now.iter().all(|&v| v == 0.0) && !scene.history_valid[row * h + h - 1]);
+            }
+        }
+        assert!(scene.polyline_valid.iter().filter(|v| **v).count() > config.polylines / 2);
+        for (row, valid) in scene.polyline_valid.iter().enumerate() {
+            if *valid {
+                let f = &scene.polylines[row * nw * POLYLINE_FEATURES..][..POLYLINE_FEATURES];
+                assert!(
+                    f[0].abs() < 1e-6 && f[1].abs() < 1e-6 && f[2].abs() < 1e-5,
+                    "first point is the origin"
+                );
+            }
+        }
+        if fam == Family::Intersection {
+            assert!(
+                scene.polyline_signal.iter().any(|&c| c > 0),
+                "signal states reach the lanes"
+            );
+        }
+    }
+}
+
+#[test]
+fn target_actions_roll_out_to_the_logged_future() {
+    let config = MdgConfig::cpu_small();
+    let s = Arc::new(generate(Family::Highway, 3));
+    let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+    let scene = SceneBuilder::new(&s, &config).build(&sim);
+    let (n, t_a) = (config.agents, config.action_steps());
+    let dev = Device::Cpu;
+    let state: Vec<f32> = scene.agent_state.iter().flatten().copied().collect();
+    let st = Tensor::from_vec(state, (n, 4), &dev).unwrap();
+    let act = Tensor::from_vec(scene.target_actions.clone(), (n, t_a, 2), &dev).unwrap();
+    let out: Vec<Vec<Vec<f32>>> = UnicycleLayer::new(&config)
+        .rollout(&st, &act)
+        .unwrap()
+        .to_vec3()
+        .unwrap();
+    let (mut checked, mut total) = (0, 0.0f32);
+    for (row, a) in scene.agents.iter().enumerate() {
+        let Some(i) = *a else { continue };
+        if s.tracks[i].object_type != mdgsim_env::scenario::ObjectType::Vehicle {
+            continue;
+        }
+        let k = 4; // after 1 s
+        if !(0..=k).all(|q| scene.target_valid[row * t_a + q]) {
+            continue;
+        }
+        let log = s.tracks[i].states[sim.t() + (k + 1) * config.chunk];
+        let p = &out[row][k];
+        let err = (p[0] - log.x).hypot(p[1] - log.y);
+        assert!(err < 0.5, "agent {i}: {err} m from its log after 1 s");
+        total += err;
+        checked += 1;
+    }
+    assert!(checked > 3);
+    // Chunk-averaged actions are not exact, but close: centimetres on average.
+    assert!(
+        total / (checked as f32) < 0.15,
+        "mean error {}",
+        total / checked as f32
+    );
+}
+
+#[test]
+fn relative_poses_are_in_the_tokens_frame() {
+    let r = relative_poses(
+        &[[1.0, 1.0, std::f32::consts::FRAC_PI_2]],
+        &[[1.0, 3.0, 0.0], [1.0, 1.0, std::f32::consts::FRAC_PI_2]],
+    );
+    assert!(
+        (r[0][0] - 2.0).abs() < 1e-6 && r[0][1].abs() < 1e-6,
+        "ahead of a token facing +y"
+    );
+    assert!((r[0][2] + std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    assert_eq!(r[1], [0.0, 0.0, 0.0]);
+}
