@@ -13,6 +13,8 @@
 //!   agents, user-given);
 //! - [`dynamics`]: the differentiable unicycle layer (actions to states),
 //!   proven equal to the simulator's unicycle model by test;
+//! - [`layers`]: layer norm, MLP, MLP-Mixer, Fourier relation embedding and
+//!   relative multi-head attention, all with working gradients;
 //! - [`scene`]: scene tensors (agent histories in their own frames, map
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
@@ -23,6 +25,7 @@
 pub mod config;
 pub mod dynamics;
 pub mod error;
+pub mod layers;
 pub mod masks;
 pub mod noise;
 pub mod scene;
