@@ -15,15 +15,18 @@
 //!   proven equal to the simulator's unicycle model by test;
 //! - [`layers`]: layer norm, MLP, MLP-Mixer, Fourier relation embedding and
 //!   relative multi-head attention, all with working gradients;
+//! - [`encoder`]: the scene encoder (per-modality MLP-Mixers, type and
+//!   signal embeddings, query-centric relative-attention layers);
 //! - [`scene`]: scene tensors (agent histories in their own frames, map
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
 //!
-//! The scene encoder, denoiser, predictor, training loop, evaluation and
-//! the shipped checkpoint are not written yet.
+//! The denoiser, predictor, training loop, evaluation and the shipped
+//! checkpoint are not written yet.
 
 pub mod config;
 pub mod dynamics;
+pub mod encoder;
 pub mod error;
 pub mod layers;
 pub mod masks;

@@ -1,0 +1,204 @@
+//! The scene encoder: one MLP-Mixer per modality (agent histories mixed
+//! along time, map pieces along waypoints, then max-pooled), type and
+//! signal embeddings, then query-centric Transformer layers over all
+//! tokens with relative attention `attention(q_i, k_j + e_ij, v_j + e_ij)`,
+//! `e_ij` the Fourier embedding of token `j`'s pose in token `i`'s frame.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{Embedding, Module, VarBuilder, embedding};
+
+use crate::config::MdgConfig;
+use crate::error::Result;
+use crate::layers::{FourierEmbedding, MixerLayer, Mlp, Norm, RelativeAttention};
+use crate::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneTensors, relative_poses};
+
+/// Frequencies per input of the relation embedding.
+const FOURIER_BANDS: usize = 8;
+
+/// A batch of scenes as tensors (`B` scenes, `T = N + N_m` tokens).
+#[derive(Clone, Debug)]
+pub struct SceneBatch {
+    /// `[B, N, H, 7]`.
+    pub history: Tensor,
+    /// `[B, N]` u32 agent types.
+    pub agent_type: Tensor,
+    /// `[B, N_m, N_w, 3]`.
+    pub polylines: Tensor,
+    /// `[B, N_m]` u32 piece kinds.
+    pub polyline_type: Tensor,
+    /// `[B, N_m]` u32 signal codes.
+    pub polyline_signal: Tensor,
+    /// `[B, T, T, 3]`: pose of token `j` in token `i`'s frame.
+    pub relations: Tensor,
+    /// `[B, T, T]` u8: token `i` may attend to token `j` (valid keys, and itself).
+    pub attend: Tensor,
+    /// Per scene and token, whether it is real (`[B][T]`).
+    pub valid: Vec<Vec<bool>>,
+}
+
+impl SceneBatch {
+    /// Stacks scenes of one config's sizes.
+    pub fn new(scenes: &[SceneTensors], config: &MdgConfig, dev: &Device) -> Result<Self> {
+        let (b, n, h, nm, nw) = (
+            scenes.len(),
+            config.agents,
+            config.history,
+            config.polylines,
+            config.waypoints,
+        );
+        let t = n + nm;
+        let cat_f = |f: &dyn Fn(&SceneTensors) -> &[f32]| -> Vec<f32> {
+            scenes.iter().flat_map(|s| f(s).iter().copied()).collect()
+        };
+        let cat_u = |f: &dyn Fn(&SceneTensors) -> &[u8]| -> Vec<u32> {
+            scenes
+                .iter()
+                .flat_map(|s| f(s).iter().map(|&v| v as u32))
+                .collect()
+        };
+        let mut rel = Vec::with_capacity(b * t * t * 3);
+        let mut attend = Vec::with_capacity(b * t * t);
+        let mut valid = Vec::with_capacity(b);
+        for s in scenes {
+            let poses: Vec<[f32; 3]> = s
+                .agent_pose
+                .iter()
+                .chain(&s.polyline_pose)
+                .copied()
+                .collect();
+            rel.extend(relative_poses(&poses, &poses).into_iter().flatten());
+            let v: Vec<bool> = s
+                .agents
+                .iter()
+                .map(|a| a.is_some())
+                .chain(s.polyline_valid.iter().copied())
+                .collect();
+            for i in 0..t {
+                attend.extend(v.iter().enumerate().map(|(j, &ok)| (ok || i == j) as u8));
+            }
+            valid.push(v);
+        }
+        Ok(Self {
+            history: Tensor::from_vec(cat_f(&|s| &s.history), (b, n, h, AGENT_FEATURES), dev)?,
+            agent_type: Tensor::from_vec(cat_u(&|s| &s.agent_type), (b, n), dev)?,
+            polylines: Tensor::from_vec(
+                cat_f(&|s| &s.polylines),
+                (b, nm, nw, POLYLINE_FEATURES),
+                dev,
+            )?,
+            polyline_type: Tensor::from_vec(cat_u(&|s| &s.polyline_type), (b, nm), dev)?,
+            polyline_signal: Tensor::from_vec(cat_u(&|s| &s.polyline_signal), (b, nm), dev)?,
+            relations: Tensor::from_vec(rel, (b, t, t, 3), dev)?,
+            attend: Tensor::from_vec(attend, (b, t, t), dev)?,
+            valid,
+        })
+    }
+}
+
+/// One query-centric layer: pre-norm relative self-attention and feed-forward.
+#[derive(Clone, Debug)]
+struct EncoderLayer {
+    norm_attn: Norm,
+    attn: RelativeAttention,
+    norm_ff: Norm,
+    ff: Mlp,
+}
+
+impl EncoderLayer {
+    fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
+        Ok(Self {
+            norm_attn: Norm::new(c.dim, vb.pp("norm_attn"))?,
+            attn: RelativeAttention::new(c.dim, c.heads, vb.pp("attn"))?,
+            norm_ff: Norm::new(c.dim, vb.pp("norm_ff"))?,
+            ff: Mlp::new(c.dim, c.feed_forward, c.dim, vb.pp("ff"))?,
+        })
+    }
+
+    fn forward(&self, x: &Tensor, rel: &Tensor, attend: &Tensor) -> Result<Tensor> {
+        let y = self.norm_attn.forward(x)?;
+        let x = (x + self.attn.forward(&y, &y, rel, attend)?)?;
+        let y = self.norm_ff.forward(&x)?;
+        Ok((&x + self.ff.forward(&y)?)?)
+    }
+}
+
+/// The scene encoder.
+#[derive(Clone, Debug)]
+pub struct SceneEncoder {
+    agent_in: Mlp,
+    agent_mix: Vec<MixerLayer>,
+    map_in: Mlp,
+    map_mix: Vec<MixerLayer>,
+    agent_type: Embedding,
+    map_type: Embedding,
+    signal: Embedding,
+    relation: FourierEmbedding,
+    layers: Vec<EncoderLayer>,
+    dim: usize,
+}
+
+impl SceneEncoder {
+    /// An encoder of `config`'s sizes.
+    pub fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
+        let d = c.dim;
+        Ok(Self {
+            agent_in: Mlp::new(AGENT_FEATURES, d, d, vb.pp("agent_in"))?,
+            agent_mix: (0..c.mixer_layers)
+                .map(|k| MixerLayer::new(c.history, d, vb.pp(format!("agent_mix.{k}"))))
+                .collect::<Result<_>>()?,
+            map_in: Mlp::new(POLYLINE_FEATURES, d, d, vb.pp("map_in"))?,
+            map_mix: (0..c.mixer_layers)
+                .map(|k| MixerLayer::new(c.waypoints, d, vb.pp(format!("map_mix.{k}"))))
+                .collect::<Result<_>>()?,
+            agent_type: embedding(4, d, vb.pp("agent_type"))?,
+            map_type: embedding(4, d, vb.pp("map_type"))?,
+            signal: embedding(4, d, vb.pp("signal"))?,
+            relation: FourierEmbedding::new(FOURIER_BANDS, d, vb.pp("relation"))?,
+            layers: (0..c.encoder_layers)
+                .map(|k| EncoderLayer::new(c, vb.pp(format!("layer.{k}"))))
+                .collect::<Result<_>>()?,
+            dim: d,
+        })
+    }
+
+    /// Tokens of every agent then every map piece, `[B, N + N_m, D]`, and
+    /// the relation encodings `[B, T, T, D]` (reused by the denoiser).
+    pub fn forward(&self, batch: &SceneBatch) -> Result<(Tensor, Tensor)> {
+        let (b, n, h, f) = batch.history.dims4()?;
+        let (_, nm, nw, g) = batch.polylines.dims4()?;
+        let d = self.dim;
+        let mut a = self
+            .agent_in
+            .forward(&batch.history.reshape((b * n, h, f))?)?;
+        for m in &self.agent_mix {
+            a = m.forward(&a)?;
+        }
+        let a = (a.max(1)?.reshape((b, n, d))? + self.agent_type.forward(&batch.agent_type)?)?;
+        let mut p = self
+            .map_in
+            .forward(&batch.polylines.reshape((b * nm, nw, g))?)?;
+        for m in &self.map_mix {
+            p = m.forward(&p)?;
+        }
+        let p = (p.max(1)?.reshape((b, nm, d))?
+            + self.map_type.forward(&batch.polyline_type)?
+            + self.signal.forward(&batch.polyline_signal)?)?;
+        let mut x = Tensor::cat(&[a, p], 1)?;
+        let rel = self.relation.forward(&batch.relations)?;
+        for layer in &self.layers {
+            x = layer.forward(&x, &rel, &batch.attend)?;
+        }
+        Ok((x, rel))
+    }
+}
+
+/// `true` when `t` holds only finite values (a guard for tests and training).
+pub fn all_finite(t: &Tensor) -> Result<bool> {
+    let bad = t
+        .to_dtype(DType::F32)?
+        .flatten_all()?
+        .to_vec1::<f32>()?
+        .iter()
+        .any(|v| !v.is_finite());
+    Ok(!bad)
+}

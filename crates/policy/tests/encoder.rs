@@ -1,0 +1,108 @@
+//! The scene encoder on real scene tensors: shapes, finite outputs, a
+//! gradient for every variable, and padding that does not reach real tokens.
+
+use std::sync::Arc;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::sim::{SimConfig, Simulator};
+use mdgsim_policy::MdgConfig;
+use mdgsim_policy::encoder::{SceneBatch, SceneEncoder, all_finite};
+use mdgsim_policy::scene::{SceneBuilder, SceneTensors};
+
+fn tiny() -> MdgConfig {
+    MdgConfig {
+        dim: 16,
+        heads: 2,
+        feed_forward: 32,
+        agents: 6,
+        polylines: 10,
+        waypoints: 4,
+        encoder_layers: 2,
+        ..MdgConfig::cpu_small()
+    }
+}
+
+fn scene(config: &MdgConfig, fam: Family, seed: u64) -> SceneTensors {
+    let s = Arc::new(generate(fam, seed));
+    let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+    SceneBuilder::new(&s, config).build(&sim)
+}
+
+#[test]
+fn encodes_real_scenes_and_passes_gradients_everywhere() {
+    let c = tiny();
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let enc = SceneEncoder::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let scenes = [
+        scene(&c, Family::Intersection, 1),
+        scene(&c, Family::Highway, 2),
+    ];
+    let batch = SceneBatch::new(&scenes, &c, &dev).unwrap();
+    let (tokens, rel) = enc.forward(&batch).unwrap();
+    assert_eq!(tokens.dims(), [2, c.agents + c.polylines, c.dim]);
+    assert_eq!(
+        rel.dims(),
+        [2, c.agents + c.polylines, c.agents + c.polylines, c.dim]
+    );
+    assert!(all_finite(&tokens).unwrap());
+    let grads = tokens.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+    let vars = vm.data().lock().unwrap();
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        let g = grads
+            .get(vars[name].as_tensor())
+            .unwrap_or_else(|| panic!("no gradient for {name}"));
+        let size = g
+            .abs()
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!(size > 0.0, "zero gradient for {name}");
+    }
+}
+
+#[test]
+fn padding_does_not_reach_real_tokens() {
+    let c = MdgConfig {
+        agents: 64,
+        ..tiny()
+    }; // more rows than the scene has agents
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let enc = SceneEncoder::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let mut s = scene(&c, Family::TJunction, 4);
+    let pad = s
+        .agents
+        .iter()
+        .position(|a| a.is_none())
+        .expect("a padding row");
+    let batch = SceneBatch::new(std::slice::from_ref(&s), &c, &dev).unwrap();
+    let (a, _) = enc.forward(&batch).unwrap();
+    // Garbage in a padding row changes nothing for the real tokens.
+    let h = c.history * 7;
+    s.history[pad * h..(pad + 1) * h]
+        .iter_mut()
+        .for_each(|v| *v = 1e3);
+    let batch = SceneBatch::new(&[s.clone()], &c, &dev).unwrap();
+    let (b, _) = enc.forward(&batch).unwrap();
+    let real: Vec<u32> = (0..c.agents + c.polylines)
+        .filter(|&t| batch.valid[0][t])
+        .map(|t| t as u32)
+        .collect();
+    let idx = Tensor::new(real.as_slice(), &dev).unwrap();
+    let diff = (a.index_select(&idx, 1).unwrap() - b.index_select(&idx, 1).unwrap())
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert!(diff < 1e-5, "{diff}");
+}
