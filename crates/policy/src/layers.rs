@@ -174,9 +174,10 @@ impl RelativeAttention {
     }
 
     /// Queries `x` `[B, Q, D]` attend to keys `y` `[B, K, D]` with relation
-    /// encodings `rel` `[B, Q, K, D]` (added to keys and values) where
-    /// `mask` `[B, Q, K]` (u8, 1 = may attend) allows; every query row must
-    /// allow at least one key. Returns `[B, Q, D]`.
+    /// encodings `rel` `[B, Q, K, D]` or `[B, 1, K, D]` (the same for every
+    /// query; added to keys and values) where `mask` `[B, Q, K]` (u8, 1 =
+    /// may attend) allows; every query row must allow at least one key.
+    /// Returns `[B, Q, D]`.
     pub fn forward(&self, x: &Tensor, y: &Tensor, rel: &Tensor, mask: &Tensor) -> Result<Tensor> {
         let (b, q, d) = x.dims3()?;
         let k = y.dim(1)?;
@@ -189,8 +190,9 @@ impl RelativeAttention {
             .reshape((b, q, h, dh))?
             .transpose(1, 2)?
             .unsqueeze(3)?;
+        let rq = rel.dim(1)?;
         let split = |t: Tensor| -> candle_core::Result<Tensor> {
-            t.reshape((b, q, k, h, dh))?.permute((0, 3, 1, 2, 4))
+            t.reshape((b, rq, k, h, dh))?.permute((0, 3, 1, 2, 4))
         };
         let rel_kv = split(rel.clone())?;
         let ks = self

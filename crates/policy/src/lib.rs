@@ -17,14 +17,17 @@
 //!   relative multi-head attention, all with working gradients;
 //! - [`encoder`]: the scene encoder (per-modality MLP-Mixers, type and
 //!   signal embeddings, query-centric relative-attention layers);
+//! - [`denoiser`]: the denoiser (noised actions rolled out and embedded
+//!   with level and step; temporal, inter-agent and agent-scene attention);
 //! - [`scene`]: scene tensors (agent histories in their own frames, map
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
 //!
-//! The denoiser, predictor, training loop, evaluation and the shipped
-//! checkpoint are not written yet.
+//! The auxiliary predictor, the training loop, evaluation, the ego's route
+//! tokens and the shipped checkpoint are not written yet.
 
 pub mod config;
+pub mod denoiser;
 pub mod dynamics;
 pub mod encoder;
 pub mod error;

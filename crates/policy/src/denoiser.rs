@@ -1,0 +1,232 @@
+//! The denoiser `D(z, m, scene)`: noised actions rolled out into states
+//! (in each agent's start frame) and embedded with the noise level and time
+//! step; blocks of layers that apply intra-agent temporal self-attention,
+//! inter-agent cross-attention with relation encodings, and agent-scene
+//! cross-attention with relation encodings, each residual; an MLP head
+//! predicts the clean actions in one pass.
+//!
+//! Shapes: `B` scenes, `N` agents, `T_a` action steps, `N_m` map pieces, `D` width.
+
+use candle_core::{D, Device, Tensor};
+use candle_nn::{Embedding, Module, VarBuilder, embedding};
+
+use crate::config::MdgConfig;
+use crate::dynamics::UnicycleLayer;
+use crate::error::Result;
+use crate::layers::{Mlp, Norm, RelativeAttention};
+
+/// One denoiser layer: three residual attentions and a feed-forward.
+#[derive(Clone, Debug)]
+struct DenoiserLayer {
+    norm_time: Norm,
+    time: RelativeAttention,
+    norm_agents: Norm,
+    agents: RelativeAttention,
+    norm_scene: Norm,
+    scene: RelativeAttention,
+    norm_ff: Norm,
+    ff: Mlp,
+}
+
+impl DenoiserLayer {
+    fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
+        let (d, h) = (c.dim, c.heads);
+        Ok(Self {
+            norm_time: Norm::new(d, vb.pp("norm_time"))?,
+            time: RelativeAttention::new(d, h, vb.pp("time"))?,
+            norm_agents: Norm::new(d, vb.pp("norm_agents"))?,
+            agents: RelativeAttention::new(d, h, vb.pp("agents"))?,
+            norm_scene: Norm::new(d, vb.pp("norm_scene"))?,
+            scene: RelativeAttention::new(d, h, vb.pp("scene"))?,
+            norm_ff: Norm::new(d, vb.pp("norm_ff"))?,
+            ff: Mlp::new(d, c.feed_forward, d, vb.pp("ff"))?,
+        })
+    }
+}
+
+/// The context the denoiser reads from the encoder, prepared once per
+/// scene batch and reused by every denoising step.
+#[derive(Clone, Debug)]
+pub struct DenoiserContext {
+    /// Agent tokens `[B, N, D]`.
+    pub agent_tokens: Tensor,
+    /// Map tokens per agent `[B * N, N_m, D]`.
+    map_tokens: Tensor,
+    /// Agent-agent relations repeated per step `[B * T_a, N, N, D]`.
+    agent_rel: Tensor,
+    /// Agent-agent mask repeated per step `[B * T_a, N, N]`.
+    agent_mask: Tensor,
+    /// Agent-map relations `[B * N, 1, N_m, D]`.
+    map_rel: Tensor,
+    /// Agent-map mask `[B * N, T_a, N_m]`.
+    map_mask: Tensor,
+    /// Current states `[B * N, 4]`.
+    state: Tensor,
+}
+
+impl DenoiserContext {
+    /// From the encoder's tokens `[B, N + N_m, D]`, relations `[B, T, T, D]`,
+    /// its attention mask `[B, T, T]` and the agents' states `[B * N, 4]`.
+    pub fn new(
+        tokens: &Tensor,
+        relations: &Tensor,
+        attend: &Tensor,
+        state: &Tensor,
+        config: &MdgConfig,
+    ) -> Result<Self> {
+        let (b, t, d) = tokens.dims3()?;
+        let n = config.agents;
+        let nm = t - n;
+        let ta = config.action_steps();
+        let agent_tokens = tokens.narrow(1, 0, n)?;
+        let map_tokens = tokens
+            .narrow(1, n, nm)?
+            .unsqueeze(1)?
+            .broadcast_as((b, n, nm, d))?
+            .reshape((b * n, nm, d))?;
+        let rep = |x: Tensor, tail: &[usize]| -> Result<Tensor> {
+            let mut shape = vec![b, ta];
+            shape.extend_from_slice(tail);
+            let mut flat = vec![b * ta];
+            flat.extend_from_slice(tail);
+            Ok(x.unsqueeze(1)?
+                .broadcast_as(shape)?
+                .contiguous()?
+                .reshape(flat)?)
+        };
+        let agent_rel = rep(relations.narrow(1, 0, n)?.narrow(2, 0, n)?, &[n, n, d])?;
+        let agent_mask = rep(attend.narrow(1, 0, n)?.narrow(2, 0, n)?, &[n, n])?;
+        let map_rel = relations
+            .narrow(1, 0, n)?
+            .narrow(2, n, nm)?
+            .reshape((b * n, 1, nm, d))?;
+        // Every agent may see every real map piece, and at least the first.
+        let map_mask = attend
+            .narrow(1, 0, n)?
+            .narrow(2, n, nm)?
+            .reshape((b * n, 1, nm))?;
+        let first = Tensor::ones((b * n, 1, 1), map_mask.dtype(), map_mask.device())?;
+        let map_mask = Tensor::cat(&[first, map_mask.narrow(2, 1, nm - 1)?], 2)?
+            .maximum(&map_mask)?
+            .broadcast_as((b * n, ta, nm))?
+            .contiguous()?;
+        Ok(Self {
+            agent_tokens,
+            map_tokens,
+            agent_rel,
+            agent_mask,
+            map_rel,
+            map_mask,
+            state: state.clone(),
+        })
+    }
+}
+
+/// The denoiser.
+#[derive(Clone, Debug)]
+pub struct Denoiser {
+    dynamics: UnicycleLayer,
+    embed: Mlp,
+    level: Embedding,
+    step: Embedding,
+    layers: Vec<DenoiserLayer>,
+    norm_out: Norm,
+    head: Mlp,
+    config: MdgConfig,
+}
+
+impl Denoiser {
+    /// A denoiser of `config`'s sizes.
+    pub fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
+        let d = c.dim;
+        Ok(Self {
+            dynamics: UnicycleLayer::new(c),
+            embed: Mlp::new(6, d, d, vb.pp("embed"))?,
+            level: embedding(c.levels + 1, d, vb.pp("level"))?,
+            step: embedding(c.action_steps(), d, vb.pp("step"))?,
+            layers: (0..c.denoiser_blocks * c.layers_per_block)
+                .map(|k| DenoiserLayer::new(c, vb.pp(format!("layer.{k}"))))
+                .collect::<Result<_>>()?,
+            norm_out: Norm::new(d, vb.pp("norm_out"))?,
+            head: Mlp::new(d, d, 2, vb.pp("head"))?,
+            config: c.clone(),
+        })
+    }
+
+    /// Clean actions `[B, N, T_a, 2]` predicted from noised actions `z`
+    /// (same shape) under `levels` `[B, N, T_a]` (u32).
+    pub fn forward(&self, z: &Tensor, levels: &Tensor, ctx: &DenoiserContext) -> Result<Tensor> {
+        let (b, n, ta, _) = z.dims4()?;
+        let d = self.config.dim;
+        let dev: &Device = z.device();
+        // Noised actions as states in each agent's start frame.
+        let zf = z.reshape((b * n, ta, 2))?;
+        let states = self.dynamics.rollout(&ctx.state, &zf)?;
+        let col = |t: &Tensor, k: usize| t.narrow(D::Minus1, k, 1);
+        let (x0, y0, h0) = (
+            col(&ctx.state, 0)?.unsqueeze(1)?,
+            col(&ctx.state, 1)?.unsqueeze(1)?,
+            col(&ctx.state, 2)?.unsqueeze(1)?,
+        );
+        let (dx, dy) = (
+            col(&states, 0)?.broadcast_sub(&x0)?,
+            col(&states, 1)?.broadcast_sub(&y0)?,
+        );
+        let (cos, sin) = (h0.cos()?, h0.sin()?);
+        let lx = (dx.broadcast_mul(&cos)? + dy.broadcast_mul(&sin)?)?;
+        let ly = (dy.broadcast_mul(&cos)? - dx.broadcast_mul(&sin)?)?;
+        let lh = col(&states, 2)?.broadcast_sub(&h0)?;
+        let feats = Tensor::cat(
+            &[
+                (lx / 10.0)?,
+                (ly / 10.0)?,
+                lh,
+                (col(&states, 3)? / 10.0)?,
+                zf,
+            ],
+            D::Minus1,
+        )?;
+        let steps = Tensor::arange(0u32, ta as u32, dev)?;
+        let mut x = (self
+            .embed
+            .forward(&feats)?
+            .broadcast_add(&self.level.forward(&levels.reshape((b * n, ta))?)?)?
+            .broadcast_add(&self.step.forward(&steps)?.unsqueeze(0)?)?
+            .broadcast_add(&ctx.agent_tokens.reshape((b * n, 1, d))?))?;
+        let time_mask = Tensor::ones((b * n, ta, ta), candle_core::DType::U8, dev)?;
+        let zero_rel = Tensor::zeros((b * n, 1, ta, d), x.dtype(), dev)?;
+        for l in &self.layers {
+            // Along time, within each agent.
+            let y = l.norm_time.forward(&x)?;
+            x = (&x + l.time.forward(&y, &y, &zero_rel, &time_mask)?)?;
+            // Across agents, at each step.
+            let y = l.norm_agents.forward(&x)?;
+            let y = y
+                .reshape((b, n, ta, d))?
+                .transpose(1, 2)?
+                .contiguous()?
+                .reshape((b * ta, n, d))?;
+            let a = l.agents.forward(&y, &y, &ctx.agent_rel, &ctx.agent_mask)?;
+            let a = a
+                .reshape((b, ta, n, d))?
+                .transpose(1, 2)?
+                .contiguous()?
+                .reshape((b * n, ta, d))?;
+            x = (&x + a)?;
+            // To the scene.
+            let y = l.norm_scene.forward(&x)?;
+            x = (&x
+                + l.scene
+                    .forward(&y, &ctx.map_tokens, &ctx.map_rel, &ctx.map_mask)?)?;
+            let y = l.norm_ff.forward(&x)?;
+            x = (&x + l.ff.forward(&y)?)?;
+        }
+        let out = self.head.forward(&self.norm_out.forward(&x)?)?;
+        Ok(out.reshape((b, n, ta, 2))?)
+    }
+
+    /// The dynamics layer (to roll predictions out for the state loss).
+    pub fn dynamics(&self) -> &UnicycleLayer {
+        &self.dynamics
+    }
+}
