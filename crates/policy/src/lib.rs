@@ -19,12 +19,14 @@
 //!   signal embeddings, query-centric relative-attention layers);
 //! - [`denoiser`]: the denoiser (noised actions rolled out and embedded
 //!   with level and step; temporal, inter-agent and agent-scene attention);
+//! - [`model`]: the whole model with the auxiliary predictor, the training
+//!   loss `L_d + lambda L_p`, and sampling along a mask schedule;
 //! - [`scene`]: scene tensors (agent histories in their own frames, map
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
 //!
-//! The auxiliary predictor, the training loop, evaluation, the ego's route
-//! tokens and the shipped checkpoint are not written yet.
+//! The training loop and CLI, open-loop evaluation, the ego's route tokens,
+//! Python bindings and the shipped checkpoint are not written yet.
 
 pub mod config;
 pub mod denoiser;
@@ -33,6 +35,7 @@ pub mod encoder;
 pub mod error;
 pub mod layers;
 pub mod masks;
+pub mod model;
 pub mod noise;
 pub mod scene;
 pub mod schedule;
@@ -40,5 +43,6 @@ pub mod schedule;
 pub use config::MdgConfig;
 pub use error::{Error, Result};
 pub use masks::{Mask, MaskKind, training_masks};
+pub use model::Mdg;
 pub use noise::NoiseSchedule;
 pub use schedule::Schedule;

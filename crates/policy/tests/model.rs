@@ -1,0 +1,122 @@
+//! The whole model: the total loss reaches every variable, and sampling is
+//! seeded, shaped and follows any schedule.
+
+use std::sync::Arc;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::sim::{SimConfig, Simulator};
+use mdgsim_policy::scene::SceneBuilder;
+use mdgsim_policy::{Mdg, MdgConfig, Schedule, training_masks};
+
+fn tiny() -> MdgConfig {
+    MdgConfig {
+        dim: 16,
+        heads: 2,
+        feed_forward: 32,
+        agents: 4,
+        polylines: 8,
+        waypoints: 4,
+        encoder_layers: 1,
+        denoiser_blocks: 1,
+        layers_per_block: 1,
+        horizon: 20,
+        modes: 3,
+        ..MdgConfig::cpu_small()
+    }
+}
+
+fn model() -> (VarMap, Mdg, mdgsim_policy::model::Prepared) {
+    let c = tiny();
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let m = Mdg::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let scenes: Vec<_> = [(Family::Intersection, 3), (Family::TJunction, 1)]
+        .into_iter()
+        .map(|(f, s)| {
+            let s = Arc::new(generate(f, s));
+            let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+            SceneBuilder::new(&s, &c).build(&sim)
+        })
+        .collect();
+    let p = m.prepare(&scenes, &dev).unwrap();
+    (vm, m, p)
+}
+
+#[test]
+fn the_total_loss_reaches_every_variable() {
+    let (vm, m, p) = model();
+    let c = &m.config;
+    let rows = 2 * c.agents;
+    let levels = training_masks(
+        1,
+        rows,
+        c.action_steps(),
+        c.levels as u8,
+        &mut Rng::new(1, 0),
+    )[0]
+    .mask
+    .levels
+    .clone();
+    let eps = Tensor::randn(0f32, 1.0, (rows, c.action_steps(), 2), &Device::Cpu).unwrap();
+    let l = m.loss(&p, &levels, &eps).unwrap();
+    assert!(l.denoise.is_finite() && l.predict.is_finite() && l.denoise > 0.0);
+    let grads = l.total.backward().unwrap();
+    let vars = vm.data().lock().unwrap();
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        let g = grads
+            .get(vars[name].as_tensor())
+            .unwrap_or_else(|| panic!("no gradient for {name}"));
+        let size = g
+            .abs()
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!(size > 0.0, "zero gradient for {name}");
+    }
+}
+
+#[test]
+fn samples_are_seeded_and_follow_the_schedule() {
+    let (_vm, m, p) = model();
+    let c = &m.config;
+    let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
+    let schedules = [
+        Schedule::one_step(n, ta, k),
+        Schedule::along_time(n, ta, k, 5).unwrap(),
+        Schedule::along_agents(&[2, 0, 1, 3], ta, k, 2).unwrap(),
+    ];
+    for s in &schedules {
+        let a = m.sample(&p, s, 7).unwrap();
+        assert_eq!(a.dims(), [2, n, ta, 2]);
+        let b = m.sample(&p, s, 7).unwrap();
+        let c2 = m.sample(&p, s, 8).unwrap();
+        let d = |x: &Tensor, y: &Tensor| {
+            (x - y)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .max_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap()
+        };
+        assert_eq!(d(&a, &b), 0.0, "same seed, same samples");
+        assert!(d(&a, &c2) > 0.0, "another seed, other samples");
+        assert!(
+            a.flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+                .iter()
+                .all(|v| v.is_finite())
+        );
+    }
+    assert!(m.sample(&p, &Schedule::one_step(n + 1, ta, k), 0).is_err());
+}
