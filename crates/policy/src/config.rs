@@ -2,7 +2,7 @@
 //! 2-core CPU.
 
 /// MDG settings. Shapes: actions `[N, T_a, 2]` with `T_a = horizon / chunk`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MdgConfig {
     /// Model width D.
     pub dim: usize,

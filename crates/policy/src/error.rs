@@ -19,6 +19,14 @@ pub enum Error {
     /// A mask schedule is not valid (named step and reason).
     #[error("schedule: {0}")]
     Schedule(String),
+    /// A checkpoint cannot be read, or does not fit the model (names the file and tensor).
+    #[error("checkpoint {file}: {detail}")]
+    Checkpoint {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        detail: String,
+    },
     /// An error from candle.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),

@@ -21,13 +21,17 @@
 //!   with level and step; temporal, inter-agent and agent-scene attention);
 //! - [`model`]: the whole model with the auxiliary predictor, the training
 //!   loss `L_d + lambda L_p`, and sampling along a mask schedule;
+//! - [`train`]: AdamW with warm-up and decay, gradient clipping, seeded masks and noise;
+//! - [`checkpoint`]: safetensors checkpoints with the config beside them,
+//!   checked tensor by tensor on load;
 //! - [`scene`]: scene tensors (agent histories in their own frames, map
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
 //!
-//! The training loop and CLI, open-loop evaluation, the ego's route tokens,
-//! Python bindings and the shipped checkpoint are not written yet.
+//! The training CLI and data pipeline, open-loop evaluation, the ego's route
+//! tokens, Python bindings and the shipped checkpoint are not written yet.
 
+pub mod checkpoint;
 pub mod config;
 pub mod denoiser;
 pub mod dynamics;
@@ -39,6 +43,7 @@ pub mod model;
 pub mod noise;
 pub mod scene;
 pub mod schedule;
+pub mod train;
 
 pub use config::MdgConfig;
 pub use error::{Error, Result};

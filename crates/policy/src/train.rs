@@ -1,0 +1,108 @@
+//! Training: AdamW with linear warm-up and step decay of the learning
+//! rate, gradient-norm clipping (candle has none), training masks and
+//! noise drawn from a seeded generator.
+
+use candle_core::{Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use mdgsim_env::builtin::rng::Rng;
+
+use crate::config::MdgConfig;
+use crate::error::Result;
+use crate::masks::training_masks;
+use crate::model::{Losses, Mdg};
+use crate::scene::SceneTensors;
+
+/// The learning rate at optimiser step `step`: linear warm-up over
+/// `warmup_steps`, then times `lr_decay` every `lr_decay_every` steps.
+pub fn learning_rate(c: &MdgConfig, step: usize) -> f64 {
+    let warm = ((step + 1) as f64 / c.warmup_steps.max(1) as f64).min(1.0);
+    let decays = step / c.lr_decay_every.max(1);
+    c.learning_rate * warm * c.lr_decay.powi(decays as i32)
+}
+
+/// A model, its variables and optimiser, and the step count.
+pub struct Trainer {
+    /// The model.
+    pub model: Mdg,
+    /// Its variables.
+    pub vars: VarMap,
+    opt: AdamW,
+    /// Optimiser steps taken.
+    pub step: usize,
+    rng: Rng,
+}
+
+impl Trainer {
+    /// A trainer of `model` (whose variables live in `vars`), seeded.
+    pub fn new(model: Mdg, vars: VarMap, seed: u64) -> Result<Self> {
+        let c = &model.config;
+        let opt = AdamW::new(
+            vars.all_vars(),
+            ParamsAdamW {
+                lr: learning_rate(c, 0),
+                weight_decay: c.weight_decay,
+                ..Default::default()
+            },
+        )?;
+        Ok(Self {
+            model,
+            vars,
+            opt,
+            step: 0,
+            rng: Rng::new(seed, 0x7472_6169),
+        })
+    }
+
+    /// One optimiser step on `scenes`; returns the losses before the step
+    /// and the gradient norm before clipping.
+    pub fn step(&mut self, scenes: &[SceneTensors], dev: &Device) -> Result<(Losses, f32)> {
+        let c = self.model.config.clone();
+        let (rows, ta) = (scenes.len() * c.agents, c.action_steps());
+        let p = self.model.prepare(scenes, dev)?;
+        // One mask per scene (rates spread over the batch), rows stacked.
+        let levels: Vec<u8> =
+            training_masks(scenes.len(), c.agents, ta, c.levels as u8, &mut self.rng)
+                .into_iter()
+                .flat_map(|m| m.mask.levels)
+                .collect();
+        let noise: Vec<f32> = (0..rows * ta * 2)
+            .map(|_| {
+                let (u, w) = (self.rng.unit().max(1e-7), self.rng.unit());
+                (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
+            })
+            .collect();
+        let eps = Tensor::from_vec(noise, (rows, ta, 2), dev)?;
+        let losses = self.model.loss(&p, &levels, &eps)?;
+        let mut grads = losses.total.backward()?;
+        // Clip the global gradient norm (variables in name order).
+        let data = self
+            .vars
+            .data()
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone();
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        let mut sq = 0.0f64;
+        for n in &names {
+            if let Some(g) = grads.get(data[*n].as_tensor()) {
+                sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
+            }
+        }
+        let norm = sq.sqrt();
+        if norm > c.grad_clip {
+            let scale = c.grad_clip / norm;
+            for n in &names {
+                let v = data[*n].as_tensor();
+                if let Some(g) = grads.get(v) {
+                    let scaled = (g * scale)?;
+                    grads.insert(v, scaled);
+                }
+            }
+        }
+        self.opt.set_learning_rate(learning_rate(&c, self.step));
+        self.opt.step(&grads)?;
+        self.step += 1;
+        Ok((losses, norm as f32))
+    }
+}

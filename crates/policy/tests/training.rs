@@ -1,0 +1,161 @@
+//! Training steps, the learning-rate schedule, and checkpoints that round
+//! trip exactly and refuse tensors that do not fit.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::sim::{SimConfig, Simulator};
+use mdgsim_policy::checkpoint::{self, Metadata};
+use mdgsim_policy::scene::{SceneBuilder, SceneTensors};
+use mdgsim_policy::train::{Trainer, learning_rate};
+use mdgsim_policy::{Error, Mdg, MdgConfig, Schedule};
+
+fn tiny() -> MdgConfig {
+    MdgConfig {
+        dim: 16,
+        heads: 2,
+        feed_forward: 32,
+        agents: 4,
+        polylines: 8,
+        waypoints: 4,
+        encoder_layers: 1,
+        denoiser_blocks: 1,
+        layers_per_block: 1,
+        horizon: 20,
+        modes: 3,
+        warmup_steps: 5,
+        learning_rate: 3e-3,
+        ..MdgConfig::cpu_small()
+    }
+}
+
+fn scenes(c: &MdgConfig) -> Vec<SceneTensors> {
+    [(Family::Highway, 5), (Family::Intersection, 6)]
+        .into_iter()
+        .map(|(f, s)| {
+            let s = Arc::new(generate(f, s));
+            let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+            SceneBuilder::new(&s, c).build(&sim)
+        })
+        .collect()
+}
+
+fn fresh(c: &MdgConfig) -> (VarMap, Mdg) {
+    let vm = VarMap::new();
+    let m = Mdg::new(c, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
+    (vm, m)
+}
+
+#[test]
+fn learning_rate_warms_up_then_decays() {
+    let c = MdgConfig::paper();
+    assert!((learning_rate(&c, 0) - 2e-7).abs() < 1e-12);
+    assert!((learning_rate(&c, 999) - 2e-4).abs() < 1e-12);
+    assert!((learning_rate(&c, 1999) - 2e-4).abs() < 1e-12);
+    assert!((learning_rate(&c, 2000) - 2e-4 * 0.98).abs() < 1e-12);
+    assert!((learning_rate(&c, 4500) - 2e-4 * 0.98 * 0.98).abs() < 1e-12);
+}
+
+#[test]
+fn training_steps_lower_the_loss_on_a_fixed_batch() {
+    let c = tiny();
+    let (vm, m) = fresh(&c);
+    let data = scenes(&c);
+    let mut t = Trainer::new(m, vm, 1).unwrap();
+    let mut first = None;
+    let mut last = 0.0;
+    for _ in 0..120 {
+        let (l, norm) = t.step(&data, &Device::Cpu).unwrap();
+        assert!(norm.is_finite());
+        let v = l.denoise;
+        first.get_or_insert(v);
+        last = v;
+    }
+    assert_eq!(t.step, 120);
+    let first = first.unwrap();
+    assert!(last < 0.5 * first, "denoising loss {first} -> {last}");
+}
+
+#[test]
+fn checkpoints_round_trip_and_refuse_tensors_that_do_not_fit() {
+    let c = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("mdg.safetensors");
+    let (vm, m) = fresh(&c);
+    let data = scenes(&c);
+    let dev = Device::Cpu;
+    let p = m.prepare(&data, &dev).unwrap();
+    let sched = Schedule::along_time(c.agents, c.action_steps(), c.levels as u8, 5).unwrap();
+    let before = m.sample(&p, &sched, 3).unwrap();
+    let meta = Metadata {
+        config: c.clone(),
+        step: 7,
+        seed: 1,
+        notes: "test".into(),
+    };
+    checkpoint::save(&vm, &meta, &file).unwrap();
+    assert_eq!(checkpoint::read_metadata(&file).unwrap(), meta);
+    let (vm2, m2) = fresh(&c);
+    checkpoint::load(&vm2, &file).unwrap();
+    let after = m2
+        .sample(&m2.prepare(&data, &dev).unwrap(), &sched, 3)
+        .unwrap();
+    let diff = (before - after)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert_eq!(diff, 0.0, "identical outputs after a round trip");
+    // A file with one tensor missing, and one with a tensor of another shape.
+    let mut tensors: HashMap<String, Tensor> = candle_core::safetensors::load(&file, &dev).unwrap();
+    let name = {
+        let mut k: Vec<&String> = tensors.keys().collect();
+        k.sort();
+        k[0].clone()
+    };
+    let kept = tensors.remove(&name).unwrap();
+    let missing = dir.path().join("missing.safetensors");
+    candle_core::safetensors::save(&tensors, &missing).unwrap();
+    match checkpoint::load(&vm2, &missing) {
+        Err(Error::Checkpoint { detail, .. }) => assert!(
+            detail.contains(&name) && detail.contains("missing"),
+            "{detail}"
+        ),
+        other => panic!("expected a checkpoint error, got {other:?}"),
+    }
+    tensors.insert(
+        name.clone(),
+        Tensor::zeros(kept.elem_count() + 1, DType::F32, &dev).unwrap(),
+    );
+    let wrong = dir.path().join("wrong.safetensors");
+    candle_core::safetensors::save(&tensors, &wrong).unwrap();
+    match checkpoint::load(&vm2, &wrong) {
+        Err(Error::Checkpoint { detail, .. }) => assert!(
+            detail.contains(&name) && detail.contains("shape"),
+            "{detail}"
+        ),
+        other => panic!("expected a checkpoint error, got {other:?}"),
+    }
+    // Nothing changed by the refused loads.
+    let again = m2
+        .sample(&m2.prepare(&data, &dev).unwrap(), &sched, 3)
+        .unwrap();
+    let orig = m.sample(&p, &sched, 3).unwrap();
+    assert_eq!(
+        (again - orig)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap(),
+        0.0
+    );
+}
