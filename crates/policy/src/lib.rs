@@ -21,6 +21,7 @@
 //!   with level and step; temporal, inter-agent and agent-scene attention);
 //! - [`model`]: the whole model with the auxiliary predictor, the training
 //!   loss `L_d + lambda L_p`, and sampling along a mask schedule;
+//! - [`data`]: scene tensors of built-in scenarios, a pure function of their seeds;
 //! - [`train`]: AdamW with warm-up and decay, gradient clipping, seeded masks and noise;
 //! - [`checkpoint`]: safetensors checkpoints with the config beside them,
 //!   checked tensor by tensor on load;
@@ -33,6 +34,7 @@
 
 pub mod checkpoint;
 pub mod config;
+pub mod data;
 pub mod denoiser;
 pub mod dynamics;
 pub mod encoder;

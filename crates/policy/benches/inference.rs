@@ -1,0 +1,66 @@
+//! MDG inference latency per scene (encoder plus every denoising step), on
+//! built-in scenes with 32 and 64 agents, one-step and 5-step (along time)
+//! schedules, for both presets; and training samples/s for `cpu-small`.
+//! Weights are freshly initialised: latency does not depend on their values.
+//!
+//! `cargo bench -p mdgsim-policy --bench inference`
+
+use std::hint::black_box;
+
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use mdgsim_policy::data::BuiltinScenes;
+use mdgsim_policy::train::Trainer;
+use mdgsim_policy::{Mdg, MdgConfig, Schedule};
+
+fn bench_inference(c: &mut Criterion) {
+    let dev = Device::Cpu;
+    let mut group = c.benchmark_group("mdg_inference_per_scene");
+    group.sample_size(10);
+    for (preset, base) in [
+        ("cpu_small", MdgConfig::cpu_small()),
+        ("paper", MdgConfig::paper()),
+    ] {
+        for agents in [32usize, 64] {
+            let config = MdgConfig {
+                agents,
+                ..base.clone()
+            };
+            let vm = VarMap::new();
+            let model = Mdg::new(&config, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+            let scenes = BuiltinScenes::default().batch(0, 1, &config).unwrap();
+            let prepared = model.prepare(&scenes, &dev).unwrap();
+            let (n, ta, k) = (config.agents, config.action_steps(), config.levels as u8);
+            for (name, schedule) in [
+                ("one_step", Schedule::one_step(n, ta, k)),
+                ("time_5_step", Schedule::along_time(n, ta, k, 5).unwrap()),
+            ] {
+                group.bench_function(format!("{preset}/{agents}_agents/{name}"), |b| {
+                    b.iter(|| black_box(model.sample(&prepared, &schedule, 0).unwrap()))
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+fn bench_training(c: &mut Criterion) {
+    let dev = Device::Cpu;
+    let config = MdgConfig::cpu_small();
+    let batch = 4;
+    let vm = VarMap::new();
+    let model = Mdg::new(&config, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let mut trainer = Trainer::new(model, vm, 0).unwrap();
+    let scenes = BuiltinScenes::default().batch(0, batch, &config).unwrap();
+    let mut group = c.benchmark_group("mdg_training");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(batch as u64));
+    group.bench_function("cpu_small/batch_4", |b| {
+        b.iter(|| black_box(trainer.step(&scenes, &dev).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_inference, bench_training);
+criterion_main!(benches);
