@@ -2,6 +2,8 @@
 //! built-in scenes with 32 and 64 agents, one-step and 5-step (along time)
 //! schedules, for both presets; and training samples/s for `cpu-small`.
 //! Weights are freshly initialised: latency does not depend on their values.
+//! The paper preset takes seconds per scene here, so the whole run takes
+//! several minutes; `-- cpu_small` runs the small preset only.
 //!
 //! `cargo bench -p mdgsim-policy --bench inference`
 

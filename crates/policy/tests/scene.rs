@@ -119,3 +119,18 @@ fn relative_poses_are_in_the_tokens_frame() {
     assert!((r[0][2] + std::f32::consts::FRAC_PI_2).abs() < 1e-6);
     assert_eq!(r[1], [0.0, 0.0, 0.0]);
 }
+
+#[test]
+fn built_in_batches_are_a_function_of_their_seeds() {
+    use mdgsim_policy::data::BuiltinScenes;
+    let config = MdgConfig::cpu_small();
+    let data = BuiltinScenes::default();
+    let a = data.batch(3, 2, &config).unwrap();
+    assert_eq!(a, data.batch(3, 2, &config).unwrap());
+    assert_eq!(a[0], data.scene(3, &config).unwrap());
+    assert_ne!(a[0], a[1]);
+    assert!(
+        a.iter()
+            .all(|s| s.agents[0].is_some() && s.target_valid.iter().any(|&v| v))
+    );
+}
