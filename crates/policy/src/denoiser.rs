@@ -100,14 +100,14 @@ impl DenoiserContext {
             .narrow(1, 0, n)?
             .narrow(2, n, nm)?
             .reshape((b * n, 1, nm, d))?;
-        // Every agent may see every real map piece, and at least the first.
+        // Every agent may see every real map piece; the first piece is always
+        // allowed, so that no query row is empty in a scene without a map.
         let map_mask = attend
             .narrow(1, 0, n)?
             .narrow(2, n, nm)?
             .reshape((b * n, 1, nm))?;
         let first = Tensor::ones((b * n, 1, 1), map_mask.dtype(), map_mask.device())?;
         let map_mask = Tensor::cat(&[first, map_mask.narrow(2, 1, nm - 1)?], 2)?
-            .maximum(&map_mask)?
             .broadcast_as((b * n, ta, nm))?
             .contiguous()?;
         Ok(Self {
