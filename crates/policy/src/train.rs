@@ -20,6 +20,51 @@ pub fn learning_rate(c: &MdgConfig, step: usize) -> f64 {
     c.learning_rate * warm * c.lr_decay.powi(decays as i32)
 }
 
+/// Re-draws every variable of `vars` from `seed` (candle's CPU generator
+/// cannot be seeded), in name order, with candle's own initial
+/// distributions: linear weights `[out, in]` Kaiming normal
+/// (`sd = sqrt(2 / in)`), linear biases uniform in `+-1 / sqrt(in)`,
+/// other random variables (embeddings, Fourier frequencies) standard
+/// normal; constant ones (norm scales and shifts) are kept. Initialisation
+/// becomes reproducible.
+pub fn seed_variables(vars: &VarMap, seed: u64) -> Result<()> {
+    let mut rng = Rng::new(seed, 0x696e_6974);
+    let data = vars.data().lock().unwrap_or_else(|p| p.into_inner());
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    for name in names {
+        let t = data[name].as_tensor();
+        let values: Vec<f32> = t.flatten_all()?.to_vec1::<f32>()?;
+        if values.windows(2).all(|w| w[0] == w[1]) {
+            continue;
+        }
+        let dims = t.dims().to_vec();
+        let fan_in = |w: &str| {
+            data.get(w)
+                .map(|v| v.as_tensor().dims())
+                .and_then(|d| d.get(1).copied())
+        };
+        let weight = name.strip_suffix(".bias").map(|p| format!("{p}.weight"));
+        let mut normal = |sd: f32| {
+            let (u, w) = (rng.unit().max(1e-7), rng.unit());
+            sd * (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
+        };
+        let fresh: Vec<f32> = if name.ends_with(".weight") && dims.len() == 2 {
+            let sd = (2.0 / dims[1] as f32).sqrt();
+            (0..values.len()).map(|_| normal(sd)).collect()
+        } else if let Some(inp) = weight.as_deref().and_then(fan_in) {
+            let bound = 1.0 / (inp as f32).sqrt();
+            (0..values.len())
+                .map(|_| rng.range(-bound, bound))
+                .collect()
+        } else {
+            (0..values.len()).map(|_| normal(1.0)).collect()
+        };
+        data[name].set(&Tensor::from_vec(fresh, t.shape(), t.device())?)?;
+    }
+    Ok(())
+}
+
 /// A model, its variables and optimiser, and the step count.
 pub struct Trainer {
     /// The model.
@@ -33,8 +78,10 @@ pub struct Trainer {
 }
 
 impl Trainer {
-    /// A trainer of `model` (whose variables live in `vars`), seeded.
+    /// A trainer of `model` (whose variables live in `vars`, re-drawn from
+    /// `seed` by [`seed_variables`]), seeded.
     pub fn new(model: Mdg, vars: VarMap, seed: u64) -> Result<Self> {
+        seed_variables(&vars, seed)?;
         let c = &model.config;
         let opt = AdamW::new(
             vars.all_vars(),

@@ -113,7 +113,13 @@ fn setup(c: &MdgConfig) -> (VarMap, Model, Vec<SceneTensors>, Vec<u8>, Tensor, D
     let (n, ta) = (c.agents, c.action_steps());
     let masks = training_masks(1, scenes.len() * n, ta, c.levels as u8, &mut Rng::new(5, 0));
     let levels = masks[0].mask.levels.clone();
-    let eps = Tensor::randn(0f32, 1.0, (scenes.len() * n, ta, 2), &dev).unwrap();
+    // Seeded noise and weights: the test is the same on every run.
+    let mut rng = Rng::new(9, 0);
+    let noise: Vec<f32> = (0..scenes.len() * n * ta * 2)
+        .map(|_| rng.range(-1.7, 1.7))
+        .collect();
+    let eps = Tensor::from_vec(noise, (scenes.len() * n, ta, 2), &dev).unwrap();
+    mdgsim_policy::train::seed_variables(&vm, 4).unwrap();
     (vm, m, scenes, levels, eps, dev)
 }
 
@@ -165,5 +171,6 @@ fn one_fixed_batch_is_overfitted() {
         last = l.to_scalar::<f32>().unwrap();
         opt.backward_step(&l).unwrap();
     }
+    eprintln!("overfitting: loss {first} -> {last}");
     assert!(last < 0.1 * first, "loss {first} -> {last}");
 }
