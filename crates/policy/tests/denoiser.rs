@@ -1,39 +1,18 @@
 //! The denoiser on real scenes: shapes, a gradient for every variable of
 //! encoder and denoiser under the state loss, and overfitting one batch.
 
-use std::sync::Arc;
+mod common;
+
+use common::{scene, tiny};
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use mdgsim_env::builtin::Family;
 use mdgsim_env::builtin::rng::Rng;
-use mdgsim_env::builtin::{Family, generate};
-use mdgsim_env::sim::{SimConfig, Simulator};
 use mdgsim_policy::denoiser::{Denoiser, DenoiserContext};
 use mdgsim_policy::encoder::{SceneBatch, SceneEncoder};
-use mdgsim_policy::scene::{SceneBuilder, SceneTensors};
+use mdgsim_policy::scene::SceneTensors;
 use mdgsim_policy::{MdgConfig, NoiseSchedule, training_masks};
-
-fn tiny() -> MdgConfig {
-    MdgConfig {
-        dim: 16,
-        heads: 2,
-        feed_forward: 32,
-        agents: 4,
-        polylines: 8,
-        waypoints: 4,
-        encoder_layers: 1,
-        denoiser_blocks: 1,
-        layers_per_block: 1,
-        horizon: 20,
-        ..MdgConfig::cpu_small()
-    }
-}
-
-fn scene(c: &MdgConfig, fam: Family, seed: u64) -> SceneTensors {
-    let s = Arc::new(generate(fam, seed));
-    let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-    SceneBuilder::new(&s, c).build(&sim)
-}
 
 struct Model {
     enc: SceneEncoder,
@@ -130,23 +109,7 @@ fn every_variable_of_encoder_and_denoiser_gets_a_gradient() {
     let l = loss(&m, &c, &scenes, &levels, &eps, &dev);
     assert!(l.to_scalar::<f32>().unwrap().is_finite());
     let grads = l.backward().unwrap();
-    let vars = vm.data().lock().unwrap();
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    assert!(names.len() > 50, "{} variables", names.len());
-    for name in names {
-        let g = grads
-            .get(vars[name].as_tensor())
-            .unwrap_or_else(|| panic!("no gradient for {name}"));
-        let size = g
-            .abs()
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        assert!(size > 0.0, "zero gradient for {name}");
-    }
+    common::assert_every_variable_has_a_gradient(&vm, &grads, 51);
 }
 
 #[test]

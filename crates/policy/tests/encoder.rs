@@ -1,15 +1,15 @@
 //! The scene encoder on real scene tensors: shapes, finite outputs, a
 //! gradient for every variable, and padding that does not reach real tokens.
 
-use std::sync::Arc;
+mod common;
+
+use common::scene;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use mdgsim_env::builtin::{Family, generate};
-use mdgsim_env::sim::{SimConfig, Simulator};
+use mdgsim_env::builtin::Family;
 use mdgsim_policy::MdgConfig;
 use mdgsim_policy::encoder::{SceneBatch, SceneEncoder, all_finite};
-use mdgsim_policy::scene::{SceneBuilder, SceneTensors};
 
 fn tiny() -> MdgConfig {
     MdgConfig {
@@ -22,12 +22,6 @@ fn tiny() -> MdgConfig {
         encoder_layers: 2,
         ..MdgConfig::cpu_small()
     }
-}
-
-fn scene(config: &MdgConfig, fam: Family, seed: u64) -> SceneTensors {
-    let s = Arc::new(generate(fam, seed));
-    let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-    SceneBuilder::new(&s, config).build(&sim)
 }
 
 #[test]
@@ -49,22 +43,7 @@ fn encodes_real_scenes_and_passes_gradients_everywhere() {
     );
     assert!(all_finite(&tokens).unwrap());
     let grads = tokens.sqr().unwrap().sum_all().unwrap().backward().unwrap();
-    let vars = vm.data().lock().unwrap();
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        let g = grads
-            .get(vars[name].as_tensor())
-            .unwrap_or_else(|| panic!("no gradient for {name}"));
-        let size = g
-            .abs()
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        assert!(size > 0.0, "zero gradient for {name}");
-    }
+    common::assert_every_variable_has_a_gradient(&vm, &grads, 1);
 }
 
 #[test]

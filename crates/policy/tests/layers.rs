@@ -1,6 +1,8 @@
 //! The building blocks pass gradients to every variable (candle's fused
 //! norm and softmax would silently not), and the attention mask holds.
 
+mod common;
+
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use mdgsim_policy::layers::{FourierEmbedding, MixerLayer, Mlp, Norm, RelativeAttention};
@@ -33,23 +35,7 @@ fn every_variable_gets_a_gradient() {
     let out = attn.forward(&tokens, &tokens, &e, &mask).unwrap();
     let loss = out.sqr().unwrap().sum_all().unwrap();
     let grads = loss.backward().unwrap();
-    let vars = vm.data().lock().unwrap();
-    assert!(vars.len() > 20, "{} variables", vars.len());
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        let g = grads
-            .get(vars[name].as_tensor())
-            .unwrap_or_else(|| panic!("no gradient for {name}"));
-        let size = g
-            .abs()
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        assert!(size > 0.0, "zero gradient for {name}");
-    }
+    common::assert_every_variable_has_a_gradient(&vm, &grads, 21);
 }
 
 #[test]

@@ -1,46 +1,25 @@
 //! The whole model: the total loss reaches every variable, and sampling is
 //! seeded, shaped and follows any schedule.
 
-use std::sync::Arc;
+mod common;
+
+use common::{scene, tiny};
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
+use mdgsim_env::builtin::Family;
 use mdgsim_env::builtin::rng::Rng;
-use mdgsim_env::builtin::{Family, generate};
-use mdgsim_env::sim::{SimConfig, Simulator};
-use mdgsim_policy::scene::SceneBuilder;
-use mdgsim_policy::{Mdg, MdgConfig, Schedule, training_masks};
-
-fn tiny() -> MdgConfig {
-    MdgConfig {
-        dim: 16,
-        heads: 2,
-        feed_forward: 32,
-        agents: 4,
-        polylines: 8,
-        waypoints: 4,
-        encoder_layers: 1,
-        denoiser_blocks: 1,
-        layers_per_block: 1,
-        horizon: 20,
-        modes: 3,
-        ..MdgConfig::cpu_small()
-    }
-}
+use mdgsim_policy::{Mdg, Schedule, training_masks};
 
 fn model() -> (VarMap, Mdg, mdgsim_policy::model::Prepared) {
     let c = tiny();
     let dev = Device::Cpu;
     let vm = VarMap::new();
     let m = Mdg::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
-    let scenes: Vec<_> = [(Family::Intersection, 3), (Family::TJunction, 1)]
-        .into_iter()
-        .map(|(f, s)| {
-            let s = Arc::new(generate(f, s));
-            let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-            SceneBuilder::new(&s, &c).build(&sim)
-        })
-        .collect();
+    let scenes = [
+        scene(&c, Family::Intersection, 3),
+        scene(&c, Family::TJunction, 1),
+    ];
     let p = m.prepare(&scenes, &dev).unwrap();
     (vm, m, p)
 }
@@ -64,22 +43,7 @@ fn the_total_loss_reaches_every_variable() {
     let l = m.loss(&p, &levels, &eps).unwrap();
     assert!(l.denoise.is_finite() && l.predict.is_finite() && l.denoise > 0.0);
     let grads = l.total.backward().unwrap();
-    let vars = vm.data().lock().unwrap();
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        let g = grads
-            .get(vars[name].as_tensor())
-            .unwrap_or_else(|| panic!("no gradient for {name}"));
-        let size = g
-            .abs()
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        assert!(size > 0.0, "zero gradient for {name}");
-    }
+    common::assert_every_variable_has_a_gradient(&vm, &grads, 1);
 }
 
 #[test]

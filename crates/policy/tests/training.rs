@@ -1,46 +1,32 @@
 //! Training steps, the learning-rate schedule, and checkpoints that round
 //! trip exactly and refuse tensors that do not fit.
 
+mod common;
+
 use std::collections::HashMap;
-use std::sync::Arc;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use mdgsim_env::builtin::{Family, generate};
-use mdgsim_env::sim::{SimConfig, Simulator};
+use mdgsim_env::builtin::Family;
 use mdgsim_policy::checkpoint::{self, Metadata};
-use mdgsim_policy::scene::{SceneBuilder, SceneTensors};
+use mdgsim_policy::scene::SceneTensors;
 use mdgsim_policy::train::{Trainer, learning_rate};
 use mdgsim_policy::{Error, Mdg, MdgConfig, Schedule};
 
+/// The shared tiny model with a short warm-up and a higher learning rate.
 fn tiny() -> MdgConfig {
     MdgConfig {
-        dim: 16,
-        heads: 2,
-        feed_forward: 32,
-        agents: 4,
-        polylines: 8,
-        waypoints: 4,
-        encoder_layers: 1,
-        denoiser_blocks: 1,
-        layers_per_block: 1,
-        horizon: 20,
-        modes: 3,
         warmup_steps: 5,
         learning_rate: 3e-3,
-        ..MdgConfig::cpu_small()
+        ..common::tiny()
     }
 }
 
 fn scenes(c: &MdgConfig) -> Vec<SceneTensors> {
-    [(Family::Highway, 5), (Family::Intersection, 6)]
-        .into_iter()
-        .map(|(f, s)| {
-            let s = Arc::new(generate(f, s));
-            let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-            SceneBuilder::new(&s, c).build(&sim)
-        })
-        .collect()
+    vec![
+        common::scene(c, Family::Highway, 5),
+        common::scene(c, Family::Intersection, 6),
+    ]
 }
 
 fn fresh(c: &MdgConfig) -> (VarMap, Mdg) {
