@@ -13,7 +13,7 @@ use candle_nn::{Embedding, Module, VarBuilder, embedding};
 use crate::config::MdgConfig;
 use crate::dynamics::UnicycleLayer;
 use crate::error::Result;
-use crate::layers::{Mlp, Norm, RelativeAttention};
+use crate::layers::{Mlp, Norm, Relations, RelativeAttention, mask_bias};
 
 /// One denoiser layer: three residual attentions and a feed-forward.
 #[derive(Clone, Debug)]
@@ -50,16 +50,16 @@ impl DenoiserLayer {
 pub struct DenoiserContext {
     /// Agent tokens `[B, N, D]`.
     pub agent_tokens: Tensor,
-    /// Map tokens per agent `[B * N, N_m, D]`.
+    /// Map tokens `[B, N_m, D]`.
     map_tokens: Tensor,
-    /// Agent-agent relations repeated per step `[B * T_a, N, N, D]`.
-    agent_rel: Tensor,
-    /// Agent-agent mask repeated per step `[B * T_a, N, N]`.
-    agent_mask: Tensor,
-    /// Agent-map relations `[B * N, 1, N_m, D]`.
+    /// Agent-agent relations `[B, N, N, D]`, split for attention.
+    agent_rel: Relations,
+    /// Agent-agent attention bias `[B, N, N]`.
+    agent_bias: Tensor,
+    /// Agent-map relations `[B, N, N_m, D]`.
     map_rel: Tensor,
-    /// Agent-map mask `[B * N, T_a, N_m]`.
-    map_mask: Tensor,
+    /// Agent-map attention bias `[B, N, N_m]`.
+    map_bias: Tensor,
     /// Current states `[B * N, 4]`.
     state: Tensor,
 }
@@ -74,49 +74,24 @@ impl DenoiserContext {
         state: &Tensor,
         config: &MdgConfig,
     ) -> Result<Self> {
-        let (b, t, d) = tokens.dims3()?;
+        let (b, t, _) = tokens.dims3()?;
         let n = config.agents;
         let nm = t - n;
-        let ta = config.action_steps();
-        let agent_tokens = tokens.narrow(1, 0, n)?;
-        let map_tokens = tokens
-            .narrow(1, n, nm)?
-            .unsqueeze(1)?
-            .broadcast_as((b, n, nm, d))?
-            .reshape((b * n, nm, d))?;
-        let rep = |x: Tensor, tail: &[usize]| -> Result<Tensor> {
-            let mut shape = vec![b, ta];
-            shape.extend_from_slice(tail);
-            let mut flat = vec![b * ta];
-            flat.extend_from_slice(tail);
-            Ok(x.unsqueeze(1)?
-                .broadcast_as(shape)?
-                .contiguous()?
-                .reshape(flat)?)
-        };
-        let agent_rel = rep(relations.narrow(1, 0, n)?.narrow(2, 0, n)?, &[n, n, d])?;
-        let agent_mask = rep(attend.narrow(1, 0, n)?.narrow(2, 0, n)?, &[n, n])?;
-        let map_rel = relations
-            .narrow(1, 0, n)?
-            .narrow(2, n, nm)?
-            .reshape((b * n, 1, nm, d))?;
+        let agent_rows = relations.narrow(1, 0, n)?;
+        let agent_rel = Relations::new(&agent_rows.narrow(2, 0, n)?, config.heads)?;
+        let agent_bias = mask_bias(&attend.narrow(1, 0, n)?.narrow(2, 0, n)?.contiguous()?)?;
         // Every agent may see every real map piece; the first piece is always
         // allowed, so that no query row is empty in a scene without a map.
-        let map_mask = attend
-            .narrow(1, 0, n)?
-            .narrow(2, n, nm)?
-            .reshape((b * n, 1, nm))?;
-        let first = Tensor::ones((b * n, 1, 1), map_mask.dtype(), map_mask.device())?;
-        let map_mask = Tensor::cat(&[first, map_mask.narrow(2, 1, nm - 1)?], 2)?
-            .broadcast_as((b * n, ta, nm))?
-            .contiguous()?;
+        let map_mask = attend.narrow(1, 0, n)?.narrow(2, n, nm)?;
+        let first = Tensor::ones((b, n, 1), map_mask.dtype(), map_mask.device())?;
+        let map_mask = Tensor::cat(&[first, map_mask.narrow(2, 1, nm - 1)?], 2)?;
         Ok(Self {
-            agent_tokens,
-            map_tokens,
+            agent_tokens: tokens.narrow(1, 0, n)?,
+            map_tokens: tokens.narrow(1, n, nm)?,
             agent_rel,
-            agent_mask,
-            map_rel,
-            map_mask,
+            agent_bias,
+            map_rel: agent_rows.narrow(2, n, nm)?.contiguous()?,
+            map_bias: mask_bias(&map_mask)?,
             state: state.clone(),
         })
     }
@@ -193,31 +168,25 @@ impl Denoiser {
             .broadcast_add(&self.level.forward(&levels.reshape((b * n, ta))?)?)?
             .broadcast_add(&self.step.forward(&steps)?.unsqueeze(0)?)?
             .broadcast_add(&ctx.agent_tokens.reshape((b * n, 1, d))?))?;
-        let time_mask = Tensor::ones((b * n, ta, ta), candle_core::DType::U8, dev)?;
-        let zero_rel = Tensor::zeros((b * n, 1, ta, d), x.dtype(), dev)?;
         for l in &self.layers {
             // Along time, within each agent.
             let y = l.norm_time.forward(&x)?;
-            x = (&x + l.time.forward(&y, &y, &zero_rel, &time_mask)?)?;
+            x = (&x + l.time.forward_plain(&y)?)?;
             // Across agents, at each step.
             let y = l.norm_agents.forward(&x)?;
-            let y = y
-                .reshape((b, n, ta, d))?
+            let y = y.reshape((b, n, ta, d))?.transpose(1, 2)?.contiguous()?;
+            let a = l
+                .agents
+                .forward_grouped(&y, &ctx.agent_rel, &ctx.agent_bias)?
                 .transpose(1, 2)?
-                .contiguous()?
-                .reshape((b * ta, n, d))?;
-            let a = l.agents.forward(&y, &y, &ctx.agent_rel, &ctx.agent_mask)?;
-            let a = a
-                .reshape((b, ta, n, d))?
-                .transpose(1, 2)?
-                .contiguous()?
                 .reshape((b * n, ta, d))?;
             x = (&x + a)?;
             // To the scene.
-            let y = l.norm_scene.forward(&x)?;
-            x = (&x
-                + l.scene
-                    .forward(&y, &ctx.map_tokens, &ctx.map_rel, &ctx.map_mask)?)?;
+            let y = l.norm_scene.forward(&x)?.reshape((b, n, ta, d))?;
+            let s = l
+                .scene
+                .forward_shared(&y, &ctx.map_tokens, &ctx.map_rel, &ctx.map_bias)?;
+            x = (&x + s.reshape((b * n, ta, d))?)?;
             let y = l.norm_ff.forward(&x)?;
             x = (&x + l.ff.forward(&y)?)?;
         }

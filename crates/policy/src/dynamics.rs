@@ -59,6 +59,16 @@ impl UnicycleLayer {
     /// (x, y, heading, signed speed); returns the states after each action
     /// step, `[N, T_a, 4]`. Differentiable in both inputs (inside the bounds).
     pub fn rollout(&self, state: &Tensor, actions: &Tensor) -> Result<Tensor> {
+        self.roll(state, actions, false)
+    }
+
+    /// Like [`UnicycleLayer::rollout`], with the state after every
+    /// simulator step: `[N, T_a * chunk, 4]`.
+    pub fn rollout_every_step(&self, state: &Tensor, actions: &Tensor) -> Result<Tensor> {
+        self.roll(state, actions, true)
+    }
+
+    fn roll(&self, state: &Tensor, actions: &Tensor, every_step: bool) -> Result<Tensor> {
         let (n, t_a, c) = actions.dims3()?;
         if c != 2 || state.dims() != [n, 4] {
             return Err(Error::Shape {
@@ -97,8 +107,13 @@ impl UnicycleLayer {
                 y = (y + ((&v * &sin)? * dt)?)?;
                 vx = (&v * cos)?;
                 vy = (&v * sin)?;
+                if every_step {
+                    out.push(Tensor::stack(&[&x, &y, &h, &v], 1)?);
+                }
             }
-            out.push(Tensor::stack(&[&x, &y, &h, &v], 1)?);
+            if !every_step {
+                out.push(Tensor::stack(&[&x, &y, &h, &v], 1)?);
+            }
         }
         Ok(Tensor::stack(&out, 1)?)
     }

@@ -9,7 +9,9 @@ use candle_nn::{Embedding, Module, VarBuilder, embedding};
 
 use crate::config::MdgConfig;
 use crate::error::Result;
-use crate::layers::{FourierEmbedding, MixerLayer, Mlp, Norm, RelativeAttention};
+use crate::layers::{
+    FourierEmbedding, MixerLayer, Mlp, Norm, Relations, RelativeAttention, mask_bias,
+};
 use crate::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneTensors, relative_poses};
 
 /// Frequencies per input of the relation embedding.
@@ -114,9 +116,9 @@ impl EncoderLayer {
         })
     }
 
-    fn forward(&self, x: &Tensor, rel: &Tensor, attend: &Tensor) -> Result<Tensor> {
+    fn forward(&self, x: &Tensor, rel: &Relations, bias: &Tensor) -> Result<Tensor> {
         let y = self.norm_attn.forward(x)?;
-        let x = (x + self.attn.forward(&y, &y, rel, attend)?)?;
+        let x = (x + self.attn.forward(&y, &y, rel, bias)?)?;
         let y = self.norm_ff.forward(&x)?;
         Ok((&x + self.ff.forward(&y)?)?)
     }
@@ -135,6 +137,7 @@ pub struct SceneEncoder {
     relation: FourierEmbedding,
     layers: Vec<EncoderLayer>,
     dim: usize,
+    heads: usize,
 }
 
 impl SceneEncoder {
@@ -158,6 +161,7 @@ impl SceneEncoder {
                 .map(|k| EncoderLayer::new(c, vb.pp(format!("layer.{k}"))))
                 .collect::<Result<_>>()?,
             dim: d,
+            heads: c.heads,
         })
     }
 
@@ -185,8 +189,10 @@ impl SceneEncoder {
             + self.signal.forward(&batch.polyline_signal)?)?;
         let mut x = Tensor::cat(&[a, p], 1)?;
         let rel = self.relation.forward(&batch.relations)?;
+        let split = Relations::new(&rel, self.heads)?;
+        let bias = mask_bias(&batch.attend)?;
         for layer in &self.layers {
-            x = layer.forward(&x, &rel, &batch.attend)?;
+            x = layer.forward(&x, &split, &bias)?;
         }
         Ok((x, rel))
     }

@@ -27,6 +27,17 @@ pub enum Error {
         /// What is wrong.
         detail: String,
     },
+    /// A scenario could not be read or simulated (the simulator's error names the file and record).
+    #[error(transparent)]
+    Env(#[from] mdgsim_env::Error),
+    /// A file could not be written or read.
+    #[error("{path}: {detail}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        detail: String,
+    },
     /// An error from candle.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),
@@ -34,3 +45,13 @@ pub enum Error {
 
 /// Result with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+        Self::Io {
+            path: path.display().to_string(),
+            detail: e.to_string(),
+        }
+    }
+}

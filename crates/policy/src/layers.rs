@@ -13,7 +13,7 @@
 //! Shapes are stated per function; `B` is a batch of query sets (for
 //! example agents), `Q` queries, `K` keys, `D` the model width.
 
-use candle_core::{D, Module, Tensor};
+use candle_core::{D, DType, Module, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 
 use crate::error::{Error, Result};
@@ -146,7 +146,57 @@ impl FourierEmbedding {
     }
 }
 
-/// Multi-head attention with relation encodings added to keys and values.
+/// Relation encodings `e_ij` `[B, Q, K, D]` split into heads and laid out
+/// for batched products, prepared once and shared by every attention layer
+/// that reads them: keys `[B * Q, H, dh, K]` and values `[B * Q, H, K, dh]`
+/// (candle's CPU matmul takes at most two batch dimensions).
+#[derive(Clone, Debug)]
+pub struct Relations {
+    keys: Tensor,
+    values: Tensor,
+}
+
+impl Relations {
+    /// From `rel` `[B, Q, K, D]` for attention with `heads` heads.
+    pub fn new(rel: &Tensor, heads: usize) -> Result<Self> {
+        let (b, q, k, d) = rel.dims4()?;
+        if heads == 0 || !d.is_multiple_of(heads) {
+            return Err(Error::Config(format!(
+                "relation width {d} is not a multiple of {heads} heads"
+            )));
+        }
+        let split = rel.reshape((b * q, k, heads, d / heads))?;
+        Ok(Self {
+            keys: split.permute((0, 2, 3, 1))?.contiguous()?,
+            values: split.permute((0, 2, 1, 3))?.contiguous()?,
+        })
+    }
+}
+
+/// An additive attention bias from a u8 mask (1 = may attend): 0 where
+/// allowed, -1e9 elsewhere, f32 of the mask's shape.
+pub fn mask_bias(mask: &Tensor) -> Result<Tensor> {
+    let zero = Tensor::zeros(mask.shape(), DType::F32, mask.device())?;
+    let neg = Tensor::full(-1e9f32, mask.shape(), mask.device())?;
+    Ok(mask.where_cond(&zero, &neg)?)
+}
+
+/// Multi-head attention with relation encodings added to keys and values,
+/// `attention(q_i, k_j + e_ij, v_j + e_ij)`, in three layouts whose
+/// relation terms are batched matrix products (no `[Q, K, D]` key tensor
+/// per query is materialised):
+///
+/// - [`RelativeAttention::forward`]: a relation per (query, key);
+/// - [`RelativeAttention::forward_grouped`]: self-attention within groups
+///   (for example the agents at each time step) whose relations are the
+///   same in every group;
+/// - [`RelativeAttention::forward_shared`]: the queries of one row (for
+///   example an agent's time steps) share that row's relations to a set of
+///   keys (for example the map);
+///
+/// and [`RelativeAttention::forward_plain`] without relations.
+/// Masks are additive biases from [`mask_bias`]; every query row must allow
+/// at least one key.
 #[derive(Clone, Debug)]
 pub struct RelativeAttention {
     q: Linear,
@@ -173,49 +223,154 @@ impl RelativeAttention {
         })
     }
 
-    /// Queries `x` `[B, Q, D]` attend to keys `y` `[B, K, D]` with relation
-    /// encodings `rel` `[B, Q, K, D]` or `[B, 1, K, D]` (the same for every
-    /// query; added to keys and values) where `mask` `[B, Q, K]` (u8, 1 =
-    /// may attend) allows; every query row must allow at least one key.
+    /// `[B, S, D]` through `proj`, split into heads: `[B, H, S, dh]`.
+    fn split(&self, proj: &Linear, x: &Tensor) -> Result<Tensor> {
+        let (b, s, d) = x.dims3()?;
+        Ok(proj
+            .forward(x)?
+            .reshape((b, s, self.heads, d / self.heads))?
+            .transpose(1, 2)?
+            .contiguous()?)
+    }
+
+    /// `[B, H, S, dh]` back to `[B, S, D]` through the output projection.
+    fn merge(&self, x: &Tensor) -> Result<Tensor> {
+        let (b, h, s, dh) = x.dims4()?;
+        Ok(self
+            .out
+            .forward(&x.transpose(1, 2)?.reshape((b, s, h * dh))?)?)
+    }
+
+    fn scale(&self, d: usize) -> f64 {
+        1.0 / ((d / self.heads) as f64).sqrt()
+    }
+
+    /// Queries `x` `[B, Q, D]` attend to keys `y` `[B, K, D]` with
+    /// relations `rel` of `[B, Q, K, D]` and `bias` `[B, Q, K]`.
     /// Returns `[B, Q, D]`.
-    pub fn forward(&self, x: &Tensor, y: &Tensor, rel: &Tensor, mask: &Tensor) -> Result<Tensor> {
-        let (b, q, d) = x.dims3()?;
-        let k = y.dim(1)?;
+    pub fn forward(
+        &self,
+        x: &Tensor,
+        y: &Tensor,
+        rel: &Relations,
+        bias: &Tensor,
+    ) -> Result<Tensor> {
+        let d = x.dim(2)?;
+        let (q, k, v) = (
+            self.split(&self.q, x)?,
+            self.split(&self.k, y)?,
+            self.split(&self.v, y)?,
+        );
+        // q_i . k_j, plus q_i . e_ij as [B, Q, H, 1, dh] x [B, Q, H, dh, K].
+        let plain = q.matmul(&k.t()?)?;
+        let (b, h, nq, dh) = q.dims4()?;
+        let nk = k.dim(2)?;
+        let qe = q
+            .transpose(1, 2)?
+            .contiguous()?
+            .reshape((b * nq, h, 1, dh))?;
+        let related = qe
+            .matmul(&rel.keys)?
+            .reshape((b, nq, h, nk))?
+            .transpose(1, 2)?;
+        let scores = ((plain + related)? * self.scale(d))?.broadcast_add(&bias.unsqueeze(1)?)?;
+        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        // sum_j w_ij v_j, plus sum_j w_ij e_ij as [B, Q, H, 1, K] x [B, Q, H, K, dh].
+        let mixed = w.matmul(&v)?;
+        let we = w
+            .transpose(1, 2)?
+            .contiguous()?
+            .reshape((b * nq, h, 1, nk))?;
+        let related = we
+            .matmul(&rel.values)?
+            .reshape((b, nq, h, dh))?
+            .transpose(1, 2)?;
+        self.merge(&(mixed + related)?)
+    }
+
+    /// Self-attention within each of `G` groups of `x` `[B, G, N, D]`
+    /// with relations `rel` of `[B, N, N, D]` and `bias` `[B, N, N]`, the
+    /// same in every group. Returns `[B, G, N, D]`.
+    pub fn forward_grouped(&self, x: &Tensor, rel: &Relations, bias: &Tensor) -> Result<Tensor> {
+        let (b, g, n, d) = x.dims4()?;
         let h = self.heads;
         let dh = d / h;
-        // [B, H, Q, 1, dh] queries; [B, H, Q, K, dh] keys and values with relations.
-        let qs = self
-            .q
-            .forward(x)?
-            .reshape((b, q, h, dh))?
-            .transpose(1, 2)?
-            .unsqueeze(3)?;
-        let rq = rel.dim(1)?;
-        let split = |t: Tensor| -> candle_core::Result<Tensor> {
-            t.reshape((b, rq, k, h, dh))?.permute((0, 3, 1, 2, 4))
+        let flat = x.reshape((b * g, n, d))?;
+        let (q, k, v) = (
+            self.split(&self.q, &flat)?,
+            self.split(&self.k, &flat)?,
+            self.split(&self.v, &flat)?,
+        );
+        let plain = q.matmul(&k.t()?)?; // [B*G, H, N, N]
+        // Per query agent i: [B * N_i, H, G, dh] x [B * N_i, H, dh, N_j].
+        let by_agent = |t: &Tensor, last: usize| -> candle_core::Result<Tensor> {
+            t.reshape((b, g, h, n, last))?
+                .permute((0, 3, 2, 1, 4))?
+                .contiguous()?
+                .reshape((b * n, h, g, last))
         };
-        let rel_kv = split(rel.clone())?;
-        let ks = self
-            .k
-            .forward(y)?
-            .reshape((b, 1, k, h, dh))?
-            .permute((0, 3, 1, 2, 4))?;
-        let vs = self
-            .v
-            .forward(y)?
-            .reshape((b, 1, k, h, dh))?
-            .permute((0, 3, 1, 2, 4))?;
-        let ks = ks.broadcast_add(&rel_kv)?;
-        let vs = vs.broadcast_add(&rel_kv)?;
-        // Scores [B, H, Q, K].
-        let scores = (qs.broadcast_mul(&ks)?.sum(D::Minus1)? / (dh as f64).sqrt())?;
-        let allow = mask.unsqueeze(1)?.broadcast_as(scores.shape())?;
-        let neg = Tensor::full(-1e9f32, scores.shape(), scores.device())?;
-        let scores = allow.where_cond(&scores, &neg)?;
-        let weights = candle_nn::ops::softmax(&scores, D::Minus1)?;
-        // [B, H, Q, dh] = sum_k w * v.
-        let mixed = weights.unsqueeze(D::Minus1)?.broadcast_mul(&vs)?.sum(3)?;
-        let mixed = mixed.transpose(1, 2)?.reshape((b, q, d))?;
-        Ok(self.out.forward(&mixed)?)
+        let back = |t: Tensor, last: usize| -> candle_core::Result<Tensor> {
+            t.reshape((b, n, h, g, last))?
+                .permute((0, 3, 2, 1, 4))?
+                .reshape((b * g, h, n, last))
+        };
+        let related = back(by_agent(&q, dh)?.matmul(&rel.keys)?, n)?;
+        let scores = ((plain + related)? * self.scale(d))?
+            .reshape((b, g, h, n, n))?
+            .broadcast_add(&bias.unsqueeze(1)?.unsqueeze(1)?)?
+            .reshape((b * g, h, n, n))?;
+        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let mixed = w.matmul(&v)?;
+        let related = back(by_agent(&w, n)?.matmul(&rel.values)?, dh)?;
+        Ok(self.merge(&(mixed + related)?)?.reshape((b, g, n, d))?)
+    }
+
+    /// The `Q` queries of each of `R` rows per scene, `x` `[B, R, Q, D]`,
+    /// attend to the scene's keys `y` `[B, K, D]` with one relation per
+    /// (row, key), `rel` `[B, R, K, D]`, and `bias` `[B, R, K]`.
+    /// Returns `[B, R, Q, D]`.
+    pub fn forward_shared(
+        &self,
+        x: &Tensor,
+        y: &Tensor,
+        rel: &Tensor,
+        bias: &Tensor,
+    ) -> Result<Tensor> {
+        let (b, r, nq, d) = x.dims4()?;
+        let nk = y.dim(1)?;
+        let h = self.heads;
+        let q = self.split(&self.q, &x.reshape((b * r, nq, d))?)?;
+        let per_row = |proj: &Linear| -> Result<Tensor> {
+            Ok(proj
+                .forward(y)?
+                .unsqueeze(1)?
+                .broadcast_add(rel)?
+                .reshape((b * r, nk, h, d / h))?
+                .transpose(1, 2)?
+                .contiguous()?)
+        };
+        let (k, v) = (per_row(&self.k)?, per_row(&self.v)?);
+        let scores = (q.matmul(&k.t()?)? * self.scale(d))?.broadcast_add(&bias.reshape((
+            b * r,
+            1,
+            1,
+            nk,
+        ))?)?;
+        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        Ok(self.merge(&w.matmul(&v)?)?.reshape((b, r, nq, d))?)
+    }
+
+    /// Plain self-attention of `x` `[B, Q, D]` over all of its queries.
+    /// Returns `[B, Q, D]`.
+    pub fn forward_plain(&self, x: &Tensor) -> Result<Tensor> {
+        let d = x.dim(2)?;
+        let (q, k, v) = (
+            self.split(&self.q, x)?,
+            self.split(&self.k, x)?,
+            self.split(&self.v, x)?,
+        );
+        let scores = (q.matmul(&k.t()?)? * self.scale(d))?;
+        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        self.merge(&w.matmul(&v)?)
     }
 }

@@ -22,15 +22,20 @@
 //! - [`model`]: the whole model with the auxiliary predictor, the training
 //!   loss `L_d + lambda L_p`, and sampling along a mask schedule;
 //! - [`data`]: scene tensors of built-in scenarios, a pure function of their seeds;
-//! - [`train`]: AdamW with warm-up and decay, gradient clipping, seeded masks and noise;
+//! - [`optimizer`]: AdamW whose moments are checkpointed (exact resume);
+//! - [`train`]: warm-up and decay, gradient clipping, seeded masks and noise;
+//! - [`eval`]: open-loop evaluation (CR, OR, SADE, minSADE) of MDG
+//!   schedules against constant velocity, IDM and the log;
+//! - [`run`]: a whole training run (CSV of losses, PNG curve, checkpoints,
+//!   resume) and [`plot`], its loss curve;
 //! - [`checkpoint`]: safetensors checkpoints with the config beside them,
 //!   checked tensor by tensor on load;
 //! - [`scene`]: scene tensors (agent histories in their own frames, map
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
 //!
-//! The training CLI and data pipeline, open-loop evaluation, the ego's route
-//! tokens, Python bindings and the shipped checkpoint are not written yet.
+//! Not modelled: the ego's route tokens (planning), and separate traffic-light
+//! tokens (signal states ride on the lane pieces they control).
 
 pub mod checkpoint;
 pub mod config;
@@ -39,10 +44,14 @@ pub mod denoiser;
 pub mod dynamics;
 pub mod encoder;
 pub mod error;
+pub mod eval;
 pub mod layers;
 pub mod masks;
 pub mod model;
 pub mod noise;
+pub mod optimizer;
+pub mod plot;
+pub mod run;
 pub mod scene;
 pub mod schedule;
 pub mod train;

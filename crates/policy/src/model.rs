@@ -181,6 +181,44 @@ impl Mdg {
     /// them to the next mask. Returns normalised actions `[B, N, T_a, 2]`,
     /// deterministic for `seed`.
     pub fn sample(&self, p: &Prepared, schedule: &Schedule, seed: u64) -> Result<Tensor> {
+        let ctx = self.context(p)?;
+        self.sample_in(p, &ctx, schedule, seed)
+    }
+
+    /// One sample per seed of `seeds`, sharing one pass of the encoder:
+    /// `[S][B, N, T_a, 2]`, each equal to [`Mdg::sample`] with that seed.
+    pub fn sample_many(
+        &self,
+        p: &Prepared,
+        schedule: &Schedule,
+        seeds: &[u64],
+    ) -> Result<Vec<Tensor>> {
+        let ctx = self.context(p)?;
+        seeds
+            .iter()
+            .map(|&s| self.sample_in(p, &ctx, schedule, s))
+            .collect()
+    }
+
+    /// Rolls normalised actions `[B, N, T_a, 2]` out from the prepared
+    /// scenes' current states: `[B, N, T_a * chunk, 4]` (x, y, heading,
+    /// speed in the scenario frame after every simulator step).
+    pub fn rollout(&self, p: &Prepared, actions: &Tensor) -> Result<Tensor> {
+        let (b, n, ta, _) = actions.dims4()?;
+        let s = self
+            .denoiser
+            .dynamics()
+            .rollout_every_step(&p.state, &actions.reshape((b * n, ta, 2))?)?;
+        Ok(s.reshape((b, n, ta * self.config.chunk, 4))?)
+    }
+
+    fn sample_in(
+        &self,
+        p: &Prepared,
+        ctx: &DenoiserContext,
+        schedule: &Schedule,
+        seed: u64,
+    ) -> Result<Tensor> {
         let c = &self.config;
         let (b, n, ta) = (p.scenes, c.agents, c.action_steps());
         let masks = schedule.masks();
@@ -192,7 +230,6 @@ impl Mdg {
             });
         }
         let dev = p.state.device();
-        let ctx = self.context(p)?;
         let mut rng = Rng::new(seed, 0x004d_4447);
         let mut normal = |len: usize| -> Result<Tensor> {
             // Box-Muller from the seeded generator (candle's randn is not seedable on the CPU).
@@ -218,7 +255,7 @@ impl Mdg {
             )?;
             let x_hat = self
                 .denoiser
-                .forward(&z.reshape((b, n, ta, 2))?, &lv, &ctx)?;
+                .forward(&z.reshape((b, n, ta, 2))?, &lv, ctx)?;
             let x_hat = x_hat.reshape((b * n, ta, 2))?;
             let eps = normal(b * n * ta * 2)?;
             z = self.noise.renoise(&x_hat, &levels_of(k + 1), &eps)?;

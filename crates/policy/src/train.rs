@@ -1,15 +1,20 @@
 //! Training: AdamW with linear warm-up and step decay of the learning
 //! rate, gradient-norm clipping (candle has none), training masks and
-//! noise drawn from a seeded generator.
+//! noise drawn from a generator seeded by (run seed, step), so that a run
+//! resumed from a checkpoint continues exactly as if it had not stopped.
+
+use std::path::Path;
 
 use candle_core::{Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use candle_nn::VarMap;
 use mdgsim_env::builtin::rng::Rng;
 
+use crate::checkpoint::{self, Metadata};
 use crate::config::MdgConfig;
 use crate::error::Result;
 use crate::masks::training_masks;
 use crate::model::{Losses, Mdg};
+use crate::optimizer::AdamW;
 use crate::scene::SceneTensors;
 
 /// The learning rate at optimiser step `step`: linear warm-up over
@@ -74,7 +79,15 @@ pub struct Trainer {
     opt: AdamW,
     /// Optimiser steps taken.
     pub step: usize,
-    rng: Rng,
+    /// Seed of the run.
+    pub seed: u64,
+}
+
+/// `<file>.optim` (the optimiser's moments beside a checkpoint).
+pub fn optimiser_path(file: &Path) -> std::path::PathBuf {
+    let mut p = file.as_os_str().to_owned();
+    p.push(".optim");
+    std::path::PathBuf::from(p)
 }
 
 impl Trainer {
@@ -82,22 +95,50 @@ impl Trainer {
     /// `seed` by [`seed_variables`]), seeded.
     pub fn new(model: Mdg, vars: VarMap, seed: u64) -> Result<Self> {
         seed_variables(&vars, seed)?;
-        let c = &model.config;
-        let opt = AdamW::new(
-            vars.all_vars(),
-            ParamsAdamW {
-                lr: learning_rate(c, 0),
-                weight_decay: c.weight_decay,
-                ..Default::default()
-            },
-        )?;
+        let opt = AdamW::new(&vars, model.config.weight_decay)?;
         Ok(Self {
             model,
             vars,
             opt,
             step: 0,
-            rng: Rng::new(seed, 0x7472_6169),
+            seed,
         })
+    }
+
+    /// Writes the weights to `file`, the metadata (config, step, seed,
+    /// `notes`) to `<file>.json` and the optimiser's moments to
+    /// `<file>.optim`.
+    pub fn save(&self, file: &Path, notes: &str) -> Result<()> {
+        let meta = Metadata {
+            config: self.model.config.clone(),
+            step: self.step,
+            seed: self.seed,
+            notes: notes.to_string(),
+        };
+        checkpoint::save(&self.vars, &meta, file)?;
+        self.opt.save(&optimiser_path(file))
+    }
+
+    /// Continues from a checkpoint written by [`Trainer::save`] with this
+    /// trainer's config: weights, optimiser moments, step and seed. The
+    /// checkpoint's config must equal this one.
+    pub fn resume(&mut self, file: &Path) -> Result<()> {
+        let meta = checkpoint::read_metadata(file)?;
+        if meta.config != self.model.config {
+            return Err(crate::Error::Checkpoint {
+                file: file.display().to_string(),
+                detail:
+                    "its config differs from this run's (resume with the same preset and settings)"
+                        .into(),
+            });
+        }
+        let mut opt = AdamW::new(&self.vars, self.model.config.weight_decay)?;
+        opt.load(&optimiser_path(file))?;
+        checkpoint::load(&self.vars, file)?;
+        self.opt = opt;
+        self.step = meta.step;
+        self.seed = meta.seed;
+        Ok(())
     }
 
     /// One optimiser step on `scenes`; returns the losses before the step
@@ -107,14 +148,14 @@ impl Trainer {
         let (rows, ta) = (scenes.len() * c.agents, c.action_steps());
         let p = self.model.prepare(scenes, dev)?;
         // One mask per scene (rates spread over the batch), rows stacked.
-        let levels: Vec<u8> =
-            training_masks(scenes.len(), c.agents, ta, c.levels as u8, &mut self.rng)
-                .into_iter()
-                .flat_map(|m| m.mask.levels)
-                .collect();
+        let mut rng = Rng::new(self.seed, 0x7472_6169_0000_0000 ^ self.step as u64);
+        let levels: Vec<u8> = training_masks(scenes.len(), c.agents, ta, c.levels as u8, &mut rng)
+            .into_iter()
+            .flat_map(|m| m.mask.levels)
+            .collect();
         let noise: Vec<f32> = (0..rows * ta * 2)
             .map(|_| {
-                let (u, w) = (self.rng.unit().max(1e-7), self.rng.unit());
+                let (u, w) = (rng.unit().max(1e-7), rng.unit());
                 (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
             })
             .collect();
@@ -147,8 +188,7 @@ impl Trainer {
                 }
             }
         }
-        self.opt.set_learning_rate(learning_rate(&c, self.step));
-        self.opt.step(&grads)?;
+        self.opt.step(&grads, learning_rate(&c, self.step))?;
         self.step += 1;
         Ok((losses, norm as f32))
     }

@@ -1,0 +1,391 @@
+//! Open-loop evaluation: from each held-out scene's current step, every
+//! method predicts the joint future of the scene's agent rows (the `N`
+//! agents nearest the SDC, as the model sees them) over the horizon, at
+//! every 0.1 s simulator step, and is scored against the log:
+//!
+//! - **CR** (collision rate): the share of (agent, sample) pairs whose box
+//!   overlaps another row agent's predicted box at any future step;
+//! - **OR** (off-road rate): the same share for vehicles and cyclists
+//!   whose box crosses a road edge (the simulator's off-road test);
+//! - **SADE**: scene average displacement error, the mean over the row
+//!   agents (at steps where the log is valid) of the distance to the log,
+//!   averaged over samples;
+//! - **minSADE**: the smallest scene ADE among the `S` samples.
+//!
+//! Per-scene values are averaged over scenes (CR and OR pool agents).
+//! Methods: MDG under any schedule, constant velocity (one sample), the
+//! simulator's IDM (vehicles on IDM along routes matched to their logged
+//! paths, other agents at constant velocity; one sample), and the log
+//! itself as a reference for CR and OR.
+
+use std::sync::Arc;
+
+use candle_core::Device;
+use mdgsim_env::geometry::boxes_overlap;
+use mdgsim_env::metrics::offroad::{OffroadState, offroad_flags};
+use mdgsim_env::scenario::{ObjectType, Scenario, TrackState};
+use mdgsim_env::sim::{Controller, SimConfig, Simulator};
+
+use crate::data::{SceneSource, scene_of};
+use crate::error::{Error, Result};
+use crate::model::Mdg;
+use crate::schedule::Schedule;
+
+/// What predicts the future.
+#[derive(Clone, Debug)]
+pub enum Method {
+    /// MDG sampled along a schedule (masks of the model's `N x T_a`).
+    Mdg {
+        /// Name in the table (e.g. `MDG 1-step`).
+        name: String,
+        /// The schedule.
+        schedule: Schedule,
+    },
+    /// Every agent keeps its current velocity and heading.
+    ConstantVelocity,
+    /// The simulator's IDM for vehicles, constant velocity for the rest.
+    Idm,
+    /// The logged future (CR and OR of the data; displacement 0).
+    Log,
+}
+
+impl Method {
+    /// The method's name in tables.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Mdg { name, .. } => name.clone(),
+            Self::ConstantVelocity => "constant velocity".into(),
+            Self::Idm => "IDM".into(),
+            Self::Log => "log".into(),
+        }
+    }
+}
+
+/// Scores of one method.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Scores {
+    /// Method name.
+    pub method: String,
+    /// Collision rate (0..1).
+    pub collision_rate: f64,
+    /// Off-road rate (0..1).
+    pub offroad_rate: f64,
+    /// Mean scene ADE over samples (m).
+    pub sade: f64,
+    /// Smallest scene ADE among the samples (m).
+    pub min_sade: f64,
+    /// Samples per scene.
+    pub samples: usize,
+    /// Scenes scored.
+    pub scenes: usize,
+    /// Agent rows scored (over all scenes).
+    pub agents: usize,
+    /// Mean wall time of one scene's predictions (s).
+    pub seconds_per_scene: f64,
+}
+
+/// Settings of [`open_loop`].
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// Scenes to score (from scene index `first`).
+    pub scenes: usize,
+    /// First scene index of the source.
+    pub first: u64,
+    /// Samples per scene of the MDG methods.
+    pub samples: usize,
+    /// Seed of the MDG samples (scene `k`, sample `s` uses a seed derived
+    /// from both).
+    pub seed: u64,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        Self {
+            scenes: 100,
+            first: 0,
+            samples: 6,
+            seed: 0,
+        }
+    }
+}
+
+/// Predicted poses `[rows][T]` of one sample: `[x, y, heading]`, `None`
+/// where the agent is absent (only the log has gaps).
+type Future = Vec<Vec<Option<[f32; 3]>>>;
+
+/// Running sums of one method.
+#[derive(Default)]
+struct Tally {
+    collided: usize,
+    agent_samples: usize,
+    offroad: usize,
+    road_samples: usize,
+    sade: f64,
+    min_sade: f64,
+    scenes: usize,
+    agents: usize,
+    seconds: f64,
+    samples: usize,
+}
+
+/// Scores `methods` on `opts.scenes` scenes of `source`; `model` is
+/// required when a method is MDG and sets the agent rows (`N`) and horizon.
+pub fn open_loop(
+    model: &Mdg,
+    methods: &[Method],
+    source: &mut SceneSource,
+    opts: &EvalOptions,
+    mut progress: impl FnMut(usize),
+) -> Result<Vec<Scores>> {
+    if opts.scenes == 0 || opts.samples == 0 {
+        return Err(Error::Config("scenes and samples must be positive".into()));
+    }
+    let c = &model.config;
+    let dev = Device::Cpu;
+    let mut tallies: Vec<Tally> = methods.iter().map(|_| Tally::default()).collect();
+    for k in 0..opts.scenes {
+        let scenario = source.scenario(opts.first + k as u64)?;
+        let (sim, tensors) = scene_of(scenario.clone(), c)?;
+        let rows: Vec<usize> = tensors.agents.iter().flatten().copied().collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let t0 = sim.t();
+        for (m, tally) in methods.iter().zip(&mut tallies) {
+            let start = std::time::Instant::now();
+            let futures = match m {
+                Method::Mdg { schedule, .. } => {
+                    let p = model.prepare(std::slice::from_ref(&tensors), &dev)?;
+                    let seeds: Vec<u64> = (0..opts.samples as u64)
+                        .map(|s| opts.seed ^ ((opts.first + k as u64) << 20) ^ s)
+                        .collect();
+                    let mut out = Vec::with_capacity(seeds.len());
+                    for actions in model.sample_many(&p, schedule, &seeds)? {
+                        out.push(mdg_future(model, &p, &actions, rows.len())?);
+                    }
+                    out
+                }
+                Method::ConstantVelocity => vec![constant_velocity(&sim, &rows, c.horizon)],
+                Method::Idm => vec![idm(&scenario, &rows, c.horizon)?],
+                Method::Log => vec![logged(&scenario, &rows, t0, c.horizon)],
+            };
+            tally.seconds += start.elapsed().as_secs_f64();
+            score(&scenario, &sim, &rows, &futures, t0, tally);
+        }
+        progress(k + 1);
+    }
+    Ok(methods
+        .iter()
+        .zip(tallies)
+        .map(|(m, t)| {
+            let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+            let per_scene = |v: f64| {
+                if t.scenes == 0 {
+                    0.0
+                } else {
+                    v / t.scenes as f64
+                }
+            };
+            Scores {
+                method: m.name(),
+                collision_rate: ratio(t.collided, t.agent_samples),
+                offroad_rate: ratio(t.offroad, t.road_samples),
+                sade: per_scene(t.sade),
+                min_sade: per_scene(t.min_sade),
+                samples: t.samples,
+                scenes: t.scenes,
+                agents: t.agents,
+                seconds_per_scene: per_scene(t.seconds),
+            }
+        })
+        .collect())
+}
+
+/// One MDG sample's poses for the first `rows` rows.
+fn mdg_future(
+    model: &Mdg,
+    p: &crate::model::Prepared,
+    actions: &candle_core::Tensor,
+    rows: usize,
+) -> Result<Future> {
+    let states = model.rollout(p, actions)?.squeeze(0)?.to_vec3::<f32>()?;
+    Ok(states
+        .into_iter()
+        .take(rows)
+        .map(|steps| {
+            steps
+                .into_iter()
+                .map(|s| Some([s[0], s[1], s[2]]))
+                .collect()
+        })
+        .collect())
+}
+
+fn constant_velocity(sim: &Simulator, rows: &[usize], horizon: usize) -> Future {
+    let dt = mdgsim_env::dynamics::DT;
+    rows.iter()
+        .map(|&i| {
+            let s = sim.states()[i];
+            (1..=horizon)
+                .map(|k| {
+                    let t = k as f32 * dt;
+                    Some([s.x + s.vx * t, s.y + s.vy * t, s.heading])
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn idm(scenario: &Arc<Scenario>, rows: &[usize], horizon: usize) -> Result<Future> {
+    let t0 = scenario.current_time_index;
+    let overrides = scenario
+        .tracks
+        .iter()
+        .filter(|t| t.object_type != ObjectType::Vehicle)
+        .filter(|t| t.states.get(t0).is_some_and(|s| s.valid))
+        .map(|t| (t.id, Controller::ConstantVelocity))
+        .collect();
+    let config = SimConfig {
+        overrides,
+        horizon: Some(horizon),
+        keep_metrics_history: false,
+        ..SimConfig::reactive()
+    };
+    let mut sim = Simulator::new(scenario.clone(), config)?;
+    let mut out = vec![Vec::with_capacity(horizon); rows.len()];
+    for _ in 0..horizon {
+        sim.step(&[], &[], None)?;
+        for (r, &i) in rows.iter().enumerate() {
+            let s = sim.states()[i];
+            out[r].push(s.valid.then_some([s.x, s.y, s.heading]));
+        }
+    }
+    Ok(out)
+}
+
+fn logged(scenario: &Scenario, rows: &[usize], t0: usize, horizon: usize) -> Future {
+    rows.iter()
+        .map(|&i| {
+            let st = &scenario.tracks[i].states;
+            (1..=horizon)
+                .map(|k| {
+                    st.get(t0 + k)
+                        .filter(|s| s.valid)
+                        .map(|s| [s.x, s.y, s.heading])
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Adds one scene's predictions to the tally.
+fn score(
+    scenario: &Scenario,
+    sim: &Simulator,
+    rows: &[usize],
+    futures: &[Future],
+    t0: usize,
+    tally: &mut Tally,
+) {
+    let n = rows.len();
+    let now: Vec<TrackState> = rows.iter().map(|&i| sim.states()[i]).collect();
+    let types: Vec<ObjectType> = rows
+        .iter()
+        .map(|&i| scenario.tracks[i].object_type)
+        .collect();
+    let edges = &sim.map_index().edges;
+    let mut scene_ades = Vec::with_capacity(futures.len());
+    for future in futures {
+        let horizon = future.first().map_or(0, |f| f.len());
+        let mut collided = vec![false; n];
+        let mut offroad = vec![false; n];
+        let mut offroad_valid = vec![false; n];
+        let mut cache = OffroadState::default();
+        let mut flags = Vec::new();
+        let mut states = now.clone();
+        for k in 0..horizon {
+            for (r, s) in states.iter_mut().enumerate() {
+                match future[r][k] {
+                    Some([x, y, h]) => (s.x, s.y, s.heading, s.valid) = (x, y, h, true),
+                    None => s.valid = false,
+                }
+            }
+            for a in 0..n {
+                for b in a + 1..n {
+                    let (p, q) = (&states[a], &states[b]);
+                    if !p.valid || !q.valid {
+                        continue;
+                    }
+                    let reach = 0.5 * (p.length.hypot(p.width) + q.length.hypot(q.width));
+                    if (p.x - q.x).hypot(p.y - q.y) > reach {
+                        continue;
+                    }
+                    if boxes_overlap(
+                        [p.x, p.y, p.heading, p.length, p.width],
+                        [q.x, q.y, q.heading, q.length, q.width],
+                    ) {
+                        collided[a] = true;
+                        collided[b] = true;
+                    }
+                }
+            }
+            offroad_flags(&states, &types, edges, &mut cache, &mut flags);
+            for (r, &(off, valid)) in flags.iter().enumerate() {
+                offroad[r] |= off && valid;
+                offroad_valid[r] |= valid;
+            }
+        }
+        tally.collided += collided.iter().filter(|&&c| c).count();
+        tally.agent_samples += n;
+        tally.offroad += offroad.iter().filter(|&&c| c).count();
+        tally.road_samples += offroad_valid.iter().filter(|&&c| c).count();
+        // Scene ADE against the log.
+        let (mut sum, mut agents) = (0.0f64, 0usize);
+        for (r, &i) in rows.iter().enumerate() {
+            let st = &scenario.tracks[i].states;
+            let (mut d, mut m) = (0.0f64, 0usize);
+            for (k, p) in future[r].iter().enumerate() {
+                let Some(p) = p else { continue };
+                if let Some(g) = st.get(t0 + k + 1).filter(|g| g.valid) {
+                    d += ((p[0] - g.x) as f64).hypot((p[1] - g.y) as f64);
+                    m += 1;
+                }
+            }
+            if m > 0 {
+                sum += d / m as f64;
+                agents += 1;
+            }
+        }
+        scene_ades.push(if agents == 0 {
+            0.0
+        } else {
+            sum / agents as f64
+        });
+    }
+    tally.sade += scene_ades.iter().sum::<f64>() / scene_ades.len().max(1) as f64;
+    tally.min_sade += scene_ades.iter().copied().fold(f64::INFINITY, f64::min);
+    tally.scenes += 1;
+    tally.agents += n;
+    tally.samples = futures.len();
+}
+
+/// The table as Markdown: method, CR %, OR %, SADE m, minSADE m, samples.
+pub fn markdown_table(scores: &[Scores]) -> String {
+    let mut out = String::from(
+        "| method | CR (%) | OR (%) | SADE (m) | minSADE (m) | samples | scenes | s / scene |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for s in scores {
+        out.push_str(&format!(
+            "| {} | {:.2} | {:.2} | {:.3} | {:.3} | {} | {} | {:.3} |\n",
+            s.method,
+            100.0 * s.collision_rate,
+            100.0 * s.offroad_rate,
+            s.sade,
+            s.min_sade,
+            s.samples,
+            s.scenes,
+            s.seconds_per_scene
+        ));
+    }
+    out
+}

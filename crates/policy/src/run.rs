@@ -1,0 +1,256 @@
+//! A whole training run: scenes from a [`SceneSource`], one optimiser step
+//! per batch, a CSV of losses and a PNG loss curve, and checkpoints in an
+//! output directory:
+//!
+//! - `model.safetensors` with `model.safetensors.json` (config, step, seed,
+//!   notes) and `model.safetensors.optim` (AdamW moments);
+//! - `losses.csv`: `step,total,denoise,predict,grad_norm,lr,samples_per_s,elapsed_s`
+//!   (`predict` is `L_p` before the weight lambda);
+//! - `loss.png`: the curve of `losses.csv` ([`crate::plot`]).
+//!
+//! Batch `k` holds scenes `k * batch_size ..`, so a run resumed from a
+//! checkpoint sees the scenes, masks and noise an uninterrupted run would.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+
+use crate::config::MdgConfig;
+use crate::data::SceneSource;
+use crate::error::{Error, Result};
+use crate::model::Mdg;
+use crate::plot::{LossPoint, write_loss_curve};
+use crate::train::{Trainer, learning_rate};
+
+/// Settings of [`train`].
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// Model and optimiser settings.
+    pub config: MdgConfig,
+    /// Optimiser steps of the whole run (a resumed run counts the steps
+    /// already taken).
+    pub steps: usize,
+    /// Scenes per batch.
+    pub batch_size: usize,
+    /// Seed of the initial weights, masks and noise.
+    pub seed: u64,
+    /// Where checkpoints, the CSV and the PNG go (created if missing).
+    pub out_dir: PathBuf,
+    /// Write a checkpoint every this many steps (and at the end).
+    pub checkpoint_every: usize,
+    /// Continue from this checkpoint (written by an earlier run with the
+    /// same config) instead of starting afresh.
+    pub resume: Option<PathBuf>,
+    /// Stop (with a checkpoint) after this many seconds of this process.
+    pub max_seconds: Option<f64>,
+    /// Recorded in the checkpoint's metadata (the data used, the command).
+    pub notes: String,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        Self {
+            config: MdgConfig::cpu_small(),
+            steps: 1000,
+            batch_size: 4,
+            seed: 0,
+            out_dir: PathBuf::from("runs/mdg"),
+            checkpoint_every: 200,
+            resume: None,
+            max_seconds: None,
+            notes: String::new(),
+        }
+    }
+}
+
+/// What a step reports to the caller's progress callback.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Steps taken (after this one).
+    pub step: usize,
+    /// Steps of the whole run.
+    pub steps: usize,
+    /// `L_d + lambda L_p` of this step's batch.
+    pub total: f32,
+    /// `L_d`.
+    pub denoise: f32,
+    /// `L_p`.
+    pub predict: f32,
+    /// Gradient norm before clipping.
+    pub grad_norm: f32,
+    /// Learning rate of this step.
+    pub lr: f64,
+    /// Training scenes per second over this process's steps.
+    pub samples_per_s: f64,
+    /// Seconds since this process started training.
+    pub elapsed_s: f64,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainSummary {
+    /// Steps taken in all (including resumed ones).
+    pub step: usize,
+    /// The last checkpoint written.
+    pub checkpoint: PathBuf,
+    /// Whether the run stopped before `steps` (callback or time limit).
+    pub stopped_early: bool,
+    /// Mean total loss of the last 50 steps.
+    pub final_loss: f32,
+}
+
+/// The checkpoint of a run in `out_dir`.
+pub fn checkpoint_file(out_dir: &Path) -> PathBuf {
+    out_dir.join("model.safetensors")
+}
+
+const CSV_HEADER: &str = "step,total,denoise,predict,grad_norm,lr,samples_per_s,elapsed_s";
+
+/// Reads the rows of a `losses.csv` written by [`train`].
+pub fn read_losses(path: &Path) -> Result<Vec<(LossPoint, String)>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || Error::io(path, format!("line {}: not a loss row: {line:?}", n + 1));
+        if f.len() != 8 {
+            return Err(bad());
+        }
+        let num = |i: usize| f[i].parse::<f32>().map_err(|_| bad());
+        let step = f[0].parse::<usize>().map_err(|_| bad())?;
+        out.push((
+            LossPoint {
+                step,
+                total: num(1)?,
+                denoise: num(2)?,
+                predict: num(3)?,
+            },
+            line.to_string(),
+        ));
+    }
+    Ok(out)
+}
+
+/// Trains a model on `source` as `opts` say, calling `on_step` after every
+/// step (`false` from it stops the run, with a checkpoint).
+pub fn train(
+    opts: &TrainOptions,
+    source: &mut SceneSource,
+    mut on_step: impl FnMut(&Progress) -> bool,
+) -> Result<TrainSummary> {
+    let c = &opts.config;
+    c.validate()?;
+    if opts.batch_size == 0 || opts.checkpoint_every == 0 {
+        return Err(Error::Config(
+            "batch_size and checkpoint_every must be positive".into(),
+        ));
+    }
+    std::fs::create_dir_all(&opts.out_dir).map_err(|e| Error::io(&opts.out_dir, e))?;
+    let dev = Device::Cpu;
+    let vars = VarMap::new();
+    let model = Mdg::new(c, VarBuilder::from_varmap(&vars, DType::F32, &dev))?;
+    let mut trainer = Trainer::new(model, vars, opts.seed)?;
+    let csv_path = opts.out_dir.join("losses.csv");
+    let png_path = opts.out_dir.join("loss.png");
+    let ckpt = checkpoint_file(&opts.out_dir);
+    // Loss rows of the steps before this process's first.
+    let mut rows: Vec<(LossPoint, String)> = Vec::new();
+    if let Some(from) = &opts.resume {
+        trainer.resume(from)?;
+        if csv_path.exists() {
+            rows = read_losses(&csv_path)?;
+            rows.retain(|(p, _)| p.step <= trainer.step);
+        }
+    }
+    let mut csv = std::fs::File::create(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
+    let mut lines = String::from(CSV_HEADER);
+    lines.push('\n');
+    for (_, line) in &rows {
+        lines.push_str(line);
+        lines.push('\n');
+    }
+    csv.write_all(lines.as_bytes())
+        .map_err(|e| Error::io(&csv_path, e))?;
+    let mut points: Vec<LossPoint> = rows.into_iter().map(|(p, _)| p).collect();
+    let start = Instant::now();
+    let first_step = trainer.step;
+    let mut stopped_early = false;
+    let save = |trainer: &Trainer, points: &[LossPoint]| -> Result<()> {
+        trainer.save(&ckpt, &opts.notes)?;
+        if points.len() >= 2 {
+            write_loss_curve(&png_path, points)?;
+        }
+        Ok(())
+    };
+    while trainer.step < opts.steps {
+        let k = trainer.step as u64 * opts.batch_size as u64;
+        let scenes = source.batch(k, opts.batch_size, c)?;
+        let lr = learning_rate(c, trainer.step);
+        let (losses, grad_norm) = trainer.step(&scenes, &dev)?;
+        let elapsed = start.elapsed().as_secs_f64();
+        let progress = Progress {
+            step: trainer.step,
+            steps: opts.steps,
+            total: losses.denoise + c.prediction_weight * losses.predict,
+            denoise: losses.denoise,
+            predict: losses.predict,
+            grad_norm,
+            lr,
+            samples_per_s: ((trainer.step - first_step) * opts.batch_size) as f64
+                / elapsed.max(1e-9),
+            elapsed_s: elapsed,
+        };
+        if !progress.total.is_finite() {
+            return Err(Error::Config(format!(
+                "the loss became {} at step {} (lower the learning rate); the last checkpoint is {}",
+                progress.total,
+                trainer.step,
+                ckpt.display()
+            )));
+        }
+        writeln!(
+            csv,
+            "{},{},{},{},{},{:e},{:.3},{:.1}",
+            progress.step,
+            progress.total,
+            progress.denoise,
+            progress.predict,
+            progress.grad_norm,
+            progress.lr,
+            progress.samples_per_s,
+            progress.elapsed_s
+        )
+        .map_err(|e| Error::io(&csv_path, e))?;
+        points.push(LossPoint {
+            step: progress.step,
+            total: progress.total,
+            denoise: progress.denoise,
+            predict: progress.predict,
+        });
+        let go_on = on_step(&progress);
+        let out_of_time = opts.max_seconds.is_some_and(|m| elapsed >= m);
+        if !go_on || out_of_time {
+            stopped_early = trainer.step < opts.steps;
+            break;
+        }
+        if trainer.step.is_multiple_of(opts.checkpoint_every) {
+            save(&trainer, &points)?;
+        }
+    }
+    save(&trainer, &points)?;
+    let tail = &points[points.len().saturating_sub(50)..];
+    let final_loss = if tail.is_empty() {
+        f32::NAN
+    } else {
+        tail.iter().map(|p| p.total).sum::<f32>() / tail.len() as f32
+    };
+    Ok(TrainSummary {
+        step: trainer.step,
+        checkpoint: ckpt,
+        stopped_early,
+        final_loss,
+    })
+}
