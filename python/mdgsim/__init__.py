@@ -5,7 +5,8 @@ the SDC alone as a Gymnasium env (``gymnasium.make("mdgsim/Ego-v0")``), and a
 batched API for training throughput (:class:`VectorEnv`).
 
 Load real driving logs (Waymo Open Motion Dataset TFRecord files, GPUDrive
-and Nocturne JSON) as :class:`Scenario` objects::
+and Nocturne JSON) as :class:`Scenario` objects, and sample the joint futures
+of a scene's agents from the MDG behaviour model (:class:`MDGPolicy`)::
 
     import mdgsim
     for scenario in mdgsim.load_scenarios("training.tfrecord-00000-of-01000"):
@@ -24,6 +25,7 @@ from .errors import (
     FormatError,
     MdgsimError,
     MdgsimIOError,
+    CheckpointError,
     PolicyError,
     RoutingError,
     ScenarioFileNotFoundError,
@@ -36,6 +38,7 @@ from .config import Builtin, EnvConfig
 from .ego import EgoEnv
 from .loading import FAMILIES, FORMATS, embedded, load_scenario, load_scenarios, save_scenarios
 from .parallel import MdgsimParallelEnv, parallel_env
+from .policy import MDGPolicy
 from .vector import VectorEnv
 
 def _register() -> None:
@@ -54,6 +57,7 @@ __all__ = [
     "Builtin",
     "EgoEnv",
     "EnvConfig",
+    "MDGPolicy",
     "MdgsimParallelEnv",
     "VectorEnv",
     "ConfigError",
@@ -63,6 +67,7 @@ __all__ = [
     "FormatError",
     "MdgsimError",
     "MdgsimIOError",
+    "CheckpointError",
     "PolicyError",
     "RoutingError",
     "Scenario",

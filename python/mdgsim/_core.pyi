@@ -8,14 +8,17 @@ import numpy.typing as npt
 
 __all__ = [
     "Env",
+    "MdgPolicy",
     "Scenario",
     "ScenarioReader",
     "VecEnv",
     "__version__",
     "embedded",
+    "eval_openloop",
     "load_scenario",
     "render_rollout",
     "save_scenarios",
+    "train",
 ]
 __version__: str
 
@@ -157,3 +160,54 @@ def render_rollout(
     horizon: int | None = None,
     fps: int = 10,
 ) -> int: ...
+
+@final
+class MdgPolicy:
+    @staticmethod
+    def load(path: str | os.PathLike[str]) -> MdgPolicy: ...
+    @property
+    def metadata_json(self) -> str: ...
+    @property
+    def path(self) -> str: ...
+    def sample(
+        self,
+        source: Scenario | Env,
+        schedule: str = "one_step",
+        steps: int = 1,
+        num_samples: int = 1,
+        seed: int = 0,
+        order: list[int] | None = None,
+        masks: npt.NDArray[np.uint8] | None = None,
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]: ...
+
+def train(
+    out_dir: str | os.PathLike[str],
+    on_step: Any,
+    preset_name: str = "cpu-small",
+    steps: int = 1000,
+    batch_size: int = 4,
+    seed: int = 0,
+    checkpoint_every: int = 200,
+    resume: str | os.PathLike[str] | None = None,
+    max_seconds: float | None = None,
+    notes: str = ...,
+    data: str = "builtin",
+    families: list[str] = ...,
+    first_seed: int = 0,
+    paths: list[str | os.PathLike[str]] = ...,
+    overrides_json: str | None = None,
+) -> dict[str, Any]: ...
+def eval_openloop(
+    checkpoint: str | os.PathLike[str],
+    on_scene: Any,
+    schedules: list[tuple[str, str, int]],
+    scenes: int = 100,
+    first: int = 0,
+    samples: int = 6,
+    seed: int = 0,
+    baselines: bool = True,
+    data: str = "builtin",
+    families: list[str] = ...,
+    first_seed: int = 0,
+    paths: list[str | os.PathLike[str]] = ...,
+) -> str: ...

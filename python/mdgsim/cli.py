@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import glob
 import json
+import shlex
 import sys
+import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from . import _core
@@ -77,6 +81,154 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _data(specs: Sequence[str], first_seed: int) -> dict[str, Any]:
+    """``builtin[:FAMILY,...]`` or scenario files / globs, as keyword arguments of the core."""
+    if len(specs) == 1 and specs[0].split(":")[0] == "builtin":
+        parts = specs[0].split(":", 1)
+        families = [f for f in parts[1].split(",") if f] if len(parts) == 2 else []
+        for f in families:
+            if f not in FAMILIES:
+                raise ConfigError(f"unknown built-in family {f!r}: expected {', '.join(FAMILIES)}")
+        return {"data": "builtin", "families": families, "first_seed": first_seed}
+    paths: list[str] = []
+    for spec in specs:
+        hits = sorted(glob.glob(spec)) if any(c in spec for c in "*?[") else [spec]
+        if not hits:
+            raise ConfigError(f"no scenario file matches {spec!r}")
+        paths.extend(hits)
+    return {"data": "files", "paths": paths}
+
+
+def _bar(done: int, total: int, width: int = 24) -> str:
+    filled = int(width * done / max(total, 1))
+    return "[" + "#" * filled + "." * (width - filled) + "]"
+
+
+def _clock(seconds: float) -> str:
+    s = int(max(seconds, 0))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def _overrides(pairs: Sequence[str]) -> str | None:
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set expects KEY=VALUE, got {pair!r}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            raise ConfigError(f"--set {key}: {value!r} is not a JSON value") from None
+    return json.dumps(out) if out else None
+
+
+def _train(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    resume = None
+    if args.resume is not None:
+        resume = Path(args.resume) if args.resume != "last" else out / "model.safetensors"
+        if not resume.exists():
+            raise ConfigError(f"--resume: no checkpoint at {resume}")
+    data = _data(args.data, args.first_seed)
+    command = "mdgsim " + " ".join(shlex.quote(a) for a in (args.argv or []))
+    notes = f"trained with: {command}"
+    last = [0.0]
+
+    def on_step(p: dict[str, Any]) -> bool:
+        now = time.monotonic()
+        if args.quiet or (now - last[0] < 0.5 and p["step"] != p["steps"]):
+            return True
+        last[0] = now
+        rate = p["samples_per_s"]
+        left = (p["steps"] - p["step"]) * args.batch_size / rate if rate > 0 else 0.0
+        line = (
+            f"\r{_bar(p['step'], p['steps'])} step {p['step']}/{p['steps']}  loss {p['total']:.4g} "
+            f"(L_d {p['denoise']:.4g}, L_p {p['predict']:.4g})  {rate:.2f} scenes/s  "
+            f"{_clock(p['elapsed_s'])} elapsed, {_clock(left)} left "
+        )
+        print(line, end="", file=sys.stderr, flush=True)
+        return True
+
+    summary = _core.train(
+        str(out),
+        on_step,
+        preset_name=args.preset,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        seed=args.seed,
+        checkpoint_every=args.checkpoint_every,
+        resume=None if resume is None else str(resume),
+        max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes,
+        notes=notes,
+        overrides_json=_overrides(args.set),
+        **data,
+    )
+    if not args.quiet:
+        print(file=sys.stderr)
+    state = "stopped early" if summary["stopped_early"] else "done"
+    print(
+        f"{state} at step {summary['step']}: mean loss of the last 50 steps {summary['final_loss']:.4g}; "
+        f"checkpoint {summary['checkpoint']}, losses {out / 'losses.csv'}, curve {out / 'loss.png'}"
+    )
+    return 0
+
+
+def _schedules(spec: str) -> list[tuple[str, str, int]]:
+    """``one_step,time:5,agents:5`` as (label, schedule, steps)."""
+    out = []
+    for item in spec.split(","):
+        name, _, steps = item.partition(":")
+        if name not in ("one_step", "time", "agents"):
+            raise ConfigError(f"unknown schedule {name!r} in {spec!r}: expected one_step, time:L or agents:L")
+        try:
+            n = 1 if name == "one_step" else int(steps)
+        except ValueError:
+            raise ConfigError(f"schedule {item!r}: expected {name}:L with an integer L") from None
+        label = "MDG 1-step" if name == "one_step" else f"MDG {name} {n}-step"
+        out.append((label, name, n))
+    return out
+
+
+def _eval_openloop(args: argparse.Namespace) -> int:
+    from .policy import MDGPolicy
+
+    checkpoint = MDGPolicy.pretrained().path if args.checkpoint == "pretrained" else Path(args.checkpoint)
+    if not checkpoint.exists():
+        raise ConfigError(f"no checkpoint at {checkpoint}")
+    data = _data(args.data, args.first_seed)
+
+    def on_scene(k: int) -> None:
+        if not args.quiet:
+            print(f"\r{_bar(k, args.scenes)} scene {k}/{args.scenes}", end="", file=sys.stderr, flush=True)
+
+    scores = json.loads(
+        _core.eval_openloop(
+            str(checkpoint),
+            on_scene,
+            _schedules(args.schedules),
+            scenes=args.scenes,
+            first=0,
+            samples=args.samples,
+            seed=args.seed,
+            baselines=not args.no_baselines,
+            **data,
+        )
+    )
+    if not args.quiet:
+        print(file=sys.stderr)
+    table = ["| method | CR (%) | OR (%) | SADE (m) | minSADE (m) | samples | scenes | s / scene |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for s in scores:
+        table.append(
+            f"| {s['method']} | {100 * s['collision_rate']:.2f} | {100 * s['offroad_rate']:.2f} | "
+            f"{s['sade']:.3f} | {s['min_sade']:.3f} | {s['samples']} | {s['scenes']} | {s['seconds_per_scene']:.3f} |"
+        )
+    print("\n".join(table))
+    if args.json:
+        Path(args.json).write_text(json.dumps(scores, indent=2) + "\n")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mdgsim", description="mdgsim: fast traffic simulation on real driving logs")
     sub = p.add_subparsers(dest="command", required=True)
@@ -105,12 +257,55 @@ def _parser() -> argparse.ArgumentParser:
     ren.add_argument("--horizon", type=int, default=None, help="steps to simulate (default: to the end of the log)")
     ren.add_argument("--fps", type=int, default=10)
     ren.set_defaults(func=_render)
+    tr = sub.add_parser(
+        "train",
+        help="train MDG on built-in scenarios or scenario files",
+        description="Train MDG with masked denoising: AdamW with warm-up and decay, gradient clipping, "
+        "a progress bar, losses.csv and loss.png, checkpoints (model.safetensors with .json and .optim) in --out.",
+    )
+    tr.add_argument("--out", required=True, help="output directory")
+    tr.add_argument("--preset", choices=("cpu-small", "paper"), default="cpu-small")
+    tr.add_argument(
+        "--data", nargs="+", default=["builtin"],
+        help="builtin[:FAMILY,...] (scenes generated from seeds) or scenario files / globs (streamed)",
+    )
+    tr.add_argument("--first-seed", type=int, default=0, help="seed of the first built-in scene (default 0)")
+    tr.add_argument("--steps", type=int, default=1000, help="optimiser steps of the whole run")
+    tr.add_argument("--batch-size", type=int, default=4, help="scenes per step")
+    tr.add_argument("--seed", type=int, default=0, help="seed of the weights, masks and noise")
+    tr.add_argument("--checkpoint-every", type=int, default=200)
+    tr.add_argument("--resume", nargs="?", const="last", default=None,
+                    help="continue from a checkpoint (default: the one in --out)")
+    tr.add_argument("--max-minutes", type=float, default=None, help="stop with a checkpoint after this long")
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config setting, e.g. --set learning_rate=1e-3 (repeatable)")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_train)
+    ev = sub.add_parser(
+        "eval-openloop",
+        help="score a checkpoint open loop: CR, OR, SADE, minSADE against constant velocity and IDM",
+    )
+    ev.add_argument("checkpoint", help="checkpoint file, or 'pretrained'")
+    ev.add_argument("--data", nargs="+", default=["builtin"], help="as for train (default builtin)")
+    ev.add_argument("--first-seed", type=int, default=1_000_000,
+                    help="seed of the first built-in scene (default 1000000, past the training seeds)")
+    ev.add_argument("--scenes", type=int, default=100)
+    ev.add_argument("--samples", type=int, default=6, help="samples per scene of each MDG schedule")
+    ev.add_argument("--schedules", default="one_step,time:5,agents:5",
+                    help="comma-separated: one_step, time:L, agents:L")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--no-baselines", action="store_true", help="skip constant velocity, IDM and the log")
+    ev.add_argument("--json", default=None, help="also write the scores to this JSON file")
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_eval_openloop)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mdgsim`` console script; returns the exit status."""
-    args = _parser().parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(raw)
+    args.argv = raw
     try:
         return int(args.func(args))
     except MdgsimError as e:

@@ -81,7 +81,12 @@ class StateError(MdgsimError, RuntimeError):
 
 
 class PolicyError(MdgsimError):
-    """A policy failed to plan."""
+    """A policy failed to plan, or the model failed to run."""
+
+
+class CheckpointError(MdgsimError, ValueError):
+    """A model checkpoint cannot be read or does not fit the model (``file``
+    names it; the message names the tensor)."""
 
 
 class ScenarioIndexError(MdgsimError, IndexError):

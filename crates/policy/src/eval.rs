@@ -128,14 +128,16 @@ struct Tally {
     samples: usize,
 }
 
-/// Scores `methods` on `opts.scenes` scenes of `source`; `model` is
-/// required when a method is MDG and sets the agent rows (`N`) and horizon.
+/// Scores `methods` on `opts.scenes` scenes of `source`; `model` sets the
+/// agent rows (`N`) and the horizon of every method. `progress(done)` is
+/// called after each scene; `false` from it stops early (the scores then
+/// cover the scenes done).
 pub fn open_loop(
     model: &Mdg,
     methods: &[Method],
     source: &mut SceneSource,
     opts: &EvalOptions,
-    mut progress: impl FnMut(usize),
+    mut progress: impl FnMut(usize) -> bool,
 ) -> Result<Vec<Scores>> {
     if opts.scenes == 0 || opts.samples == 0 {
         return Err(Error::Config("scenes and samples must be positive".into()));
@@ -172,7 +174,9 @@ pub fn open_loop(
             tally.seconds += start.elapsed().as_secs_f64();
             score(&scenario, &sim, &rows, &futures, t0, tally);
         }
-        progress(k + 1);
+        if !progress(k + 1) {
+            break;
+        }
     }
     Ok(methods
         .iter()

@@ -141,6 +141,13 @@ impl Env {
     }
 }
 
+impl Env {
+    /// The simulator of the current episode.
+    pub fn sim(&self) -> &mdgsim_env::sim::Simulator {
+        self.inner.sim()
+    }
+}
+
 #[pymethods]
 impl Env {
     /// An env over `scenario` with the flat `config` dict of `mdgsim.env.EnvConfig`.

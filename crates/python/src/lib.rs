@@ -1,4 +1,4 @@
-//! `mdgsim._core`: thin pyo3 bindings over `mdgsim-env`.
+//! `mdgsim._core`: thin pyo3 bindings over `mdgsim-env` and `mdgsim-policy`.
 //!
 //! Arguments are converted while attached to the interpreter, the Rust work
 //! runs with the GIL released (`py.detach`), and arrays are handed to NumPy
@@ -10,6 +10,7 @@ mod config;
 mod env;
 mod errors;
 mod loading;
+mod policy;
 mod scenario;
 
 /// The native module.
@@ -24,5 +25,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::Env>()?;
     m.add_class::<env::VecEnv>()?;
     m.add_function(wrap_pyfunction!(env::render_rollout, m)?)?;
+    m.add_class::<policy::MdgPolicy>()?;
+    m.add_function(wrap_pyfunction!(policy::train, m)?)?;
+    m.add_function(wrap_pyfunction!(policy::eval_openloop, m)?)?;
     Ok(())
 }

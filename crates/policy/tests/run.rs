@@ -1,0 +1,185 @@
+//! Training runs (CSV, PNG, checkpoints, exact resume), scene sources and
+//! open-loop evaluation.
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use candle_core::{Device, Tensor};
+use mdgsim_policy::data::{BuiltinScenes, FileScenes, SceneSource};
+use mdgsim_policy::eval::{EvalOptions, Method, open_loop};
+use mdgsim_policy::run::{TrainOptions, read_losses, train};
+use mdgsim_policy::{Mdg, MdgConfig, Schedule};
+
+fn builtin() -> SceneSource {
+    SceneSource::Builtin(BuiltinScenes::default())
+}
+
+fn options(dir: &Path, steps: usize) -> TrainOptions {
+    TrainOptions {
+        config: common::tiny(),
+        steps,
+        batch_size: 2,
+        seed: 3,
+        out_dir: dir.to_path_buf(),
+        checkpoint_every: 2,
+        resume: None,
+        max_seconds: None,
+        notes: "test".into(),
+    }
+}
+
+fn tensors(file: &Path) -> HashMap<String, Tensor> {
+    candle_core::safetensors::load(file, &Device::Cpu).unwrap()
+}
+
+fn womd_fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord")
+}
+
+#[test]
+fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let whole = train(&options(a.path(), 6), &mut builtin(), |_| true).unwrap();
+    assert_eq!(whole.step, 6);
+    assert!(!whole.stopped_early);
+    // Stop after 3 steps through the callback, then resume to 6.
+    let part = train(&options(b.path(), 6), &mut builtin(), |p| p.step < 3).unwrap();
+    assert_eq!(part.step, 3);
+    assert!(part.stopped_early);
+    let resumed = TrainOptions {
+        resume: Some(part.checkpoint.clone()),
+        ..options(b.path(), 6)
+    };
+    let done = train(&resumed, &mut builtin(), |_| true).unwrap();
+    assert_eq!(done.step, 6);
+    let (ta, tb) = (tensors(&whole.checkpoint), tensors(&done.checkpoint));
+    assert_eq!(ta.len(), tb.len());
+    for (name, x) in &ta {
+        let y = &tb[name];
+        let d = (x - y)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(d, 0.0, "{name} differs after resuming");
+    }
+    // The CSV holds each step once, the same losses as the whole run.
+    let rows_a = read_losses(&a.path().join("losses.csv")).unwrap();
+    let rows_b = read_losses(&b.path().join("losses.csv")).unwrap();
+    let steps: Vec<usize> = rows_b.iter().map(|(p, _)| p.step).collect();
+    assert_eq!(steps, vec![1, 2, 3, 4, 5, 6]);
+    for ((pa, _), (pb, _)) in rows_a.iter().zip(&rows_b) {
+        assert_eq!(pa.total, pb.total, "step {}", pa.step);
+    }
+    // A PNG loss curve and the metadata beside the weights.
+    let png = std::fs::read(b.path().join("loss.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let meta = mdgsim_policy::checkpoint::read_metadata(&done.checkpoint).unwrap();
+    assert_eq!((meta.step, meta.seed, meta.notes.as_str()), (6, 3, "test"));
+}
+
+#[test]
+fn resuming_with_another_config_is_refused() {
+    let a = tempfile::tempdir().unwrap();
+    let run = train(&options(a.path(), 2), &mut builtin(), |_| true).unwrap();
+    let other = TrainOptions {
+        config: MdgConfig {
+            dim: 32,
+            ..common::tiny()
+        },
+        resume: Some(run.checkpoint),
+        ..options(a.path(), 4)
+    };
+    let err = train(&other, &mut builtin(), |_| true)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("config differs"), "{err}");
+}
+
+#[test]
+fn file_scenes_stream_and_cycle() {
+    let path = womd_fixture();
+    let mut src = SceneSource::Files(FileScenes::new(vec![path.clone()]).unwrap());
+    let c = common::tiny();
+    let a = src.scenario(0).unwrap();
+    // One scenario in the file: scene 2 is the same scenario again.
+    let b = src.scenario(2).unwrap();
+    assert_eq!(a.scenario_id, b.scenario_id);
+    let err = src.scenario(1).unwrap_err().to_string();
+    assert!(err.contains("requested after"), "{err}");
+    let batch = src.batch(3, 2, &c).unwrap();
+    assert_eq!(batch.len(), 2);
+    assert_eq!(batch[0], batch[1]);
+    let missing = FileScenes::new(vec![PathBuf::from("/no/such/file.tfrecord")]).unwrap_err();
+    assert!(
+        missing.to_string().contains("/no/such/file.tfrecord"),
+        "{missing}"
+    );
+    assert!(FileScenes::new(vec![]).is_err());
+}
+
+#[test]
+fn open_loop_scores_are_consistent() {
+    let c = common::tiny();
+    let vm = candle_nn::VarMap::new();
+    let model = Mdg::new(
+        &c,
+        candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &Device::Cpu),
+    )
+    .unwrap();
+    let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
+    let methods = vec![
+        Method::Mdg {
+            name: "MDG 1-step".into(),
+            schedule: Schedule::one_step(n, ta, k),
+        },
+        Method::ConstantVelocity,
+        Method::Idm,
+        Method::Log,
+    ];
+    let opts = EvalOptions {
+        scenes: 3,
+        first: 0,
+        samples: 3,
+        seed: 0,
+    };
+    let mut src = SceneSource::Builtin(BuiltinScenes {
+        first_seed: 1_000_000,
+        ..BuiltinScenes::default()
+    });
+    let mut seen = 0;
+    let scores = open_loop(&model, &methods, &mut src, &opts, |k| {
+        seen = k;
+        true
+    })
+    .unwrap();
+    assert_eq!(seen, 3);
+    let by = |name: &str| scores.iter().find(|s| s.method == name).unwrap();
+    let log = by("log");
+    // The log matches itself, and the built-in logs are free of collisions and off-road.
+    assert_eq!((log.sade, log.min_sade), (0.0, 0.0));
+    assert_eq!((log.collision_rate, log.offroad_rate), (0.0, 0.0));
+    let mdg = by("MDG 1-step");
+    assert_eq!((mdg.samples, mdg.scenes), (3, 3));
+    assert!(mdg.min_sade <= mdg.sade && mdg.min_sade.is_finite());
+    for s in &scores {
+        assert!(s.agents > 0 && s.agents <= 3 * n, "{s:?}");
+        assert!((0.0..=1.0).contains(&s.collision_rate) && (0.0..=1.0).contains(&s.offroad_rate));
+    }
+    // Single-sample baselines: SADE equals minSADE, and both are positive.
+    for name in ["constant velocity", "IDM"] {
+        let s = by(name);
+        assert_eq!(s.sade, s.min_sade);
+        assert!(s.sade > 0.0, "{s:?}");
+    }
+    // Stopping early scores the scenes done.
+    let early = open_loop(&model, &methods[1..2], &mut src, &opts, |k| k < 2).unwrap();
+    assert_eq!(early[0].scenes, 2);
+}
