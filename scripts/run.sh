@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job from a fresh machine: set up, then compare reactive (IDM)
-# against non-reactive (log replay) traffic on the built-in scenarios, and
+# against non-reactive (log replay) traffic on the built-in scenarios, score
+# the shipped MDG checkpoint open loop against constant velocity and IDM, and
 # summarise any scenario files given (default: the WOMD and GPUDrive
 # fixtures in ../shared/data, when present).
 set -euo pipefail
@@ -8,6 +9,10 @@ cd "$(dirname "$0")/.."
 source scripts/setup.sh
 
 cargo run --release -q -p mdgsim-env --example reactive_vs_log -- --seeds "${SEEDS:-20}"
+
+# The shipped MDG checkpoint, open loop on held-out built-in scenes.
+echo
+.venv/bin/mdgsim eval-openloop pretrained --scenes "${MDG_SCENES:-12}" --samples 4 --schedules one_step,time:5 --quiet
 
 files=("$@")
 if [ ${#files[@]} -eq 0 ]; then

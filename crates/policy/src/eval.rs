@@ -283,6 +283,8 @@ fn logged(scenario: &Scenario, rows: &[usize], t0: usize, horizon: usize) -> Fut
 }
 
 /// Adds one scene's predictions to the tally.
+// Steps index every agent's future at once (`future[r][k]`).
+#[allow(clippy::needless_range_loop)]
 fn score(
     scenario: &Scenario,
     sim: &Simulator,
