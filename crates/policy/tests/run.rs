@@ -183,3 +183,33 @@ fn open_loop_scores_are_consistent() {
     let early = open_loop(&model, &methods[1..2], &mut src, &opts, |k| k < 2).unwrap();
     assert_eq!(early[0].scenes, 2);
 }
+
+#[test]
+fn sample_many_equals_one_sample_per_seed() {
+    let c = common::tiny();
+    let vm = candle_nn::VarMap::new();
+    let model = Mdg::new(
+        &c,
+        candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &Device::Cpu),
+    )
+    .unwrap();
+    let scene = BuiltinScenes::default().batch(4, 1, &c).unwrap();
+    let p = model.prepare(&scene, &Device::Cpu).unwrap();
+    let s = Schedule::along_time(c.agents, c.action_steps(), c.levels as u8, 3).unwrap();
+    let many = model.sample_many(&p, &s, &[5, 9]).unwrap();
+    for (x, seed) in many.iter().zip([5, 9]) {
+        let one = model.sample(&p, &s, seed).unwrap();
+        let d = (x - one)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(d, 0.0, "seed {seed}");
+    }
+    // Every simulator step of the rollout, starting from the current states.
+    let states = model.rollout(&p, &many[0]).unwrap();
+    assert_eq!(states.dims(), [1, c.agents, c.horizon, 4]);
+}
