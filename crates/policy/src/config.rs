@@ -28,6 +28,11 @@ pub struct MdgConfig {
     pub waypoints: usize,
     /// Traffic lights per scene (N_s).
     pub signals: usize,
+    /// Pieces of the ego's route (planning), each of `waypoints` points
+    /// along the SDC's route ahead; only the ego attends to them. 0 (the
+    /// presets' value) leaves them out, as for behaviour simulation.
+    #[serde(default)]
+    pub route_pieces: usize,
     /// History steps including the current one (H).
     pub history: usize,
     /// Future steps of 0.1 s (T).
@@ -75,6 +80,7 @@ impl MdgConfig {
             polylines: 320,
             waypoints: 16,
             signals: 16,
+            route_pieces: 0,
             history: 11,
             horizon: 80,
             chunk: 2,

@@ -65,8 +65,10 @@ pub struct DenoiserContext {
 }
 
 impl DenoiserContext {
-    /// From the encoder's tokens `[B, N + N_m, D]`, relations `[B, T, T, D]`,
-    /// its attention mask `[B, T, T]` and the agents' states `[B * N, 4]`.
+    /// From the encoder's tokens `[B, N + N_m + R, D]`, relations `[B, T, T, D]`,
+    /// its attention mask `[B, T, T]` (which lets only the ego see the route)
+    /// and the agents' states `[B * N, 4]`. The scene keys of the
+    /// agent-scene attention are the map and route pieces.
     pub fn new(
         tokens: &Tensor,
         relations: &Tensor,

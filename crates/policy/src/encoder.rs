@@ -3,6 +3,11 @@
 //! signal embeddings, then query-centric Transformer layers over all
 //! tokens with relative attention `attention(q_i, k_j + e_ij, v_j + e_ij)`,
 //! `e_ij` the Fourier embedding of token `j`'s pose in token `i`'s frame.
+//!
+//! Tokens: the `N` agents, the `N_m` map pieces, then (for planning) the
+//! `R` pieces of the ego's route, encoded like map pieces with a route
+//! embedding of their own. Only the ego (row 0) and the route pieces
+//! themselves attend to route pieces.
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{Embedding, Module, VarBuilder, embedding};
@@ -17,7 +22,7 @@ use crate::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneTensors, relative_pos
 /// Frequencies per input of the relation embedding.
 const FOURIER_BANDS: usize = 8;
 
-/// A batch of scenes as tensors (`B` scenes, `T = N + N_m` tokens).
+/// A batch of scenes as tensors (`B` scenes, `T = N + N_m + R` tokens).
 #[derive(Clone, Debug)]
 pub struct SceneBatch {
     /// `[B, N, H, 7]`.
@@ -30,6 +35,8 @@ pub struct SceneBatch {
     pub polyline_type: Tensor,
     /// `[B, N_m]` u32 signal codes.
     pub polyline_signal: Tensor,
+    /// `[B, R, N_w, 3]` route pieces (`None` when `R = 0`).
+    pub route: Option<Tensor>,
     /// `[B, T, T, 3]`: pose of token `j` in token `i`'s frame.
     pub relations: Tensor,
     /// `[B, T, T]` u8: token `i` may attend to token `j` (valid keys, and itself).
@@ -48,7 +55,8 @@ impl SceneBatch {
             config.polylines,
             config.waypoints,
         );
-        let t = n + nm;
+        let r = config.route_pieces;
+        let t = n + nm + r;
         let cat_f = |f: &dyn Fn(&SceneTensors) -> &[f32]| -> Vec<f32> {
             scenes.iter().flat_map(|s| f(s).iter().copied()).collect()
         };
@@ -62,10 +70,18 @@ impl SceneBatch {
         let mut attend = Vec::with_capacity(b * t * t);
         let mut valid = Vec::with_capacity(b);
         for s in scenes {
+            if s.route_valid.len() != r {
+                return Err(crate::Error::Shape {
+                    what: "scene tensors".into(),
+                    expected: format!("{r} route pieces (this config)"),
+                    got: format!("{}", s.route_valid.len()),
+                });
+            }
             let poses: Vec<[f32; 3]> = s
                 .agent_pose
                 .iter()
                 .chain(&s.polyline_pose)
+                .chain(&s.route_pose)
                 .copied()
                 .collect();
             rel.extend(relative_poses(&poses, &poses).into_iter().flatten());
@@ -74,9 +90,16 @@ impl SceneBatch {
                 .iter()
                 .map(|a| a.is_some())
                 .chain(s.polyline_valid.iter().copied())
+                .chain(s.route_valid.iter().copied())
                 .collect();
             for i in 0..t {
-                attend.extend(v.iter().enumerate().map(|(j, &ok)| (ok || i == j) as u8));
+                // Route keys: for the ego and the route itself only.
+                let sees_route = i == 0 || i >= n + nm;
+                attend.extend(
+                    v.iter()
+                        .enumerate()
+                        .map(|(j, &ok)| ((ok && (j < n + nm || sees_route)) || i == j) as u8),
+                );
             }
             valid.push(v);
         }
@@ -90,6 +113,15 @@ impl SceneBatch {
             )?,
             polyline_type: Tensor::from_vec(cat_u(&|s| &s.polyline_type), (b, nm), dev)?,
             polyline_signal: Tensor::from_vec(cat_u(&|s| &s.polyline_signal), (b, nm), dev)?,
+            route: if r == 0 {
+                None
+            } else {
+                Some(Tensor::from_vec(
+                    cat_f(&|s| &s.route),
+                    (b, r, nw, POLYLINE_FEATURES),
+                    dev,
+                )?)
+            },
             relations: Tensor::from_vec(rel, (b, t, t, 3), dev)?,
             attend: Tensor::from_vec(attend, (b, t, t), dev)?,
             valid,
@@ -134,6 +166,8 @@ pub struct SceneEncoder {
     agent_type: Embedding,
     map_type: Embedding,
     signal: Embedding,
+    /// Added to every route token (`None` without route pieces).
+    route: Option<Tensor>,
     relation: FourierEmbedding,
     layers: Vec<EncoderLayer>,
     dim: usize,
@@ -156,6 +190,18 @@ impl SceneEncoder {
             agent_type: embedding(4, d, vb.pp("agent_type"))?,
             map_type: embedding(4, d, vb.pp("map_type"))?,
             signal: embedding(4, d, vb.pp("signal"))?,
+            route: if c.route_pieces == 0 {
+                None
+            } else {
+                Some(vb.get_with_hints(
+                    d,
+                    "route",
+                    candle_nn::Init::Randn {
+                        mean: 0.0,
+                        stdev: 1.0,
+                    },
+                )?)
+            },
             relation: FourierEmbedding::new(FOURIER_BANDS, d, vb.pp("relation"))?,
             layers: (0..c.encoder_layers)
                 .map(|k| EncoderLayer::new(c, vb.pp(format!("layer.{k}"))))
@@ -165,8 +211,9 @@ impl SceneEncoder {
         })
     }
 
-    /// Tokens of every agent then every map piece, `[B, N + N_m, D]`, and
-    /// the relation encodings `[B, T, T, D]` (reused by the denoiser).
+    /// Tokens of every agent, every map piece and every route piece,
+    /// `[B, N + N_m + R, D]`, and the relation encodings `[B, T, T, D]`
+    /// (reused by the denoiser).
     pub fn forward(&self, batch: &SceneBatch) -> Result<(Tensor, Tensor)> {
         let (b, n, h, f) = batch.history.dims4()?;
         let (_, nm, nw, g) = batch.polylines.dims4()?;
@@ -178,16 +225,22 @@ impl SceneEncoder {
             a = m.forward(&a)?;
         }
         let a = (a.max(1)?.reshape((b, n, d))? + self.agent_type.forward(&batch.agent_type)?)?;
-        let mut p = self
-            .map_in
-            .forward(&batch.polylines.reshape((b * nm, nw, g))?)?;
-        for m in &self.map_mix {
-            p = m.forward(&p)?;
-        }
-        let p = (p.max(1)?.reshape((b, nm, d))?
+        let pieces = |x: &Tensor, count: usize| -> Result<Tensor> {
+            let mut p = self.map_in.forward(&x.reshape((b * count, nw, g))?)?;
+            for m in &self.map_mix {
+                p = m.forward(&p)?;
+            }
+            Ok(p.max(1)?.reshape((b, count, d))?)
+        };
+        let p = (pieces(&batch.polylines, nm)?
             + self.map_type.forward(&batch.polyline_type)?
             + self.signal.forward(&batch.polyline_signal)?)?;
-        let mut x = Tensor::cat(&[a, p], 1)?;
+        let mut tokens = vec![a, p];
+        if let (Some(route), Some(embed)) = (&batch.route, &self.route) {
+            let r = route.dim(1)?;
+            tokens.push(pieces(route, r)?.broadcast_add(embed)?);
+        }
+        let mut x = Tensor::cat(&tokens, 1)?;
         let rel = self.relation.forward(&batch.relations)?;
         let split = Relations::new(&rel, self.heads)?;
         let bias = mask_bias(&batch.attend)?;

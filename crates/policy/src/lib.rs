@@ -34,8 +34,9 @@
 //!   pieces in their first point's frame, relative poses) and the training
 //!   targets, from a simulator state at any step.
 //!
-//! Not modelled: the ego's route tokens (planning), and separate traffic-light
-//! tokens (signal states ride on the lane pieces they control).
+//! The ego's route pieces (planning) are an option of the config
+//! (`route_pieces`, off in both presets). Traffic lights are not separate
+//! tokens: each signal state rides on the lane pieces it controls.
 
 pub mod checkpoint;
 pub mod config;

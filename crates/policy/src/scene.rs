@@ -11,6 +11,10 @@
 //!   lane's signal state.
 //! - Poses `[x, y, heading]` (scenario frame) of every agent and piece, for
 //!   the relative-pose encodings `e_ij` ([`relative_poses`]).
+//! - Route (planning, when the config asks for `R > 0` pieces): the SDC's
+//!   route ahead (the one it is driving on in the simulator, else its log
+//!   map-matched onto the lanes) cut into `R` pieces of `N_w` points spaced
+//!   like the map pieces, each in its first point's frame: `[R, N_w, 3]`.
 //! - Targets (while the log lasts): each agent's future actions over
 //!   `T_a` action steps, the unicycle expert actions between logged states
 //!   averaged over each chunk and normalised, `[N, T_a, 2]`, with validity.
@@ -19,6 +23,7 @@
 
 use mdgsim_env::dynamics::{DynamicsModel, signed_speed};
 use mdgsim_env::geometry::wrap_angle;
+use mdgsim_env::idm::Route;
 use mdgsim_env::rl::{ChunkKind, MapChunks, ObsConfig};
 use mdgsim_env::scenario::{ObjectType, Scenario, SignalState, TrackState};
 use mdgsim_env::sim::Simulator;
@@ -59,6 +64,35 @@ pub struct SceneTensors {
     pub target_actions: Vec<f32>,
     /// `[N, T_a]`: the log covers the action step.
     pub target_valid: Vec<bool>,
+    /// The ego's route pieces `[R, N_w, 3]` (empty when `R = 0`).
+    pub route: Vec<f32>,
+    /// `[R]`: the piece exists.
+    pub route_valid: Vec<bool>,
+    /// First point and heading of each route piece, `[R][x, y, heading]`.
+    pub route_pose: Vec<[f32; 3]>,
+}
+
+/// Writes `pts` (at least two) into `out` `[N_w, 3]` in the frame of the
+/// first point and the first segment; returns that frame `[x, y, heading]`.
+fn local_piece(pts: &[[f32; 2]], out: &mut [f32]) -> [f32; 3] {
+    let (x0, y0) = (pts[0][0], pts[0][1]);
+    let h0 = (pts[1][1] - y0).atan2(pts[1][0] - x0);
+    let (sin, cos) = h0.sin_cos();
+    for (k, q) in pts.iter().enumerate() {
+        let (dx, dy) = (q[0] - x0, q[1] - y0);
+        // Direction of the segment leaving the point (entering it, for the last).
+        let (u, v) = if k + 1 < pts.len() {
+            (*q, pts[k + 1])
+        } else {
+            (pts[k - 1], *q)
+        };
+        let seg = (v[1] - u[1]).atan2(v[0] - u[0]);
+        let f = &mut out[k * POLYLINE_FEATURES..][..POLYLINE_FEATURES];
+        f[0] = dx * cos + dy * sin;
+        f[1] = -dx * sin + dy * cos;
+        f[2] = wrap_angle(seg - h0);
+    }
+    [x0, y0, h0]
 }
 
 /// Builds [`SceneTensors`] for a config (its `agents`, `polylines`,
@@ -121,6 +155,9 @@ impl SceneBuilder {
             polyline_signal: vec![0; nm],
             target_actions: vec![0.0; n * t_a * 2],
             target_valid: vec![false; n * t_a],
+            route: vec![0.0; c.route_pieces * nw * POLYLINE_FEATURES],
+            route_valid: vec![false; c.route_pieces],
+            route_pose: vec![[0.0; 3]; c.route_pieces],
         };
         let model = DynamicsModel::default();
         for (row, &i) in order.iter().enumerate() {
@@ -195,27 +232,12 @@ impl SceneBuilder {
         pieces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let signals = sim.map_index().signals.get(sim.t());
         for (row, &(_, p)) in pieces.iter().take(nm).enumerate() {
-            let pts = self.chunks.points(p);
-            let (x0, y0) = (pts[0][0], pts[0][1]);
-            let h0 = (pts[1][1] - y0).atan2(pts[1][0] - x0);
-            let (sin, cos) = h0.sin_cos();
+            let pts: Vec<[f32; 2]> = self.chunks.points(p).iter().map(|q| [q[0], q[1]]).collect();
             out.polyline_valid[row] = true;
-            out.polyline_pose[row] = [x0, y0, h0];
-            for (k, q) in pts.iter().enumerate() {
-                let (dx, dy) = (q[0] - x0, q[1] - y0);
-                // Direction of the segment leaving the point (entering it, for the last).
-                let (u, v) = if k + 1 < pts.len() {
-                    (*q, pts[k + 1])
-                } else {
-                    (pts[k - 1], *q)
-                };
-                let seg = (v[1] - u[1]).atan2(v[0] - u[0]);
-                let f =
-                    &mut out.polylines[(row * nw + k) * POLYLINE_FEATURES..][..POLYLINE_FEATURES];
-                f[0] = dx * cos + dy * sin;
-                f[1] = -dx * sin + dy * cos;
-                f[2] = wrap_angle(seg - h0);
-            }
+            out.polyline_pose[row] = local_piece(
+                &pts,
+                &mut out.polylines[row * nw * POLYLINE_FEATURES..][..nw * POLYLINE_FEATURES],
+            );
             let (kind, signal) = match self.chunks.kind(p) {
                 ChunkKind::Lane(lane) => {
                     let state = signals.and_then(|rows| {
@@ -244,7 +266,50 @@ impl SceneBuilder {
             out.polyline_type[row] = kind;
             out.polyline_signal[row] = signal;
         }
+        if let Some(i) = sdc.filter(|_| c.route_pieces > 0) {
+            self.route(sim, i, &mut out);
+        }
         out
+    }
+
+    /// The SDC's route pieces ahead of it (see the module docs).
+    fn route(&self, sim: &Simulator, i: usize, out: &mut SceneTensors) {
+        let (nw, r) = (self.config.waypoints, self.config.route_pieces);
+        let me = sim.states()[i];
+        let matched;
+        let path = match sim.route_of(i) {
+            Some((path, _, _)) => path,
+            None => {
+                matched =
+                    Route::map_matched(&sim.map_index().lanes, &sim.scenario().tracks[i], sim.t());
+                match &matched {
+                    Some(route) => &route.path,
+                    None => return,
+                }
+            }
+        };
+        let s0 = path.project(me.x, me.y, None).s;
+        // Pieces as long as the map pieces, N_w points each.
+        let length = 2.0 * nw as f32;
+        let gap = length / (nw - 1).max(1) as f32;
+        let mut hint = path.segment_at(s0);
+        for piece in 0..r {
+            let start = s0 + piece as f32 * length;
+            if start + gap > path.length() {
+                break;
+            }
+            let pts: Vec<[f32; 2]> = (0..nw)
+                .map(|k| {
+                    let p = path.at_near(start + k as f32 * gap, &mut hint, true);
+                    [p.x, p.y]
+                })
+                .collect();
+            out.route_valid[piece] = true;
+            out.route_pose[piece] = local_piece(
+                &pts,
+                &mut out.route[piece * nw * POLYLINE_FEATURES..][..nw * POLYLINE_FEATURES],
+            );
+        }
     }
 }
 
