@@ -220,7 +220,7 @@ def test_pretrained_checkpoint_ships_and_loads() -> None:
     policy = mdgsim.MDGPolicy.pretrained()
     assert policy.config["dim"] == 64 and policy.config["agents"] == 32
     assert policy.metadata["notes"].startswith("trained with: mdgsim train --preset cpu-small")
-    traj, ids = policy.sample(mdgsim.embedded("tjunction", 1_000_001), num_samples=2, seed=0)
+    traj, ids = policy.sample(mdgsim.embedded("t_junction", 1_000_001), num_samples=2, seed=0)
     assert traj.shape[0] == 2 and traj.shape[2:] == (80, 3) and np.isfinite(traj).all()
 
 
