@@ -75,13 +75,9 @@ fn padding_does_not_reach_real_tokens() {
         .map(|t| t as u32)
         .collect();
     let idx = Tensor::new(real.as_slice(), &dev).unwrap();
-    let diff = (a.index_select(&idx, 1).unwrap() - b.index_select(&idx, 1).unwrap())
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let diff = common::max_abs_diff(
+        &a.index_select(&idx, 1).unwrap(),
+        &b.index_select(&idx, 1).unwrap(),
+    );
     assert!(diff < 1e-5, "{diff}");
 }

@@ -85,14 +85,7 @@ fn masked_keys_do_not_matter() {
     let b = attn
         .forward(&x, &y2, &Relations::new(&rel2, 2).unwrap(), &bias)
         .unwrap();
-    let diff = (a - b)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let diff = common::max_abs_diff(&a, &b);
     assert!(diff < 1e-6, "{diff}");
     assert!(RelativeAttention::new(10, 4, vb.pp("bad")).is_err());
 }
@@ -150,14 +143,7 @@ fn reference(
 }
 
 fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
-    (a - b)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap()
+    common::max_abs_diff(a, b)
 }
 
 /// A random u8 mask `shape` whose first key is always allowed.

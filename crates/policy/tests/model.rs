@@ -61,16 +61,7 @@ fn samples_are_seeded_and_follow_the_schedule() {
         assert_eq!(a.dims(), [2, n, ta, 2]);
         let b = m.sample(&p, s, 7).unwrap();
         let c2 = m.sample(&p, s, 8).unwrap();
-        let d = |x: &Tensor, y: &Tensor| {
-            (x - y)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .max_all()
-                .unwrap()
-                .to_scalar::<f32>()
-                .unwrap()
-        };
+        let d = |x: &Tensor, y: &Tensor| common::max_abs_diff(x, y);
         assert_eq!(d(&a, &b), 0.0, "same seed, same samples");
         assert!(d(&a, &c2) > 0.0, "another seed, other samples");
         assert!(

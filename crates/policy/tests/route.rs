@@ -92,14 +92,7 @@ fn the_route_reaches_the_ego_prediction_and_every_route_variable() {
     let pb = m.prepare(std::slice::from_ref(&bent), &dev).unwrap();
     let b = m.sample(&pb, &sched, 0).unwrap();
     let ego = |x: &Tensor| x.narrow(1, 0, 1).unwrap();
-    let d = (ego(&a) - ego(&b))
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let d = common::max_abs_diff(&ego(&a), &ego(&b));
     assert!(d > 0.0);
     // Every variable, the route embedding included, gets a gradient.
     let rows = c.agents;

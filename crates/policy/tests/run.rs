@@ -34,6 +34,16 @@ fn tensors(file: &Path) -> HashMap<String, Tensor> {
     candle_core::safetensors::load(file, &Device::Cpu).unwrap()
 }
 
+/// A model of `c` with freshly initialised weights.
+fn fresh_model(c: &MdgConfig) -> Mdg {
+    let vm = candle_nn::VarMap::new();
+    Mdg::new(
+        c,
+        candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &Device::Cpu),
+    )
+    .unwrap()
+}
+
 fn womd_fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord")
@@ -60,14 +70,7 @@ fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
     assert_eq!(ta.len(), tb.len());
     for (name, x) in &ta {
         let y = &tb[name];
-        let d = (x - y)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = common::max_abs_diff(x, y);
         assert_eq!(d, 0.0, "{name} differs after resuming");
     }
     // The CSV holds each step once, the same losses as the whole run.
@@ -128,12 +131,7 @@ fn file_scenes_stream_and_cycle() {
 #[test]
 fn open_loop_scores_are_consistent() {
     let c = common::tiny();
-    let vm = candle_nn::VarMap::new();
-    let model = Mdg::new(
-        &c,
-        candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &Device::Cpu),
-    )
-    .unwrap();
+    let model = fresh_model(&c);
     let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
     let methods = vec![
         Method::Mdg {
@@ -187,26 +185,14 @@ fn open_loop_scores_are_consistent() {
 #[test]
 fn sample_many_equals_one_sample_per_seed() {
     let c = common::tiny();
-    let vm = candle_nn::VarMap::new();
-    let model = Mdg::new(
-        &c,
-        candle_nn::VarBuilder::from_varmap(&vm, candle_core::DType::F32, &Device::Cpu),
-    )
-    .unwrap();
+    let model = fresh_model(&c);
     let scene = BuiltinScenes::default().batch(4, 1, &c).unwrap();
     let p = model.prepare(&scene, &Device::Cpu).unwrap();
     let s = Schedule::along_time(c.agents, c.action_steps(), c.levels as u8, 3).unwrap();
     let many = model.sample_many(&p, &s, &[5, 9]).unwrap();
     for (x, seed) in many.iter().zip([5, 9]) {
         let one = model.sample(&p, &s, seed).unwrap();
-        let d = (x - one)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = common::max_abs_diff(x, &one);
         assert_eq!(d, 0.0, "seed {seed}");
     }
     // Every simulator step of the rollout, starting from the current states.

@@ -89,14 +89,7 @@ fn checkpoints_round_trip_and_refuse_tensors_that_do_not_fit() {
     let after = m2
         .sample(&m2.prepare(&data, &dev).unwrap(), &sched, 3)
         .unwrap();
-    let diff = (before - after)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .max_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let diff = common::max_abs_diff(&before, &after);
     assert_eq!(diff, 0.0, "identical outputs after a round trip");
     // A file with one tensor missing, and one with a tensor of another shape.
     let mut tensors: HashMap<String, Tensor> = candle_core::safetensors::load(&file, &dev).unwrap();
@@ -133,15 +126,5 @@ fn checkpoints_round_trip_and_refuse_tensors_that_do_not_fit() {
         .sample(&m2.prepare(&data, &dev).unwrap(), &sched, 3)
         .unwrap();
     let orig = m.sample(&p, &sched, 3).unwrap();
-    assert_eq!(
-        (again - orig)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap(),
-        0.0
-    );
+    assert_eq!(common::max_abs_diff(&again, &orig), 0.0);
 }

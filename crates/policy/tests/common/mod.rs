@@ -58,3 +58,15 @@ pub fn assert_every_variable_has_a_gradient(vm: &VarMap, grads: &GradStore, min:
         assert!(size > 0.0, "zero gradient for {name}");
     }
 }
+
+/// The largest absolute difference between two tensors of one shape.
+pub fn max_abs_diff(a: &candle_core::Tensor, b: &candle_core::Tensor) -> f32 {
+    (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+}
