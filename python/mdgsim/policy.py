@@ -5,8 +5,8 @@ a scenario or a running env from a trained checkpoint.
 >>> policy = mdgsim.MDGPolicy.pretrained()
 >>> scene = mdgsim.embedded("highway", 7)
 >>> traj, ids = policy.sample(scene, schedule="time", steps=5, num_samples=4, seed=0)
->>> traj.shape   # [S, N, T, (x, y, heading)]
-(4, 32, 80, 3)
+>>> traj.shape   # [S, N, T, (x, y, heading)]: this scene has 24 agents
+(4, 24, 80, 3)
 
 The model sees the ``N`` agents nearest the SDC (the SDC first) and
 predicts every one of them jointly; ``ids`` holds their track ids in row
