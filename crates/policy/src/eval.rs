@@ -21,10 +21,11 @@
 use std::sync::Arc;
 
 use candle_core::Device;
-use mdgsim_env::geometry::boxes_overlap;
 use mdgsim_env::metrics::offroad::{OffroadState, offroad_flags};
+use mdgsim_env::metrics::overlap::collision_flags;
 use mdgsim_env::scenario::{ObjectType, Scenario, TrackState};
 use mdgsim_env::sim::{Controller, SimConfig, Simulator};
+use mdgsim_env::spatial::PointGrid;
 
 use crate::data::{SceneSource, scene_of};
 use crate::error::{Error, Result};
@@ -308,6 +309,7 @@ fn score(
         let mut offroad_valid = vec![false; n];
         let mut cache = OffroadState::default();
         let mut flags = Vec::new();
+        let (mut grid, mut hits, mut pairs) = (PointGrid::new(12.0), Vec::new(), Vec::new());
         let mut states = now.clone();
         for k in 0..horizon {
             for (r, s) in states.iter_mut().enumerate() {
@@ -316,24 +318,17 @@ fn score(
                     None => s.valid = false,
                 }
             }
-            for a in 0..n {
-                for b in a + 1..n {
-                    let (p, q) = (&states[a], &states[b]);
-                    if !p.valid || !q.valid {
-                        continue;
-                    }
-                    let reach = 0.5 * (p.length.hypot(p.width) + q.length.hypot(q.width));
-                    if (p.x - q.x).hypot(p.y - q.y) > reach {
-                        continue;
-                    }
-                    if boxes_overlap(
-                        [p.x, p.y, p.heading, p.length, p.width],
-                        [q.x, q.y, q.heading, q.length, q.width],
-                    ) {
-                        collided[a] = true;
-                        collided[b] = true;
-                    }
-                }
+            // The simulator's collision test over the scored agents.
+            grid.rebuild(
+                states
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.valid && s.x.is_finite() && s.y.is_finite())
+                    .map(|(r, s)| (r, s.x, s.y)),
+            );
+            collision_flags(&states, &grid, &mut hits, &mut pairs);
+            for (c, &hit) in collided.iter_mut().zip(&hits) {
+                *c |= hit;
             }
             offroad_flags(&states, &types, edges, &mut cache, &mut flags);
             for (r, &(off, valid)) in flags.iter().enumerate() {

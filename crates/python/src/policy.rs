@@ -91,6 +91,24 @@ fn source(
     }
 }
 
+/// Calls `callback(arg)` with the GIL; on a Python error keeps it in
+/// `raised` and answers false (stop), else whether the result is not False.
+fn call_back<A>(callback: &Py<PyAny>, arg: A, raised: &mut Option<PyErr>) -> bool
+where
+    A: for<'py> IntoPyObject<'py>,
+{
+    Python::attach(|py| {
+        let result = callback
+            .bind(py)
+            .call1((arg,))
+            .and_then(|r| Ok(r.is_none() || r.is_truthy()?));
+        result.unwrap_or_else(|e| {
+            *raised = Some(e);
+            false
+        })
+    })
+}
+
 /// Loads a checkpoint and its metadata.
 fn load_model(path: &std::path::Path) -> mdgsim_policy::Result<(Mdg, Metadata)> {
     let meta = checkpoint::read_metadata(path)?;
@@ -352,29 +370,26 @@ pub fn train<'py>(
     let mut raised: Option<PyErr> = None;
     let summary = py.detach(|| {
         run::train(&opts, &mut src, |p| {
-            Python::attach(|py| {
+            let d = Python::attach(|py| -> PyResult<Py<PyDict>> {
                 let d = PyDict::new(py);
-                let fill = || -> PyResult<bool> {
-                    d.set_item("step", p.step)?;
-                    d.set_item("steps", p.steps)?;
-                    d.set_item("total", p.total)?;
-                    d.set_item("denoise", p.denoise)?;
-                    d.set_item("predict", p.predict)?;
-                    d.set_item("grad_norm", p.grad_norm)?;
-                    d.set_item("lr", p.lr)?;
-                    d.set_item("samples_per_s", p.samples_per_s)?;
-                    d.set_item("elapsed_s", p.elapsed_s)?;
-                    let r = callback.bind(py).call1((d,))?;
-                    Ok(r.is_none() || r.is_truthy()?)
-                };
-                match fill() {
-                    Ok(go) => go,
-                    Err(e) => {
-                        raised = Some(e);
-                        false
-                    }
+                d.set_item("step", p.step)?;
+                d.set_item("steps", p.steps)?;
+                d.set_item("total", p.total)?;
+                d.set_item("denoise", p.denoise)?;
+                d.set_item("predict", p.predict)?;
+                d.set_item("grad_norm", p.grad_norm)?;
+                d.set_item("lr", p.lr)?;
+                d.set_item("samples_per_s", p.samples_per_s)?;
+                d.set_item("elapsed_s", p.elapsed_s)?;
+                Ok(d.unbind())
+            });
+            match d {
+                Ok(d) => call_back(&callback, d, &mut raised),
+                Err(e) => {
+                    raised = Some(e);
+                    false
                 }
-            })
+            }
         })
     });
     let summary = summary.map_err(policy_err)?;
@@ -434,13 +449,8 @@ pub fn eval_openloop(
     let scores = py
         .detach(|| {
             eval::open_loop(&model, &methods, &mut src, &opts, |k| {
-                Python::attach(|py| match callback.bind(py).call1((k,)) {
-                    Ok(_) => true,
-                    Err(e) => {
-                        raised = Some(e);
-                        false
-                    }
-                })
+                // Only an error stops an evaluation; the result is not read.
+                call_back(&callback, k, &mut raised) || raised.is_none()
             })
         })
         .map_err(policy_err)?;
