@@ -17,14 +17,15 @@ from mdgsim import ActionError, ConfigError, ScenarioFileNotFoundError, StateErr
 BUILTIN = mdgsim.Builtin(seeds=range(4))
 
 
-def sources(womd_path):
-    return {"builtin": BUILTIN, "womd": str(womd_path)}
+def scenario_source(request, source):
+    """The built-in set, or the WOMD fixture (skipped where ../shared/data is absent)."""
+    return BUILTIN if source == "builtin" else str(request.getfixturevalue("womd_path"))
 
 
 @pytest.mark.parametrize("background", ["log", "idm"])
 @pytest.mark.parametrize("source", ["builtin", "womd"])
-def test_pettingzoo_api_and_seed_tests(womd_path, background, source):
-    scenarios = sources(womd_path)[source]
+def test_pettingzoo_api_and_seed_tests(request, background, source):
+    scenarios = scenario_source(request, source)
     parallel_api_test(mdgsim.parallel_env(scenarios=scenarios, background=background), num_cycles=100)
     parallel_seed_test(lambda: mdgsim.parallel_env(scenarios=scenarios, background=background))
 
@@ -33,7 +34,11 @@ def test_default_env_runs_on_builtin_scenarios():
     env = mdgsim.parallel_env()
     obs, infos = env.reset(seed=1)
     assert env.agents and set(obs) == set(env.agents) == set(infos)
-    assert all(a.split("_")[0] in ("vehicle", "pedestrian", "cyclist", "other") for a in env.agents)
+    assert env.agents == env.possible_agents[: len(env.agents)]
+    ids = env.agent_track_ids()
+    for a in env.agents:
+        assert infos[a]["track_id"] == ids[a]
+        assert infos[a]["object_type"] in ("vehicle", "pedestrian", "cyclist", "other")
     while env.agents:
         env.step({a: env.action_space(a).sample() for a in env.agents})
 
@@ -51,8 +56,8 @@ def rollout(env, seed, action_seed=0, scale=1.0):
 
 @pytest.mark.parametrize("background", ["log", "idm"])
 @pytest.mark.parametrize("source", ["builtin", "womd"])
-def test_observations_lie_in_their_space_over_whole_episodes(womd_path, background, source):
-    env = mdgsim.parallel_env(scenarios=sources(womd_path)[source], background=background, controlled="all_valid")
+def test_observations_lie_in_their_space_over_whole_episodes(request, background, source):
+    env = mdgsim.parallel_env(scenarios=scenario_source(request, source), background=background, controlled="all_valid")
     for seed in range(2):
         for step in rollout(env, seed):
             for agent, o in step[0].items():
@@ -61,8 +66,9 @@ def test_observations_lie_in_their_space_over_whole_episodes(womd_path, backgrou
                 assert space.contains(o), (agent, o[~((o >= space.low) & (o <= space.high))])
 
 
-def test_same_seed_same_episode_bit_for_bit(womd_path):
-    for scenarios in (BUILTIN, str(womd_path)):
+@pytest.mark.parametrize("source", ["builtin", "womd"])
+def test_same_seed_same_episode_bit_for_bit(request, source):
+    for scenarios in (scenario_source(request, source),):
         a = rollout(mdgsim.parallel_env(scenarios=scenarios), seed=3, action_seed=5)
         b = rollout(mdgsim.parallel_env(scenarios=scenarios), seed=3, action_seed=5)
         assert len(a) == len(b) > 1
@@ -106,7 +112,7 @@ def test_infos_are_fresh_objects_with_the_metrics():
     _, _, _, _, i1 = env.step({a: np.zeros(2, np.float32) for a in env.agents})
     a = next(iter(i1))
     assert i0[a] is not i1[a]
-    assert set(i1[a]) == set(mdgsim.parallel.INFO_NAMES)
+    assert set(i1[a]) == set(mdgsim.parallel.INFO_NAMES) | {"track_id", "object_type"}
     assert isinstance(i1[a]["collision"], bool) and isinstance(i1[a]["progress_m"], float)
 
 
@@ -149,6 +155,8 @@ def test_actions_for_agents_that_are_not_live():
     env = live_env()
     with pytest.raises(ActionError, match="not an agent of this episode"):
         env.step({**zeros(env), "vehicle_-1": np.zeros(2, np.float32)})
+    with pytest.raises(ActionError, match="not an agent of this episode"):
+        env.step({**zeros(env), env.possible_agents[-1] + "0": np.zeros(2, np.float32)})
     first = env.agents[0]
     missing = zeros(env)
     del missing[first]
@@ -192,7 +200,17 @@ def test_step_before_reset_and_after_the_end():
         ({"controlled": "everyone"}, "unknown selector"),
         ({"horizon": 0}, "horizon"),
         ({"obs_agents": -1}, "obs_agents"),
-        ({"render_mode": "human"}, "render_mode"),
+        ({"render_mode": "ansi"}, "render_mode"),
+        ({"obs_agents": 10**9}, "obs_agents = 1000000000 is over the limit of 256"),
+        ({"obs_map_chunks": 10**6}, "over the limit"),
+        ({"obs_chunk_points": 10**4}, "over the limit"),
+        ({"max_agents": 10**12}, "over the limit"),
+        ({"horizon": 10**9}, "over the limit"),
+        ({"state_tracks": 10**9}, "over the limit"),
+        ({"obs_route_lookahead_m": [1.0] * 1000}, "over the limit"),
+        ({"obs_route_lookahead_m": 5.0}, "sequence of distances"),
+        ({"obs_map_radius_m": 1e30}, "over the limit"),
+        ({"reward_progress": 1e38}, "overflow"),
         ({"reward_goal": float("nan")}, "reward_goal"),
         ({"scenarios": [1, 2]}, "scenarios\\[0\\]"),
     ],

@@ -151,8 +151,18 @@ def test_sample_bad_input(tiny_checkpoint: Path, tmp_path: Path) -> None:
         policy.sample(scene, num_samples=0)
     with pytest.raises(mdgsim.ConfigError, match="track 123456789"):
         policy.sample(scene, schedule="agents", steps=2, order=[123456789])
-    with pytest.raises(mdgsim.ConfigError, match="at least one step"):
-        policy.sample(scene, schedule="time", steps=0)
+    for bad in (0, -1, 10**30, 2.5, "5"):
+        with pytest.raises(mdgsim.ConfigError, match="steps must be an int"):
+            policy.sample(scene, schedule="time", steps=bad)
+    for bad in (-1, 10**6, 10**30):
+        with pytest.raises(mdgsim.ConfigError, match="num_samples must be an int in \\[1, 1024\\]"):
+            policy.sample(scene, num_samples=bad)
+    with pytest.raises(mdgsim.ConfigError, match="seed"):
+        policy.sample(scene, seed=-1)
+    with pytest.raises(mdgsim.ConfigError, match="order"):
+        policy.sample(scene, schedule="agents", order=5)
+    with pytest.raises(mdgsim.ConfigError, match="masks"):
+        policy.sample(scene, schedule="custom", masks=np.full((5, 2, 2), -3))
     with pytest.raises(mdgsim.ConfigError, match="Scenario or env"):
         policy.sample("highway")
     with pytest.raises(mdgsim.CheckpointError, match="no such checkpoint"):
@@ -163,8 +173,45 @@ def test_sample_bad_input(tiny_checkpoint: Path, tmp_path: Path) -> None:
 def broken(tmp_path: Path, tiny_checkpoint: Path) -> Path:
     dst = tmp_path / "model.safetensors"
     shutil.copy(tiny_checkpoint, dst)
-    shutil.copy(str(tiny_checkpoint) + ".json", str(dst) + ".json")
+    # The tests below edit the weights on purpose: drop the checksum that
+    # would catch any edit first (as in a checkpoint written before checksums).
+    meta = json.loads(Path(str(tiny_checkpoint) + ".json").read_text())
+    assert meta.pop("checksum")
+    Path(str(dst) + ".json").write_text(json.dumps(meta))
     return dst
+
+
+def test_a_flipped_byte_fails_the_checksum(tmp_path: Path, tiny_checkpoint: Path) -> None:
+    dst = tmp_path / "model.safetensors"
+    shutil.copy(str(tiny_checkpoint) + ".json", str(dst) + ".json")
+    raw = bytearray(tiny_checkpoint.read_bytes())
+    raw[-5] ^= 0x10  # one bit of the last tensor's data
+    dst.write_bytes(bytes(raw))
+    with pytest.raises(mdgsim.CheckpointError, match="checksum .* does not match") as e:
+        mdgsim.MDGPolicy.load(dst)
+    assert e.value.file == str(dst)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_non_finite_weights_are_refused_naming_the_tensor(broken: Path, value: float) -> None:
+    raw = bytearray(broken.read_bytes())
+    n = int.from_bytes(raw[:8], "little")
+    header = json.loads(raw[8 : 8 + n])
+    name = sorted(k for k in header if k != "__metadata__")[0]
+    start = 8 + n + header[name]["data_offsets"][0]
+    raw[start : start + 4] = np.float32(value).tobytes()
+    broken.write_bytes(bytes(raw))
+    with pytest.raises(mdgsim.CheckpointError, match=f"tensor {name} holds a non-finite value"):
+        mdgsim.MDGPolicy.load(broken)
+
+
+def test_absurd_config_in_the_metadata_is_refused_before_building(broken: Path) -> None:
+    meta_path = Path(str(broken) + ".json")
+    meta = json.loads(meta_path.read_text())
+    meta["config"]["horizon"] = 10**9
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(mdgsim.CheckpointError, match="horizon must be between 1 and 1000"):
+        mdgsim.MDGPolicy.load(broken)
 
 
 def test_checkpoint_missing_a_tensor_is_refused(broken: Path) -> None:

@@ -18,9 +18,15 @@ LOG = (70, 130, 230)
 
 
 def frame_and_state(**kw):
-    env = mdgsim.parallel_env(scenarios=[mdgsim.embedded("highway", 4)], render_mode="rgb_array", **kw)
+    """The env, its first frame, and every track's state at that step in
+    track order, ``[num_tracks, 8]`` as in ``env.state()``'s columns."""
+    scenario = mdgsim.embedded("highway", 4)
+    env = mdgsim.parallel_env(scenarios=[scenario], render_mode="rgb_array", **kw)
     env.reset(seed=0)
-    return env, env.render(), env.state()
+    t = scenario.current_time_index
+    x = scenario.trajectories()[:, t]
+    state = np.column_stack([x[:, 0], x[:, 1], x[:, 3], x[:, 4], x[:, 5], x[:, 6], x[:, 7], scenario.valid()[:, t]])
+    return env, env.render(), state.astype(np.float32)
 
 
 @pytest.mark.parametrize("width, height", [(400, 400), (320, 200)])
@@ -35,10 +41,10 @@ def test_pixels_under_an_agent_carry_its_colour(background, colour):
     h, w, _ = frame.shape
     # The SDC, driven by the caller, is at the centre.
     assert tuple(frame[h // 2, w // 2]) == EXTERNAL
-    sdc = env._pool[0].sdc_track_index
+    sdc = env._cores.pool[0].sdc_track_index
     cx, cy = state[sdc, 0], state[sdc, 1]
     scale = 0.5 * min(w, h) / 80.0
-    types = env._pool[0].track_types
+    types = env._cores.pool[0].track_types
     checked = 0
     for i, (x, y, _, _, _, length, _, valid) in enumerate(state):
         if not valid or i == sdc or types[i] != "vehicle":

@@ -5,16 +5,71 @@ from __future__ import annotations
 import argparse
 import glob
 import json
+import math
+import os
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from . import _core
 from .errors import ConfigError, MdgsimError
 from .loading import FAMILIES, FORMATS, embedded, load_scenario
+
+
+def _bounded(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: an int in ``[lo, hi]`` (anything else is a usage error, not a traceback)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is outside [{lo}, {hi}]")
+        return v
+
+    parse.__name__ = "int"
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{v} must be a positive finite number")
+    return v
+
+
+def _writable_file(path: str | Path, what: str) -> Path:
+    """``path`` if a file can be written there (checked before any long work)."""
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{what} {p} is a directory, expected a file path")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{what} {p}: the directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise ConfigError(f"{what} {p} cannot be written (permission denied)")
+    return p
+
+
+def _writable_dir(path: str | Path, what: str) -> Path:
+    """``path`` as a directory that exists (made here) and can be written."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"{what} {p} exists and is not a directory")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"{what} {p} cannot be created: {e.strerror}") from None
+    if not os.access(p, os.W_OK):
+        raise ConfigError(f"{what} {p} cannot be written (permission denied)")
+    return p
 
 
 def _human(summary: dict[str, Any], path: str, index: int) -> str:
@@ -64,6 +119,7 @@ def _scenario(spec: str, index: int, format: str | None) -> Any:
 
 
 def _render(args: argparse.Namespace) -> int:
+    _writable_file(args.out, "--out")
     scenario = _scenario(args.scenario, args.index, args.format)
     frames = _core.render_rollout(
         scenario,
@@ -123,7 +179,7 @@ def _overrides(pairs: Sequence[str]) -> str | None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    out = Path(args.out)
+    out = _writable_dir(args.out, "--out")
     resume = None
     if args.resume is not None:
         resume = Path(args.resume) if args.resume != "last" else out / "model.safetensors"
@@ -195,6 +251,8 @@ def _eval_openloop(args: argparse.Namespace) -> int:
     checkpoint = MDGPolicy.pretrained().path if args.checkpoint == "pretrained" else Path(args.checkpoint)
     if not checkpoint.exists():
         raise ConfigError(f"no checkpoint at {checkpoint}")
+    if args.json:
+        _writable_file(args.json, "--json")
     data = _data(args.data, args.first_seed)
 
     def on_scene(k: int) -> None:
@@ -234,7 +292,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     ins = sub.add_parser("inspect", help="summarise one scenario of a WOMD TFRecord or GPUDrive/Nocturne JSON file")
     ins.add_argument("path", help="scenario file")
-    ins.add_argument("--index", type=int, default=0, help="which scenario of the file (0-based, default 0)")
+    ins.add_argument("--index", type=_bounded(0, 2**31), default=0, help="which scenario of the file (0-based, default 0)")
     ins.add_argument("--json", action="store_true", help="print a JSON object instead of a summary")
     ins.add_argument("--format", choices=FORMATS, default=None, help="file format (default: from the file name)")
     ins.set_defaults(func=_inspect)
@@ -246,16 +304,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     ren.add_argument("scenario", help="scenario file, or builtin:FAMILY[:SEED] (" + ", ".join(FAMILIES) + ")")
     ren.add_argument("--out", required=True, help="GIF file to write")
-    ren.add_argument("--index", type=int, default=0, help="which scenario of the file (0-based, default 0)")
+    ren.add_argument("--index", type=_bounded(0, 2**31), default=0, help="which scenario of the file (0-based, default 0)")
     ren.add_argument("--format", choices=FORMATS, default=None, help="file format (default: from the file name)")
     ren.add_argument("--sdc", choices=("idm", "log", "constant_velocity", "static"), default="idm", help="SDC controller")
     ren.add_argument("--background", choices=("idm", "log"), default="idm", help="everyone else (default idm)")
     ren.add_argument("--view", choices=("sdc", "scene"), default="sdc", help="centre on the SDC or show everything")
-    ren.add_argument("--radius", type=float, default=50.0, help="metres from the SDC to the nearer border (view sdc)")
-    ren.add_argument("--width", type=int, default=400)
-    ren.add_argument("--height", type=int, default=400)
-    ren.add_argument("--horizon", type=int, default=None, help="steps to simulate (default: to the end of the log)")
-    ren.add_argument("--fps", type=int, default=10)
+    ren.add_argument("--radius", type=_positive_float, default=50.0, help="metres from the SDC to the nearer border (view sdc)")
+    ren.add_argument("--width", type=_bounded(1, 8192), default=400)
+    ren.add_argument("--height", type=_bounded(1, 8192), default=400)
+    ren.add_argument("--horizon", type=_bounded(1, 10_000), default=None, help="steps to simulate (default: to the end of the log)")
+    ren.add_argument("--fps", type=_bounded(1, 100), default=10)
     ren.set_defaults(func=_render)
     tr = sub.add_parser(
         "train",
@@ -269,14 +327,14 @@ def _parser() -> argparse.ArgumentParser:
         "--data", nargs="+", default=["builtin"],
         help="builtin[:FAMILY,...] (scenes generated from seeds) or scenario files / globs (streamed)",
     )
-    tr.add_argument("--first-seed", type=int, default=0, help="seed of the first built-in scene (default 0)")
-    tr.add_argument("--steps", type=int, default=1000, help="optimiser steps of the whole run")
-    tr.add_argument("--batch-size", type=int, default=4, help="scenes per step")
-    tr.add_argument("--seed", type=int, default=0, help="seed of the weights, masks and noise")
-    tr.add_argument("--checkpoint-every", type=int, default=200)
+    tr.add_argument("--first-seed", type=_bounded(0, 2**63), default=0, help="seed of the first built-in scene (default 0)")
+    tr.add_argument("--steps", type=_bounded(1, 10**9), default=1000, help="optimiser steps of the whole run")
+    tr.add_argument("--batch-size", type=_bounded(1, 1024), default=4, help="scenes per step")
+    tr.add_argument("--seed", type=_bounded(0, 2**63), default=0, help="seed of the weights, masks and noise")
+    tr.add_argument("--checkpoint-every", type=_bounded(1, 10**9), default=200)
     tr.add_argument("--resume", nargs="?", const="last", default=None,
                     help="continue from a checkpoint (default: the one in --out)")
-    tr.add_argument("--max-minutes", type=float, default=None, help="stop with a checkpoint after this long")
+    tr.add_argument("--max-minutes", type=_positive_float, default=None, help="stop with a checkpoint after this long")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config setting, e.g. --set learning_rate=1e-3 (repeatable)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -287,13 +345,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("checkpoint", help="checkpoint file, or 'pretrained'")
     ev.add_argument("--data", nargs="+", default=["builtin"], help="as for train (default builtin)")
-    ev.add_argument("--first-seed", type=int, default=1_000_000,
+    ev.add_argument("--first-seed", type=_bounded(0, 2**63), default=1_000_000,
                     help="seed of the first built-in scene (default 1000000, past the training seeds)")
-    ev.add_argument("--scenes", type=int, default=100)
-    ev.add_argument("--samples", type=int, default=6, help="samples per scene of each MDG schedule")
+    ev.add_argument("--scenes", type=_bounded(1, 10**7), default=100)
+    ev.add_argument("--samples", type=_bounded(1, 1024), default=6, help="samples per scene of each MDG schedule")
     ev.add_argument("--schedules", default="one_step,time:5,agents:5",
                     help="comma-separated: one_step, time:L, agents:L")
-    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seed", type=_bounded(0, 2**63), default=0)
     ev.add_argument("--no-baselines", action="store_true", help="skip constant velocity, IDM and the log")
     ev.add_argument("--json", default=None, help="also write the scores to this JSON file")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -309,6 +367,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except MdgsimError as e:
+        print(f"mdgsim: error: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
+        # A file the OS refused (permissions, a full disk) after the checks above.
         print(f"mdgsim: error: {e}", file=sys.stderr)
         return 1
 

@@ -9,14 +9,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Union
 
-from ._core import Scenario
+from ._core import Scenario, limits
+
+#: Size limits of the Rust core (``mdgsim_env::rl::limits``), checked before allocation.
+LIMITS: dict[str, float] = dict(limits())
 from .errors import ConfigError
 from .loading import FAMILIES
 
 SELECTOR_NAMES = ("sdc", "tracks_to_predict", "objects_of_interest", "all_valid", "vehicles")
 BACKGROUNDS = ("log", "idm")
 DYNAMICS = ("unicycle", "bicycle", "delta")
-RENDER_MODES = (None, "rgb_array")
+RENDER_MODES = (None, "rgb_array", "human")
 RENDER_VIEWS = ("sdc", "scene")
 SCENARIO_ORDERS = ("cycle", "sample")
 
@@ -63,12 +66,16 @@ def _number(name: str, value: Any, *, positive: bool = False, allow_zero: bool =
     return float(value)
 
 
-def _count(name: str, value: Any, *, minimum: int = 0, optional: bool = False) -> int | None:
+def _count(
+    name: str, value: Any, *, minimum: int = 0, optional: bool = False, limit: str | None = None
+) -> int | None:
     if value is None and optional:
         return None
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         kind = "an int or None" if optional else "an int"
         raise ConfigError(f"{name} must be {kind} >= {minimum}, got {value!r}")
+    if limit is not None and value > LIMITS[limit]:
+        raise ConfigError(f"{name} = {value} is over the limit of {int(LIMITS[limit])}")
     return value
 
 
@@ -140,9 +147,11 @@ class EnvConfig:
             the M nearest map pieces (lanes, road lines, road edges, crosswalk
             outlines cut into pieces of at most this length, P points each).
         obs_route_lookahead_m: distances along the route of the route points.
+        state_tracks: rows of the parallel env's ``state()`` (at least the
+            number of agent slots; tracks beyond are left out).
         scenario_order: ``"cycle"`` (episode k of seed s plays scenario
             (s + k) mod n) or ``"sample"`` (uniformly, from the seed).
-        render_mode: ``None`` or ``"rgb_array"``.
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"`` (a matplotlib window).
         render_width, render_height, render_view, render_radius_m: frame size
             and view (``"sdc"``: centred on the SDC, ``render_radius_m`` to the
             nearer border; ``"scene"``: everything).
@@ -169,6 +178,7 @@ class EnvConfig:
     obs_chunk_length_m: float = 10.0
     obs_map_radius_m: float = 50.0
     obs_route_lookahead_m: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 50.0)
+    state_tracks: int = 128
     scenario_order: str = "cycle"
     render_mode: str | None = None
     render_width: int = 400
@@ -179,7 +189,7 @@ class EnvConfig:
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("controlled", _selectors(self.controlled))
-        set_("max_agents", _count("max_agents", self.max_agents, minimum=1, optional=True))
+        set_("max_agents", _count("max_agents", self.max_agents, minimum=1, optional=True, limit="agents_per_scene"))
         for name, allowed in (
             ("background", BACKGROUNDS),
             ("dynamics", DYNAMICS),
@@ -190,21 +200,37 @@ class EnvConfig:
             if v not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {v!r}")
         if self.render_mode not in RENDER_MODES:
-            raise ConfigError(f"render_mode must be None or 'rgb_array', got {self.render_mode!r}")
-        set_("horizon", _count("horizon", self.horizon, minimum=1, optional=True))
+            raise ConfigError(f"render_mode must be None, 'rgb_array' or 'human', got {self.render_mode!r}")
+        set_("horizon", _count("horizon", self.horizon, minimum=1, optional=True, limit="horizon"))
         set_("goal_radius_m", _number("goal_radius_m", self.goal_radius_m, positive=True))
         for name in ("reward_progress", "reward_collision", "reward_offroad", "reward_goal"):
-            set_(name, _number(name, getattr(self, name)))
+            w = _number(name, getattr(self, name))
+            if abs(w) > LIMITS["reward_weight"]:
+                raise ConfigError(
+                    f"{name} = {w} is over the limit of {LIMITS['reward_weight']:g} in magnitude (rewards would overflow)"
+                )
+            set_(name, w)
         for name in ("terminate_on_collision", "terminate_on_offroad", "terminate_on_goal"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        set_("obs_agents", _count("obs_agents", self.obs_agents))
-        set_("obs_map_chunks", _count("obs_map_chunks", self.obs_map_chunks))
-        set_("obs_chunk_points", _count("obs_chunk_points", self.obs_chunk_points, minimum=2))
+        set_("obs_agents", _count("obs_agents", self.obs_agents, limit="obs_agents"))
+        set_("obs_map_chunks", _count("obs_map_chunks", self.obs_map_chunks, limit="obs_map_chunks"))
+        set_("obs_chunk_points", _count("obs_chunk_points", self.obs_chunk_points, minimum=2, limit="obs_chunk_points"))
         for name in ("obs_agent_radius_m", "obs_chunk_length_m", "obs_map_radius_m", "render_radius_m"):
-            set_(name, _number(name, getattr(self, name), positive=True, allow_zero=False))
-        look = tuple(_number("obs_route_lookahead_m", v) for v in self.obs_route_lookahead_m)
+            v = _number(name, getattr(self, name), positive=True, allow_zero=False)
+            if v > LIMITS["distance_m"]:
+                raise ConfigError(f"{name} = {v} is over the limit of {LIMITS['distance_m']:g} m")
+            set_(name, v)
+        try:
+            look = tuple(_number("obs_route_lookahead_m", v) for v in self.obs_route_lookahead_m)
+        except TypeError:
+            raise ConfigError(
+                f"obs_route_lookahead_m must be a sequence of distances, got {self.obs_route_lookahead_m!r}"
+            ) from None
+        if len(look) > LIMITS["obs_route_points"]:
+            raise ConfigError(f"obs_route_lookahead_m has {len(look)} points, over the limit of {int(LIMITS['obs_route_points'])}")
         set_("obs_route_lookahead_m", look)
+        set_("state_tracks", _count("state_tracks", self.state_tracks, minimum=1, limit="state_rows"))
         for name in ("render_width", "render_height"):
             v = _count(name, getattr(self, name), minimum=1)
             if v is not None and v > 8192:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from typing import Any
 
@@ -13,7 +14,8 @@ from . import _core
 from .actions import check_action
 from .config import EnvConfig
 from .errors import ConfigError, StateError
-from .parallel import ScenarioSelector, render_frame
+from .episodes import CoreCache, Exclusive, ScenarioSelector
+from .parallel import HumanWindow, render_frame
 from .scenario_pool import ScenarioPool
 
 
@@ -61,7 +63,7 @@ class EgoEnv(gymnasium.Env):
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
         for key in ("controlled", "max_agents"):
@@ -70,11 +72,14 @@ class EgoEnv(gymnasium.Env):
         base = EnvConfig.build(config, **kwargs)
         self.config = dataclasses.replace(base, controlled=("sdc",), max_agents=1)
         self.render_mode = self.config.render_mode
-        self._pool = ScenarioPool(self.config.scenarios)
-        self._selector = ScenarioSelector(self._pool, self.config.scenario_order)
+        pool = ScenarioPool(self.config.scenarios)
+        self._selector = ScenarioSelector(pool, self.config.scenario_order, own_rng=False)
         self._core_config = self.config.to_core()
+        self._cores = CoreCache(pool, self._core_config)
+        self._window = HumanWindow(self.metadata["render_fps"]) if self.render_mode == "human" else None
+        self._exclusive = Exclusive()
         self._core_index = 0
-        self._core = _core.Env(self._pool[0], self._core_config)
+        self._core = self._cores.get(0)
         lo, hi = self._core.obs_bounds()
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (self._core.action_dim,), dtype=np.float32)
@@ -84,28 +89,72 @@ class EgoEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
-        k = self._selector.next_index(seed, options, rng=self.np_random)
-        if k != self._core_index:
-            self._core = _core.Env(self._pool[k], self._core_config)
-            self._core_index = k
-        obs, info = self._core.reset()
-        self._started = True
-        self._over = False
-        return obs[0], info[0]
+        with self._exclusive("reset()"):
+            # Checked before super().reset, so that a rejected seed changes nothing.
+            if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64):
+                raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
+            super().reset(seed=seed)
+            k = self._selector.next_index(seed, options, rng=self.np_random)
+            core = self._cores.get(k)
+            obs, info = core.reset()
+            self._core, self._core_index = core, k
+            self._started = True
+            self._over = False
+            self._cores.prefetch(self._selector.peek())
+            return obs[0], info[0]
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if not self._started:
-            raise StateError("step() called before reset()")
-        if self._over:
-            raise StateError("the episode is over: call reset() to start a new one")
-        name = f"sdc_{self._core.agent_ids()[0]}"
-        a = check_action(name, action, self.action_space.shape[0])
-        obs, rew, term, trunc, info = self._core.step(a[None, :])
-        terminated, truncated = bool(term[0]), bool(trunc[0])
-        self._over = terminated or truncated
-        return obs[0], float(rew[0]), terminated, truncated, info[0]
+        with self._exclusive("step()"):
+            if not self._started:
+                raise StateError("step() called before reset()")
+            if self._over:
+                raise StateError("the episode is over: call reset() to start a new one")
+            name = f"sdc_{self._core.agent_ids()[0]}"
+            a = check_action(name, action, self.action_space.shape[0])
+            obs, rew, term, trunc, info = self._core.step(a[None, :])
+            terminated, truncated = bool(term[0]), bool(trunc[0])
+            self._over = terminated or truncated
+            return obs[0], float(rew[0]), terminated, truncated, info[0]
 
     def render(self) -> np.ndarray | None:
-        """The current top-down frame ``(H, W, 3)`` uint8 when ``render_mode="rgb_array"``."""
-        return render_frame(self._core, self.config, self._started)
+        """The current top-down frame ``(H, W, 3)`` uint8 with
+        ``render_mode="rgb_array"``; shown in a window with ``"human"``."""
+        with self._exclusive("render()"):
+            return render_frame(self._core, self.config, self._started, self._window)
+
+    def close(self) -> None:
+        """Closes the ``"human"`` window, if any."""
+        if self._window is not None:
+            self._window.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled like the parallel env: config, scenario choice, and the
+        current episode as its actions (replayed: the copy continues bitwise)."""
+        with self._exclusive("pickle"):
+            state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_cores")}
+            state["_pool"] = self._cores.pool
+            state["_episode_actions"] = self._core.episode_actions() if self._started else None
+            return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        actions = state.pop("_episode_actions")
+        pool = state.pop("_pool")
+        self.__dict__.update(state)
+        self._cores = CoreCache(pool, self._core_config)
+        self._core = self._cores.get(self._core_index)
+        if self._started:
+            self._core.replay(actions)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> EgoEnv:
+        """A copy in the same state that continues bitwise like this env."""
+        with self._exclusive("deepcopy"):
+            new = self.__class__.__new__(self.__class__)
+            memo[id(self)] = new
+            for k, v in self.__dict__.items():
+                if k == "_core":
+                    new._core = v.copy()
+                elif k in ("config", "observation_space", "action_space"):
+                    setattr(new, k, v)
+                else:
+                    setattr(new, k, copy.deepcopy(v, memo))
+            return new

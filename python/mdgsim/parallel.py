@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium
@@ -12,8 +13,11 @@ from pettingzoo import ParallelEnv
 from . import _core
 from .actions import check_action
 from .config import EnvConfig
+from .episodes import CoreCache, Exclusive, ScenarioSelector, agent_slots
 from .errors import ActionError, ConfigError, StateError
 from .scenario_pool import ScenarioPool
+
+_LIMITS = dict(_core.limits())
 
 #: Per-agent info keys (booleans: collision, offroad, at_fault_collision,
 #: goal_reached, comfortable, kinematic_infeasible; the others floats;
@@ -21,54 +25,79 @@ from .scenario_pool import ScenarioPool
 INFO_NAMES: tuple[str, ...] = tuple(_core.Env.info_names())
 
 
-class ScenarioSelector:
-    """Which scenario each episode plays: the seed logic shared by the envs."""
-
-    def __init__(self, pool: ScenarioPool, order: str) -> None:
-        self.pool = pool
-        self.order = order
-        self.rng = np.random.default_rng()
-        self.offset = 0
-        self.episode = 0
-
-    def next_index(self, seed: int | None, options: dict[str, Any] | None, rng: np.random.Generator | None = None) -> int:
-        """The scenario index of the episode that a ``reset(seed, options)`` starts."""
-        n = len(self.pool)
-        options = dict(options or {})
-        # Other keys are ignored (PettingZoo's API test passes arbitrary options).
-        index = options.get("scenario_index")
-        if seed is not None:
-            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-                raise ConfigError(f"seed must be a non-negative int, got {seed!r}")
-            self.rng = np.random.default_rng(int(seed))
-            self.offset = int(seed) % n
-            self.episode = 0
-        rng = rng if rng is not None else self.rng
-        if index is not None:
-            if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < n:
-                raise ConfigError(f"options['scenario_index'] must be an int in [0, {n}), got {index!r}")
-            k = int(index)
-        elif self.order == "sample":
-            k = int(rng.integers(n))
-        else:
-            k = (self.offset + self.episode) % n
-        self.episode += 1
-        return k
-
-
-def render_frame(core: _core.Env, config: EnvConfig, started: bool) -> np.ndarray | None:
-    """``core``'s current frame with ``config``'s render settings (``None``, with a warning, without a render mode)."""
+def render_frame(core: _core.Env, config: EnvConfig, started: bool, window: HumanWindow | None) -> np.ndarray | None:
+    """``core``'s current frame with ``config``'s render settings: an
+    ``(H, W, 3)`` array in ``"rgb_array"`` mode, shown in ``window`` (and
+    ``None`` returned) in ``"human"`` mode; ``None`` with a warning without
+    a render mode."""
     if config.render_mode is None:
         gymnasium.logger.warn("render() called with render_mode=None: nothing to render")
         return None
     if not started:
         raise StateError("render() called before reset()")
-    return core.render(config.render_width, config.render_height, config.render_view, config.render_radius_m)
+    frame = core.render(config.render_width, config.render_height, config.render_view, config.render_radius_m)
+    if window is not None:
+        window.show(frame)
+        return None
+    return frame
 
 
-def agent_names(core: _core.Env) -> list[str]:
-    """``"<type>_<track id>"`` of each controlled agent, e.g. ``"vehicle_1234"``."""
-    return [f"{t}_{i}" for t, i in zip(core.agent_types(), core.agent_ids())]
+class HumanWindow:
+    """The window of ``render_mode="human"``: frames drawn with matplotlib
+    (an optional dependency, checked when the env is made) at the env's
+    frame rate."""
+
+    def __init__(self, fps: int) -> None:
+        import importlib.util
+
+        if importlib.util.find_spec("matplotlib") is None:
+            raise ConfigError('render_mode="human" draws with matplotlib: pip install matplotlib (or use "rgb_array")')
+        self.fps = fps
+        self._figure: Any = None
+        self._image: Any = None
+
+    def show(self, frame: np.ndarray) -> None:
+        import warnings
+
+        import matplotlib.pyplot as plt
+
+        if self._figure is None or not plt.fignum_exists(self._figure.number):
+            self._figure, ax = plt.subplots(num="mdgsim", figsize=(frame.shape[1] / 100, frame.shape[0] / 100))
+            ax.set_axis_off()
+            self._image = ax.imshow(frame)
+        else:
+            self._image.set_data(frame)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a non-interactive backend (no display) warns on pause
+            plt.pause(1.0 / self.fps)
+
+    def close(self) -> None:
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"fps": self.fps}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.fps = state["fps"]
+        self._figure = None
+        self._image = None
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> HumanWindow:
+        return HumanWindow(self.fps)
+
+
+def state_space(rows: int) -> spaces.Box:
+    """The space of ``state()``: ``rows`` x 8 float32, positions and speeds
+    unbounded (headings are not wrapped in logs), sizes non-negative,
+    valid in {0, 1}."""
+    inf = np.float32(np.inf)
+    low = np.array([-inf, -inf, -inf, -inf, -inf, 0, 0, 0], dtype=np.float32)
+    high = np.array([inf, inf, inf, inf, inf, inf, inf, 1], dtype=np.float32)
+    return spaces.Box(np.tile(low, (rows, 1)), np.tile(high, (rows, 1)), dtype=np.float32)
 
 
 class MdgsimParallelEnv(ParallelEnv):
@@ -82,9 +111,18 @@ class MdgsimParallelEnv(ParallelEnv):
     lane-aware IDM for vehicles; pedestrians and cyclists replay their logs)
     or ``"log"`` (non-reactive replay). An episode starts at the scenario's
     current time index (11 steps of history) and steps 0.1 s at a time.
-    Agent names are ``"<type>_<track id>"`` (``"vehicle_1234"``).
-    ``possible_agents`` is fixed for an episode; ``agents`` shrinks as
-    agents finish.
+
+    ## Agents
+
+    ``possible_agents`` is fixed when the env is made, whatever scenario an
+    episode plays: slots ``"agent_0"`` .. ``"agent_{S-1}"``, S =
+    ``max_agents``, or else the most agents the selectors choose in any
+    scenario of the set (for built-in sets, the selectors' bound: 9 for the
+    SDC and its tracks to predict). Each episode fills slots ``agent_0``,
+    ``agent_1``, ... with its controlled agents, nearest the SDC first;
+    ``agents`` lists the filled slots still acting and shrinks as agents
+    finish. ``infos[agent]["track_id"]`` and ``["object_type"]`` say which
+    scenario agent holds a slot (also :meth:`agent_track_ids`).
 
     ## Action Space
 
@@ -134,12 +172,14 @@ class MdgsimParallelEnv(ParallelEnv):
 
     An agent terminates on collision, off-road or reaching its goal (each
     switchable: ``terminate_on_*``) and leaves ``agents``; it stays in the
-    scene and brakes to a stop. Everyone still running is truncated at the
-    end of the horizon (``horizon`` steps, default the log's end).
+    scene and brakes to a stop. Every agent still running is truncated at
+    the end of the horizon (``horizon`` steps, default the log's end), also
+    one that a rule terminates at that same step (both flags set).
 
     ## Infos
 
-    Per agent, fresh dicts on every call: ``collision``, ``offroad``,
+    Per agent, fresh dicts on every call: ``track_id`` (int),
+    ``object_type`` (str), ``collision``, ``offroad``,
     ``at_fault_collision``, ``goal_reached``, ``comfortable``,
     ``kinematic_infeasible`` (bools), ``progress_m``, ``goal_distance_m``,
     ``log_displacement_m``, ``ttc_s``, ``speed_excess_mps``, ``wrong_way_m``
@@ -150,19 +190,30 @@ class MdgsimParallelEnv(ParallelEnv):
     An :class:`EnvConfig` and / or its fields as keywords (see its
     docstring): ``scenarios``, ``controlled``, ``max_agents``,
     ``background``, ``dynamics``, ``horizon``, reward weights, termination
-    rules, observation sizes, ``scenario_order``, ``render_mode``
-    (``"rgb_array"``) and frame settings. ``reset(seed)`` picks the scenario
-    reproducibly from the seed; ``reset(options={"scenario_index": k})``
-    picks scenario ``k`` (other option keys are ignored).
+    rules, observation sizes, ``state_tracks``, ``scenario_order``,
+    ``render_mode`` (``"rgb_array"``, or ``"human"`` with matplotlib) and
+    frame settings. ``reset(seed)`` picks the scenario reproducibly from the
+    seed; ``reset(options={"scenario_index": k})`` picks scenario ``k``
+    (other option keys are ignored).
+
+    ## Copies
+
+    The env pickles (the scenario set by its source: a path is read again,
+    loaded scenarios travel as bytes; the current episode as its actions,
+    replayed) and deep-copies (the simulator state cloned); either copy
+    continues bitwise like the original. An env serves one thread at a
+    time: a call while another thread is inside it raises
+    :class:`StateError`.
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release; fixed agent slots, truncation of agents that
+      terminate on the last step, ``state_space``, pickling.
     """
 
     metadata = {
         "name": "mdgsim_parallel_v0",
-        "render_modes": ["rgb_array"],
+        "render_modes": ["rgb_array", "human"],
         "render_fps": 10,
         "is_parallelizable": True,
     }
@@ -170,25 +221,32 @@ class MdgsimParallelEnv(ParallelEnv):
     def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
         self.config = EnvConfig.build(config, **kwargs)
         self.render_mode = self.config.render_mode
-        self._pool = ScenarioPool(self.config.scenarios)
-        self._selector = ScenarioSelector(self._pool, self.config.scenario_order)
+        pool = ScenarioPool(self.config.scenarios)
         self._core_config = self.config.to_core()
+        slots = agent_slots(self.config, pool, self._core_config)
+        if slots > _LIMITS["agents_per_scene"]:
+            raise ConfigError(
+                f"the scenarios have {slots} controlled agents, over the limit of "
+                f"{int(_LIMITS['agents_per_scene'])} agent slots: set max_agents"
+            )
+        # The core never controls more agents than there are slots.
+        self._core_config["max_agents"] = slots
+        self._state_rows = max(self.config.state_tracks, slots)
+        self._selector = ScenarioSelector(pool, self.config.scenario_order)
+        self._cores = CoreCache(pool, self._core_config)
+        self._window = HumanWindow(self.metadata["render_fps"]) if self.render_mode == "human" else None
+        self._exclusive = Exclusive()
         self._core_index = 0
-        self._core: _core.Env = _core.Env(self._pool[0], self._core_config)
+        self._core: _core.Env = self._cores.get(0)
         lo, hi = self._core.obs_bounds()
         self._obs_space = spaces.Box(lo, hi, dtype=np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (self._core.action_dim,), dtype=np.float32)
-        self._act_shape = (self._core.action_dim,)
-        self._set_agents()
-        self.agents = []
-        self._started = False
-
-    def _set_agents(self) -> None:
-        self.possible_agents = agent_names(self._core)
-        self._index = {a: k for k, a in enumerate(self.possible_agents)}
+        self.possible_agents = [f"agent_{k}" for k in range(slots)]
         self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
-        self._core.set_names(self.possible_agents)
+        self.state_space = state_space(self._state_rows)
+        self.agents = []
+        self._started = False
 
     def observation_space(self, agent: str) -> spaces.Box:
         """The observation space (one object shared by every agent)."""
@@ -206,24 +264,27 @@ class MdgsimParallelEnv(ParallelEnv):
         """What -1 and +1 mean for each action component, in physical units."""
         return self._core.action_physical_bounds()
 
+    def agent_track_ids(self) -> dict[str, int]:
+        """The track id of the scenario agent in each occupied slot this episode."""
+        return dict(zip(self.possible_agents, self._core.agent_ids()))
+
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        k = self._selector.next_index(seed, options)
-        if k == self._core_index:
-            obs, info = self._core.reset()
-        else:
-            self._core = _core.Env(self._pool[k], self._core_config)
-            self._core_index = k
-            obs, info = self._core.reset()
-        self._set_agents()
-        self.agents = list(self.possible_agents)
-        self._started = True
-        infos = info
-        return (
-            {a: obs[i] for i, a in enumerate(self.possible_agents)},
-            {a: infos[i] for i, a in enumerate(self.possible_agents)},
-        )
+        with self._exclusive("reset()"):
+            k = self._selector.next_index(seed, options)
+            core = self._cores.get(k)
+            obs, infos = core.reset()
+            names = self.possible_agents[: len(infos)]
+            core.set_names(names)
+            self._core, self._core_index = core, k
+            self.agents = list(names)
+            self._started = True
+            self._cores.prefetch(self._selector.peek())
+            return (
+                {a: obs[i] for i, a in enumerate(names)},
+                {a: infos[i] for i, a in enumerate(names)},
+            )
 
     def step(self, actions: dict[str, Any]) -> tuple[
         dict[str, np.ndarray],
@@ -232,32 +293,78 @@ class MdgsimParallelEnv(ParallelEnv):
         dict[str, bool],
         dict[str, dict[str, Any]],
     ]:
-        if not self._started:
-            raise StateError("step() called before reset()")
-        if not self.agents:
-            raise StateError("every agent has finished: call reset() to start a new episode")
-        if not isinstance(actions, dict):
-            raise ActionError(f"actions must be a dict from agent name to action, got {type(actions).__name__}")
-        # Checks (unknown, finished and missing agents, shapes, dtypes,
-        # non-finite values, all naming the agent), the step and the output
-        # dicts happen in Rust; other array-likes go through check_action.
-        obs, rewards, terminations, truncations, infos, still = self._core.step_named(actions, check_action)
-        self.agents = still
-        return obs, rewards, terminations, truncations, infos
+        with self._exclusive("step()"):
+            if not self._started:
+                raise StateError("step() called before reset()")
+            if not self.agents:
+                raise StateError("every agent has finished: call reset() to start a new episode")
+            if not isinstance(actions, dict):
+                raise ActionError(f"actions must be a dict from agent name to action, got {type(actions).__name__}")
+            # Checks (unknown, finished and missing agents, shapes, dtypes,
+            # non-finite values, all naming the agent), the step and the output
+            # dicts happen in Rust; other array-likes go through check_action.
+            obs, rewards, terminations, truncations, infos, still = self._core.step_named(actions, check_action)
+            self.agents = still
+            return obs, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        """Global view: every track's state, ``[num_tracks, 8]`` float32:
-        x, y (m, scenario frame), heading (rad), vx, vy (m/s), length, width (m), valid."""
-        if not self._started:
-            raise StateError("state() called before reset()")
-        return self._core.state()
+        """Global view, ``state_space``'s shape ``[R, 8]`` float32 with R =
+        max(``state_tracks``, number of agent slots): row k < slots is the
+        agent in slot ``agent_k`` (zeros where the slot is empty), the rows
+        after them the other tracks valid now, nearest ``agent_0`` first;
+        columns x, y (m, scenario frame), heading (rad), vx, vy (m/s),
+        length, width (m), valid. Unused rows are zeros; tracks beyond R
+        are left out."""
+        with self._exclusive("state()"):
+            if not self._started:
+                raise StateError("state() called before reset()")
+            return self._core.state(len(self.possible_agents), self._state_rows)
 
     def render(self) -> np.ndarray | None:
-        """The current top-down frame ``(H, W, 3)`` uint8 when ``render_mode="rgb_array"``."""
-        return render_frame(self._core, self.config, self._started)
+        """The current top-down frame ``(H, W, 3)`` uint8 with
+        ``render_mode="rgb_array"``; shown in a window with ``"human"``."""
+        with self._exclusive("render()"):
+            return render_frame(self._core, self.config, self._started, self._window)
 
     def close(self) -> None:
-        """Nothing to release."""
+        """Closes the ``"human"`` window, if any."""
+        if self._window is not None:
+            self._window.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled: the config, the scenario choice so far, and the current
+        episode as its actions (replayed on unpickling: the copy continues
+        bitwise like the original)."""
+        with self._exclusive("pickle"):
+            state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_cores")}
+            state["_pool"] = self._cores.pool
+            state["_episode_actions"] = self._core.episode_actions() if self._started else None
+            return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        actions = state.pop("_episode_actions")
+        pool = state.pop("_pool")
+        self.__dict__.update(state)
+        self._cores = CoreCache(pool, self._core_config)
+        self._core = self._cores.get(self._core_index)
+        if self._started:
+            self._core.replay(actions)
+            self._core.set_names(self.possible_agents[: len(self._core.agent_ids())])
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> MdgsimParallelEnv:
+        """A copy in the same state that continues bitwise like this env
+        (the core is cloned in Rust; the scenarios are shared)."""
+        with self._exclusive("deepcopy"):
+            new = self.__class__.__new__(self.__class__)
+            memo[id(self)] = new
+            for k, v in self.__dict__.items():
+                if k == "_core":
+                    new._core = v.copy()
+                elif k in ("config", "_obs_space", "_act_space", "state_space", "observation_spaces", "action_spaces"):
+                    setattr(new, k, v)  # immutable or shared by design
+                else:
+                    setattr(new, k, copy.deepcopy(v, memo))
+            return new
 
 
 def parallel_env(config: EnvConfig | None = None, **kwargs: Any) -> MdgsimParallelEnv:

@@ -32,6 +32,17 @@ PRETRAINED_FILE = "mdg_cpu_small.safetensors"
 
 SCHEDULES = ("one_step", "time", "agents", "custom")
 
+#: Most samples one call draws (``mdgsim_policy::config::limits::SAMPLES``).
+MAX_SAMPLES = 1024
+#: Most denoising steps of a schedule.
+MAX_STEPS = 1000
+
+
+def _int_arg(name: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise ConfigError(f"{name} must be an int in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
 
 class MDGPolicy:
     """A trained MDG model.
@@ -51,8 +62,11 @@ class MDGPolicy:
     def load(cls, path: str | Path) -> MDGPolicy:
         """Loads a checkpoint; raises :class:`mdgsim.CheckpointError` naming
         the file and the tensor when it does not fit the model."""
-        p = Path(path)
-        if not p.exists():
+        try:
+            p = Path(path)
+        except TypeError:
+            raise CheckpointError(f"checkpoint path must be a str or path, got {type(path).__name__}", file=repr(path)) from None
+        if not p.is_file():
             raise CheckpointError(f"{p}: no such checkpoint", file=str(p))
         return cls(_core.MdgPolicy.load(str(p)))
 
@@ -117,18 +131,34 @@ class MDGPolicy:
             raise ConfigError(f"unknown schedule {schedule!r}: expected one of {', '.join(SCHEDULES)}")
         source = getattr(scene_or_env, "unwrapped", scene_or_env)
         source = getattr(source, "_core", source)
+        steps = _int_arg("steps", steps, 1, MAX_STEPS)
+        num_samples = _int_arg("num_samples", num_samples, 1, MAX_SAMPLES)
+        seed = _int_arg("seed", seed, 0, 2**64 - 1)
+        if order is not None:
+            try:
+                order = [_int_arg("order[i]", i, -(2**63), 2**63 - 1) for i in order]
+            except TypeError:
+                raise ConfigError(f"order must be a list of track ids, got {order!r}") from None
         m = None
         if masks is not None:
-            m = np.ascontiguousarray(np.asarray(masks), dtype=np.uint8)
-            if m.ndim != 3:
-                raise ConfigError(f"masks must have shape [L + 1, N, T_a], got {m.shape}")
+            try:
+                raw = np.asarray(masks)
+            except Exception as e:  # noqa: BLE001 - anything numpy cannot read is a bad mask
+                raise ConfigError(f"masks cannot be read as an array: {e}") from None
+            if raw.ndim != 3:
+                raise ConfigError(f"masks must have shape [L + 1, N, T_a], got {raw.shape}")
+            if raw.shape[0] > MAX_STEPS + 1:
+                raise ConfigError(f"masks hold {raw.shape[0]} levels, over the limit of {MAX_STEPS + 1}")
+            if raw.dtype.kind not in "biu" or (raw.size and (raw.min() < 0 or raw.max() > 255)):
+                raise ConfigError(f"masks must be integer noise levels in [0, 255], got dtype {raw.dtype}")
+            m = np.ascontiguousarray(raw, dtype=np.uint8)
         traj, ids = self._core.sample(
             source,
             schedule=schedule,
-            steps=int(steps),
-            num_samples=int(num_samples),
-            seed=int(seed),
-            order=None if order is None else [int(i) for i in order],
+            steps=steps,
+            num_samples=num_samples,
+            seed=seed,
+            order=order,
             masks=m,
         )
         return traj, ids

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import glob
 import os
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
 
@@ -12,8 +13,8 @@ from .config import Builtin, ScenarioSource
 from .errors import ConfigError, ScenarioFileNotFoundError
 from .loading import FAMILIES, embedded, load_scenarios
 
-#: Generated built-in scenarios kept in memory per pool.
-BUILTIN_CACHE = 16
+#: Generated built-in scenarios kept in memory per pool (about 150 kB each).
+BUILTIN_CACHE = 512
 
 
 class ScenarioPool:
@@ -28,6 +29,7 @@ class ScenarioPool:
         self._builtin: Builtin | None = None
         self._loaded: list[Scenario] = []
         self._cache: OrderedDict[int, Scenario] = OrderedDict()
+        self._lock = threading.Lock()
         if source is None:
             self._builtin = Builtin()
         elif isinstance(source, Builtin):
@@ -67,6 +69,25 @@ class ScenarioPool:
                 f"scenarios must be a path, glob, Builtin, family name or list of Scenario, got {type(source).__name__}"
             )
 
+    @property
+    def builtin(self) -> Builtin | None:
+        """The built-in set the pool generates, or ``None`` for loaded scenarios."""
+        return self._builtin
+
+    def __getstate__(self) -> dict[str, object]:
+        # Generated built-ins are not pickled: the copy regenerates them.
+        return {"builtin": self._builtin, "loaded": self._loaded}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self._builtin = state["builtin"]  # type: ignore[assignment]
+        self._loaded = state["loaded"]  # type: ignore[assignment]
+        self._cache = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __deepcopy__(self, memo: dict[int, object]) -> ScenarioPool:
+        # Immutable but for its cache of generated built-ins: copies share it.
+        return self
+
     def __len__(self) -> int:
         return len(self._builtin) if self._builtin is not None else len(self._loaded)
 
@@ -77,16 +98,18 @@ class ScenarioPool:
         k %= n
         if self._builtin is None:
             return self._loaded[k]
-        hit = self._cache.get(k)
-        if hit is not None:
-            self._cache.move_to_end(k)
-            return hit
+        with self._lock:
+            hit = self._cache.get(k)
+            if hit is not None:
+                self._cache.move_to_end(k)
+                return hit
         fam = self._builtin.families[k % len(self._builtin.families)]
         seed = self._builtin.seeds[k // len(self._builtin.families)]
         s = embedded(fam, seed)
-        self._cache[k] = s
-        if len(self._cache) > BUILTIN_CACHE:
-            self._cache.popitem(last=False)
+        with self._lock:
+            self._cache[k] = s
+            if len(self._cache) > BUILTIN_CACHE:
+                self._cache.popitem(last=False)
         return s
 
     def all(self) -> list[Scenario]:

@@ -21,6 +21,7 @@ to the first step of its next episode.
 
 from __future__ import annotations
 
+import copy
 import os
 from typing import Any
 
@@ -28,7 +29,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _core
-from .config import EnvConfig
+from .config import LIMITS, EnvConfig
 from .errors import ActionError, ConfigError, StateError
 from .scenario_pool import ScenarioPool
 
@@ -65,13 +66,23 @@ class VectorEnv:
         seed: int = 0,
         **kwargs: Any,
     ) -> None:
-        for name, v in (("num_envs", num_envs), ("agents_per_env", agents_per_env)):
+        for name, v, limit in (
+            ("num_envs", num_envs, "num_envs"),
+            ("agents_per_env", agents_per_env, "agents_per_scene"),
+        ):
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be a positive int, got {v!r}")
+            if v > LIMITS[limit]:
+                raise ConfigError(f"{name} = {v} is over the limit of {int(LIMITS[limit])}")
+        if num_envs * agents_per_env > LIMITS["batch_rows"]:
+            raise ConfigError(
+                f"num_envs x agents_per_env = {num_envs} x {agents_per_env} rows is over the limit of "
+                f"{int(LIMITS['batch_rows'])}"
+            )
         if threads is None:
-            threads = os.cpu_count() or 1
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ConfigError(f"threads must be a positive int, got {threads!r}")
+            threads = min(os.cpu_count() or 1, int(LIMITS["threads"]))
+        if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= LIMITS["threads"]:
+            raise ConfigError(f"threads must be an int in [1, {int(LIMITS['threads'])}], got {threads!r}")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
             raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
         self.config = EnvConfig.build(config, **kwargs)
@@ -87,6 +98,10 @@ class VectorEnv:
         lo, hi = self._core.obs_bounds()
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self._core.action_dim,), dtype=np.float32)
+        self.observation_space = spaces.Box(
+            np.tile(lo, (rows, 1)), np.tile(hi, (rows, 1)), dtype=np.float32
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (rows, self._core.action_dim), dtype=np.float32)
         self.observations = np.zeros((rows, self._core.obs_dim), dtype=np.float32)
         self.rewards = np.zeros(rows, dtype=np.float32)
         self.terminated = np.zeros(rows, dtype=bool)
@@ -96,17 +111,63 @@ class VectorEnv:
         self._actions = np.zeros((rows, self._core.action_dim), dtype=np.float32)
         self._started = False
 
+    metadata: dict[str, Any] = {"autoreset_mode": "next_step_observation_in_place"}
+    closed = False
+
+    def close(self) -> None:
+        """Releases the scenes and their threads; the env cannot be used after."""
+        self._core = None
+        self.closed = True
+
+    def _live(self) -> Any:
+        if self._core is None:
+            raise StateError("the VectorEnv is closed")
+        return self._core
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled: the config, sizes, buffers and each scene's current
+        episode as its actions (replayed on unpickling: bitwise the same)."""
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "scenarios")}
+        state["_snapshot"] = None if self._core is None else self._core.snapshot()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        snapshot = state.pop("_snapshot")
+        self.__dict__.update(state)
+        self.scenarios = ScenarioPool(self.config.scenarios).all()
+        self._core = None
+        if snapshot is not None:
+            core = _core.VecEnv(
+                self.scenarios, self.config.to_core(), self.num_envs, self.agents_per_env, self._seed, self.threads
+            )
+            core.restore(self._seed, snapshot)
+            self._core = core
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> VectorEnv:
+        """A copy in the same state (scenes cloned in Rust, own buffers and threads)."""
+        new = self.__class__.__new__(self.__class__)
+        memo[id(self)] = new
+        for k, v in self.__dict__.items():
+            if k == "_core":
+                new._core = None if v is None else v.copy()
+            elif k in ("scenarios", "config", "single_observation_space", "single_action_space",
+                       "observation_space", "action_space"):
+                setattr(new, k, v)
+            else:
+                setattr(new, k, copy.deepcopy(v, memo))
+        return new
+
     def scenario_indices(self) -> list[int]:
         """Index into :attr:`scenarios` of the scenario each scene is playing."""
-        return self._core.scenario_indices()
+        return self._live().scenario_indices()
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Restarts every scene; returns ``(observations, mask)``."""
-        if seed is not None:
-            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
-                raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
-            self._seed = seed
-        self._core.reset(self._seed, self.observations, self.mask)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
+            raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
+        seed = self._seed if seed is None else seed
+        self._live().reset(seed, self.observations, self.mask)
+        self._seed = seed
         self.rewards[:] = 0.0
         self.terminated[:] = False
         self.truncated[:] = False
@@ -122,6 +183,7 @@ class VectorEnv:
 
         Returns ``(observations, rewards, terminated, truncated, mask, episode_done)``.
         """
+        core = self._live()
         if not self._started:
             raise StateError("step() called before reset()")
         a = np.asarray(actions)
@@ -137,7 +199,7 @@ class VectorEnv:
                 f"non-finite action in row {row} (env {env}, slot {slot}): {a[row].tolist()}", agent=row
             )
         np.clip(np.nan_to_num(a, nan=0.0, posinf=1.0, neginf=-1.0), -1.0, 1.0, out=self._actions)
-        self._core.step(
+        core.step(
             self._actions,
             self.observations,
             self.rewards,

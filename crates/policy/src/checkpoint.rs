@@ -25,6 +25,15 @@ pub struct Metadata {
     pub seed: u64,
     /// Free-form notes (the data used, the command).
     pub notes: String,
+    /// CRC-32C of the weights file's bytes, as 8 hex digits (written by
+    /// [`save`], checked by [`load`]; older checkpoints have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checksum: Option<String>,
+}
+
+/// The checksum [`Metadata::checksum`] holds for `bytes`.
+pub fn checksum(bytes: &[u8]) -> String {
+    format!("{:08x}", crc32c::crc32c(bytes))
 }
 
 /// `<file>.json`.
@@ -44,23 +53,47 @@ fn err(file: &Path, detail: String) -> Error {
 /// Writes the variables of `vars` to `file` and `meta` to `<file>.json`.
 pub fn save(vars: &VarMap, meta: &Metadata, file: &Path) -> Result<()> {
     vars.save(file)?;
-    let json = serde_json::to_string_pretty(meta).map_err(|e| err(file, e.to_string()))?;
+    let bytes = std::fs::read(file).map_err(|e| err(file, e.to_string()))?;
+    let meta = Metadata {
+        checksum: Some(checksum(&bytes)),
+        ..meta.clone()
+    };
+    let json = serde_json::to_string_pretty(&meta).map_err(|e| err(file, e.to_string()))?;
     std::fs::write(metadata_path(file), json).map_err(|e| err(file, e.to_string()))?;
     Ok(())
 }
 
-/// Reads `<file>.json`.
+/// Reads `<file>.json`; its config must be valid (within
+/// [`crate::config::limits`]).
 pub fn read_metadata(file: &Path) -> Result<Metadata> {
     let m = metadata_path(file);
     let text = std::fs::read_to_string(&m).map_err(|e| err(&m, e.to_string()))?;
-    serde_json::from_str(&text).map_err(|e| err(&m, e.to_string()))
+    let meta: Metadata = serde_json::from_str(&text).map_err(|e| err(&m, e.to_string()))?;
+    meta.config
+        .validate()
+        .map_err(|e| err(&m, format!("the config it holds is not valid: {e}")))?;
+    Ok(meta)
 }
 
 /// Loads `file` into the variables of `vars` (every one must be present
 /// with its shape; extra tensors in the file are an error too).
 pub fn load(vars: &VarMap, file: &Path) -> Result<()> {
-    let tensors: HashMap<String, Tensor> =
-        candle_core::safetensors::load(file, &Device::Cpu).map_err(|e| err(file, e.to_string()))?;
+    let bytes = std::fs::read(file).map_err(|e| err(file, e.to_string()))?;
+    if let Ok(meta) = read_metadata(file)
+        && let Some(want) = &meta.checksum
+    {
+        let got = checksum(&bytes);
+        if &got != want {
+            return Err(err(
+                file,
+                format!(
+                    "checksum {got} of the weights does not match {want} in its metadata: the file is damaged"
+                ),
+            ));
+        }
+    }
+    let tensors: HashMap<String, Tensor> = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+        .map_err(|e| err(file, e.to_string()))?;
     let data = vars.data().lock().unwrap_or_else(|p| p.into_inner());
     let mut names: Vec<&String> = data.keys().collect();
     names.sort();
@@ -77,7 +110,19 @@ pub fn load(vars: &VarMap, file: &Path) -> Result<()> {
                     ),
                 ));
             }
-            Some(_) => {}
+            Some(t) => {
+                let values = t
+                    .to_dtype(candle_core::DType::F32)
+                    .and_then(|t| t.flatten_all())
+                    .and_then(|t| t.to_vec1::<f32>())
+                    .map_err(|e| err(file, format!("tensor {name}: {e}")))?;
+                if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+                    return Err(err(
+                        file,
+                        format!("tensor {name} holds a non-finite value ({v})"),
+                    ));
+                }
+            }
         }
     }
     if let Some(extra) = tensors.keys().find(|k| !data.contains_key(*k)) {

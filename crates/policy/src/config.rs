@@ -133,6 +133,43 @@ impl MdgConfig {
     /// Checks that the settings fit together.
     pub fn validate(&self) -> crate::Result<()> {
         let bad = |m: String| Err(crate::Error::Config(m));
+        for (name, v, lo, hi) in [
+            ("dim", self.dim, 1, limits::DIM),
+            ("encoder_layers", self.encoder_layers, 0, limits::LAYERS),
+            ("mixer_layers", self.mixer_layers, 0, limits::LAYERS),
+            ("denoiser_blocks", self.denoiser_blocks, 1, limits::LAYERS),
+            ("layers_per_block", self.layers_per_block, 1, limits::LAYERS),
+            ("heads", self.heads, 1, limits::HEADS),
+            ("feed_forward", self.feed_forward, 1, limits::FEED_FORWARD),
+            ("agents", self.agents, 1, limits::AGENTS),
+            ("polylines", self.polylines, 1, limits::POLYLINES),
+            ("waypoints", self.waypoints, 2, limits::WAYPOINTS),
+            ("signals", self.signals, 0, limits::SIGNALS),
+            ("route_pieces", self.route_pieces, 0, limits::POLYLINES),
+            ("history", self.history, 1, limits::HISTORY),
+            ("horizon", self.horizon, 1, limits::HORIZON),
+            ("levels", self.levels, 1, limits::LEVELS),
+            ("modes", self.modes, 1, limits::MODES),
+        ] {
+            if v < lo || v > hi {
+                return bad(format!("{name} must be between {lo} and {hi}, got {v}"));
+            }
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return bad(format!("dropout {} must be in [0, 1)", self.dropout));
+        }
+        if self.action_mean.iter().any(|m| !m.is_finite())
+            || !self.prediction_weight.is_finite()
+            || !(self.learning_rate.is_finite() && self.learning_rate >= 0.0)
+            || !self.weight_decay.is_finite()
+            || !self.lr_decay.is_finite()
+            || !self.grad_clip.is_finite()
+        {
+            return bad(
+                "action_mean, prediction_weight, learning_rate, weight_decay, lr_decay and grad_clip must be finite"
+                    .into(),
+            );
+        }
         if self.chunk == 0 || !self.horizon.is_multiple_of(self.chunk) {
             return bad(format!(
                 "horizon {} must be a positive multiple of chunk {}",
@@ -148,7 +185,7 @@ impl MdgConfig {
         if self.levels == 0 {
             return bad("levels (K) must be at least 1".into());
         }
-        if self.action_std.iter().any(|s| s.is_nan() || *s <= 0.0) {
+        if self.action_std.iter().any(|s| !s.is_finite() || *s <= 0.0) {
             return bad(format!("action_std {:?} must be positive", self.action_std));
         }
         Ok(())
@@ -159,4 +196,36 @@ impl Default for MdgConfig {
     fn default() -> Self {
         Self::cpu_small()
     }
+}
+
+/// Upper bounds on a config's sizes, checked by [`MdgConfig::validate`]
+/// before a model of that size is built (a checkpoint's metadata is a
+/// config too).
+pub mod limits {
+    /// Model width.
+    pub const DIM: usize = 4096;
+    /// Layers of any one kind.
+    pub const LAYERS: usize = 64;
+    /// Attention heads.
+    pub const HEADS: usize = 64;
+    /// Feed-forward width.
+    pub const FEED_FORWARD: usize = 16_384;
+    /// Agents per scene.
+    pub const AGENTS: usize = 1024;
+    /// Map pieces (and route pieces) per scene.
+    pub const POLYLINES: usize = 4096;
+    /// Points per map piece.
+    pub const WAYPOINTS: usize = 256;
+    /// Traffic-light tokens.
+    pub const SIGNALS: usize = 256;
+    /// History steps.
+    pub const HISTORY: usize = 100;
+    /// Future steps (100 s at 0.1 s).
+    pub const HORIZON: usize = 1000;
+    /// Noise levels.
+    pub const LEVELS: usize = 100;
+    /// Predictor modes.
+    pub const MODES: usize = 64;
+    /// Samples per call of the sampler.
+    pub const SAMPLES: usize = 1024;
 }

@@ -114,6 +114,7 @@ impl Trainer {
             step: self.step,
             seed: self.seed,
             notes: notes.to_string(),
+            checksum: None,
         };
         checkpoint::save(&self.vars, &meta, file)?;
         self.opt.save(&optimiser_path(file))

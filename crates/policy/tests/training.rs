@@ -81,9 +81,13 @@ fn checkpoints_round_trip_and_refuse_tensors_that_do_not_fit() {
         step: 7,
         seed: 1,
         notes: "test".into(),
+        checksum: None,
     };
     checkpoint::save(&vm, &meta, &file).unwrap();
-    assert_eq!(checkpoint::read_metadata(&file).unwrap(), meta);
+    let read = checkpoint::read_metadata(&file).unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    assert_eq!(read.checksum, Some(checkpoint::checksum(&bytes)));
+    assert_eq!(Metadata { checksum: None, ..read }, meta);
     let (vm2, m2) = fresh(&c);
     checkpoint::load(&vm2, &file).unwrap();
     let after = m2

@@ -6,12 +6,14 @@
 use std::sync::Arc;
 
 use mdgsim_env::render::{RenderConfig, View, render};
-use mdgsim_env::rl::{INFO_NAMES, MapChunks, MultiAgentEnv, VecEnv as CoreVecEnv};
+use mdgsim_env::rl::{
+    INFO_NAMES, MapChunks, MultiAgentEnv, STATE_FEATURES, SceneSnapshot, VecEnv as CoreVecEnv,
+};
 use mdgsim_env::sim::MapIndex;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadwriteArray1,
-    PyReadwriteArray2,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3,
+    PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
@@ -124,8 +126,11 @@ impl Env {
         let keys: Vec<Bound<'py, PyString>> =
             INFO_NAMES.iter().map(|k| PyString::new(py, k)).collect();
         let out = PyList::empty(py);
-        for k in 0..self.inner.agents().len() {
+        let tracks = &self.inner.sim().scenario().tracks;
+        for (k, &i) in self.inner.agents().iter().enumerate() {
             let d = PyDict::new(py);
+            d.set_item("track_id", tracks[i].id)?;
+            d.set_item("object_type", tracks[i].object_type.as_str())?;
             for ((key, v), is_bool) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_BOOL) {
                 if v.is_nan() {
                     d.set_item(key, py.None())?;
@@ -396,28 +401,64 @@ impl Env {
         ))
     }
 
-    /// Every track's state now, `[num_tracks, 8]`: x, y (m, scenario
-    /// frame), heading (rad), vx, vy (m/s), length, width (m), valid (0/1).
-    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        let st = self.inner.sim().states();
-        let flat: Vec<f32> = st
-            .iter()
-            .flat_map(|s| {
-                [
-                    s.x,
-                    s.y,
-                    s.heading,
-                    s.vx,
-                    s.vy,
-                    s.length,
-                    s.width,
-                    s.valid as u8 as f32,
-                ]
-            })
-            .collect();
-        Array2::from_shape_vec((st.len(), 8), flat)
-            .expect("8 per track")
+    /// The global state, `[rows, STATE_FEATURES]` (see
+    /// `mdgsim_env::rl::MultiAgentEnv::state`).
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+        slots: usize,
+        rows: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        if rows > mdgsim_env::rl::limits::STATE_ROWS {
+            return Err(raise(
+                "ConfigError",
+                format!(
+                    "state_tracks = {rows} is over the limit of {}",
+                    mdgsim_env::rl::limits::STATE_ROWS
+                ),
+                &[],
+            ));
+        }
+        let mut flat = vec![0.0f32; rows * STATE_FEATURES];
+        self.inner.state(slots, &mut flat);
+        Ok(Array2::from_shape_vec((rows, STATE_FEATURES), flat)
+            .expect("rows x features")
+            .into_pyarray(py))
+    }
+
+    /// Features per row of `state`.
+    #[staticmethod]
+    fn state_features() -> usize {
+        STATE_FEATURES
+    }
+
+    /// The normalised actions of the episode so far, `[steps, num_agents, action_dim]` float32.
+    fn episode_actions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f32>> {
+        let (n, d) = (self.inner.agents().len(), self.inner.action_scale().dim());
+        let log = self.inner.episode_actions().to_vec();
+        let steps = log.len() / (n * d);
+        Array3::from_shape_vec((steps, n, d), log)
+            .expect("whole steps")
             .into_pyarray(py)
+    }
+
+    /// Resets, then steps through `actions` (what `episode_actions`
+    /// returned): the env ends exactly where it was then.
+    fn replay(&mut self, py: Python<'_>, actions: PyReadonlyArray3<'_, f32>) -> PyResult<()> {
+        let a = actions.as_array().iter().copied().collect::<Vec<f32>>();
+        let inner = &mut self.inner;
+        py.detach(|| inner.replay(&a)).map_err(to_py)
+    }
+
+    /// An independent copy of this env in its current state (it continues
+    /// bitwise like the original).
+    fn copy(&self, py: Python<'_>) -> Self {
+        Self {
+            inner: self.inner.clone(),
+            names: self.names.iter().map(|n| n.clone_ref(py)).collect(),
+            rows: self.rows.clone(),
+            batch: Vec::new(),
+        }
     }
 
     /// Top-down frame `[height, width, 3]` uint8 of the current step.
@@ -452,17 +493,39 @@ pub struct VecEnv {
     inner: CoreVecEnv,
 }
 
-fn contiguous<'a, T>(
-    r: Result<&'a mut [T], numpy::AsSliceError>,
+/// Borrows `value` for writing as the `name` buffer: a writeable,
+/// C-contiguous NumPy array of `T` that overlaps no other buffer of the
+/// call; anything else is a `ConfigError` naming the buffer.
+fn writable<'py, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    value: &Bound<'py, PyAny>,
     name: &str,
-) -> PyResult<&'a mut [T]> {
-    r.map_err(|_| {
-        raise(
-            "ConfigError",
-            format!("the {name} buffer must be C-contiguous"),
-            &[],
-        )
+) -> PyResult<numpy::PyReadwriteArray<'py, T, D>> {
+    let bad = |why: String| raise("ConfigError", format!("the {name} buffer {why}"), &[]);
+    let Ok(a) = value.cast::<numpy::PyArray<T, D>>() else {
+        let got = match value.cast::<numpy::PyUntypedArray>() {
+            Ok(u) => format!("an array of dtype {} and {} dimensions", u.dtype(), u.ndim()),
+            Err(_) => format!("a {}", value.get_type().name()?),
+        };
+        return Err(bad(format!(
+            "must be a {}-D {} NumPy array, got {got}",
+            D::NDIM.unwrap_or(0),
+            std::any::type_name::<T>()
+        )));
+    };
+    if !a.is_c_contiguous() {
+        return Err(bad("must be C-contiguous (a Fortran-ordered or strided view was given)".into()));
+    }
+    a.try_readwrite().map_err(|e| {
+        bad(format!(
+            "cannot be written ({e}): it is read-only, or it overlaps another buffer of this call"
+        ))
     })
+}
+
+fn slice_mut<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    a: &'a mut numpy::PyReadwriteArray<'_, T, D>,
+) -> &'a mut [T] {
+    a.as_slice_mut().expect("checked C-contiguous")
 }
 
 #[pymethods]
@@ -532,13 +595,51 @@ impl VecEnv {
         &mut self,
         py: Python<'_>,
         seed: u64,
-        mut obs: PyReadwriteArray2<'_, f32>,
-        mut mask: PyReadwriteArray1<'_, bool>,
+        obs: &Bound<'_, PyAny>,
+        mask: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let o = contiguous(obs.as_slice_mut(), "observation")?;
-        let m = contiguous(mask.as_slice_mut(), "mask")?;
+        let mut obs: PyReadwriteArray2<'_, f32> = writable(obs, "observation")?;
+        let mut mask: PyReadwriteArray1<'_, bool> = writable(mask, "mask")?;
+        let (o, m) = (slice_mut(&mut obs), slice_mut(&mut mask));
         let inner = &mut self.inner;
         py.detach(|| inner.reset(seed, o, m)).map_err(to_py)
+    }
+
+    /// Where every scene stands: `(scenario index, episodes finished,
+    /// actions of the current episode [steps * rows * action_dim] float32)`
+    /// per scene.
+    fn snapshot<'py>(&self, py: Python<'py>) -> Vec<(usize, u64, Bound<'py, PyArray1<f32>>)> {
+        self.inner
+            .snapshot()
+            .into_iter()
+            .map(|s| (s.scenario, s.episode, s.actions.into_pyarray(py)))
+            .collect()
+    }
+
+    /// Rebuilds every scene from `snapshot`'s output, with `seed`.
+    fn restore(
+        &mut self,
+        py: Python<'_>,
+        seed: u64,
+        scenes: Vec<(usize, u64, numpy::PyReadonlyArray1<'_, f32>)>,
+    ) -> PyResult<()> {
+        let snaps: Vec<SceneSnapshot> = scenes
+            .iter()
+            .map(|(scenario, episode, a)| SceneSnapshot {
+                scenario: *scenario,
+                episode: *episode,
+                actions: a.as_array().to_vec(),
+            })
+            .collect();
+        let inner = &mut self.inner;
+        py.detach(|| inner.restore(seed, &snaps)).map_err(to_py)
+    }
+
+    /// An independent copy in the current state (continues bitwise like this batch).
+    fn copy(&self, py: Python<'_>) -> PyResult<Self> {
+        let inner = &self.inner;
+        let inner = py.detach(|| inner.try_clone()).map_err(to_py)?;
+        Ok(Self { inner })
     }
 
     /// Steps every scene with `actions` `[rows, action_dim]`, writing the
@@ -547,28 +648,47 @@ impl VecEnv {
     fn step(
         &mut self,
         py: Python<'_>,
-        actions: PyReadonlyArray2<'_, f32>,
-        mut obs: PyReadwriteArray2<'_, f32>,
-        mut rewards: PyReadwriteArray1<'_, f32>,
-        mut terminated: PyReadwriteArray1<'_, bool>,
-        mut truncated: PyReadwriteArray1<'_, bool>,
-        mut mask: PyReadwriteArray1<'_, bool>,
-        mut episode_done: PyReadwriteArray1<'_, bool>,
+        actions: &Bound<'_, PyAny>,
+        obs: &Bound<'_, PyAny>,
+        rewards: &Bound<'_, PyAny>,
+        terminated: &Bound<'_, PyAny>,
+        truncated: &Bound<'_, PyAny>,
+        mask: &Bound<'_, PyAny>,
+        episode_done: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let a = actions.as_slice().map_err(|_| {
-            raise(
-                "ActionError",
-                "actions must be a C-contiguous float32 array".into(),
-                &[],
-            )
-        })?;
+        let actions = actions
+            .cast::<numpy::PyArray2<f32>>()
+            .ok()
+            .filter(|a| a.is_c_contiguous())
+            .ok_or_else(|| {
+                raise(
+                    "ActionError",
+                    "actions must be a C-contiguous 2-D float32 array".into(),
+                    &[],
+                )
+            })?
+            .try_readonly()
+            .map_err(|e| {
+                raise(
+                    "ConfigError",
+                    format!("the actions buffer overlaps an output buffer ({e})"),
+                    &[],
+                )
+            })?;
+        let a = actions.as_slice().expect("checked C-contiguous");
+        let mut obs: PyReadwriteArray2<'_, f32> = writable(obs, "observation")?;
+        let mut rewards: PyReadwriteArray1<'_, f32> = writable(rewards, "reward")?;
+        let mut terminated: PyReadwriteArray1<'_, bool> = writable(terminated, "terminated")?;
+        let mut truncated: PyReadwriteArray1<'_, bool> = writable(truncated, "truncated")?;
+        let mut mask: PyReadwriteArray1<'_, bool> = writable(mask, "mask")?;
+        let mut episode_done: PyReadwriteArray1<'_, bool> = writable(episode_done, "episode_done")?;
         let out = mdgsim_env::rl::vector::VecOutputs {
-            obs: contiguous(obs.as_slice_mut(), "observation")?,
-            rewards: contiguous(rewards.as_slice_mut(), "reward")?,
-            terminated: contiguous(terminated.as_slice_mut(), "terminated")?,
-            truncated: contiguous(truncated.as_slice_mut(), "truncated")?,
-            mask: contiguous(mask.as_slice_mut(), "mask")?,
-            episode_done: contiguous(episode_done.as_slice_mut(), "episode_done")?,
+            obs: slice_mut(&mut obs),
+            rewards: slice_mut(&mut rewards),
+            terminated: slice_mut(&mut terminated),
+            truncated: slice_mut(&mut truncated),
+            mask: slice_mut(&mut mask),
+            episode_done: slice_mut(&mut episode_done),
         };
         let inner = &mut self.inner;
         py.detach(|| inner.step(a, out)).map_err(to_py)
@@ -645,4 +765,35 @@ pub fn render_rollout(
         Ok(frames.len())
     })
     .map_err(to_py)
+}
+
+/// How many agents `config` (the flat dict of `EnvConfig.to_core`)
+/// controls in `scenario` at its current step.
+#[pyfunction]
+pub fn controlled_count(scenario: &Scenario, config: &Bound<'_, PyDict>) -> PyResult<usize> {
+    let config = parse_env_config(config)?;
+    MultiAgentEnv::controlled(&scenario.inner, &config)
+        .map(|a| a.len())
+        .map_err(to_py)
+}
+
+/// The size limits of the RL layer (`mdgsim_env::rl::limits`), by name.
+#[pyfunction]
+pub fn limits() -> Vec<(&'static str, f64)> {
+    use mdgsim_env::rl::limits as l;
+    vec![
+        ("obs_agents", l::OBS_AGENTS as f64),
+        ("obs_map_chunks", l::OBS_MAP_CHUNKS as f64),
+        ("obs_chunk_points", l::OBS_CHUNK_POINTS as f64),
+        ("obs_route_points", l::OBS_ROUTE_POINTS as f64),
+        ("distance_m", l::DISTANCE_M as f64),
+        ("agents_per_scene", l::AGENTS_PER_SCENE as f64),
+        ("horizon", l::HORIZON as f64),
+        ("reward_weight", l::REWARD_WEIGHT as f64),
+        ("num_envs", l::NUM_ENVS as f64),
+        ("batch_rows", l::BATCH_ROWS as f64),
+        ("batch_obs_values", l::BATCH_OBS_VALUES as f64),
+        ("threads", l::THREADS as f64),
+        ("state_rows", l::STATE_ROWS as f64),
+    ]
 }

@@ -17,6 +17,10 @@ mod scenario;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "BUILTIN_MAX_TRACKS_TO_PREDICT",
+        mdgsim_env::builtin::recorder::MAX_TRACKS_TO_PREDICT,
+    )?;
     m.add_class::<scenario::Scenario>()?;
     m.add_class::<loading::ScenarioReader>()?;
     m.add_function(wrap_pyfunction!(loading::load_scenario, m)?)?;
@@ -25,6 +29,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::Env>()?;
     m.add_class::<env::VecEnv>()?;
     m.add_function(wrap_pyfunction!(env::render_rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(env::controlled_count, m)?)?;
+    m.add_function(wrap_pyfunction!(env::limits, m)?)?;
     m.add_class::<policy::MdgPolicy>()?;
     m.add_function(wrap_pyfunction!(policy::train, m)?)?;
     m.add_function(wrap_pyfunction!(policy::eval_openloop, m)?)?;

@@ -27,7 +27,13 @@ use crate::scenario::Scenario;
 
 /// Maps a policy-crate error onto `mdgsim.errors`.
 pub fn policy_err(err: Error) -> PyErr {
-    let message = err.to_string();
+    // candle appends a backtrace to its errors where RUST_BACKTRACE is set:
+    // the message keeps only what precedes it.
+    let full = err.to_string();
+    let message = match full.find("\nstack backtrace:").or_else(|| full.find("\n   0: ")) {
+        Some(k) => full[..k].to_string(),
+        None => full,
+    };
     match err {
         Error::Env(e) => to_py(e),
         Error::Config(_) | Error::Shape { .. } | Error::Schedule(_) => {
@@ -212,8 +218,11 @@ impl MdgPolicy {
         order: Option<Vec<i64>>,
         masks: Option<PyReadonlyArray3<'py, u8>>,
     ) -> PyResult<(Bound<'py, PyArray4<f32>>, Bound<'py, PyArray1<i64>>)> {
-        if num_samples == 0 {
-            return Err(config_error("num_samples must be at least 1".into()));
+        let max = mdgsim_policy::config::limits::SAMPLES;
+        if num_samples == 0 || num_samples > max {
+            return Err(config_error(format!(
+                "num_samples must be between 1 and {max}, got {num_samples}"
+            )));
         }
         let c = self.model.config.clone();
         // The scene tensors, from a scenario's current step or an env's state.

@@ -251,6 +251,44 @@ impl Scenario {
         py.import("json")?.call_method1("loads", (text,))
     }
 
+    /// The scenario as a WOMD `Scenario` protobuf (exact: `from_bytes`
+    /// gives an equal scenario back); pickling and copying use it.
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        let s = self.inner.clone();
+        let bytes = py.detach(move || mdgsim_env::io::encode_scenario(&s));
+        pyo3::types::PyBytes::new(py, &bytes)
+    }
+
+    /// The scenario `to_bytes` encoded.
+    #[staticmethod]
+    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
+        let data = data.to_vec();
+        py.detach(move || mdgsim_env::io::decode_scenario(&data, "<bytes>", 0))
+            .map(Self::new)
+            .map_err(crate::errors::to_py)
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let ctor = py.get_type::<Self>().getattr("from_bytes")?;
+        let bytes = slf.borrow().to_bytes(py);
+        (ctor, (bytes,)).into_pyobject(py).map(|t| t.into_any())
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<Self>()
+            .is_ok_and(|o| Arc::ptr_eq(&o.get().inner, &self.inner) || *o.get().inner == *self.inner)
+    }
+
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.inner.scenario_id.hash(&mut h);
+        self.inner.tracks.len().hash(&mut h);
+        h.finish()
+    }
+
     fn __repr__(&self) -> String {
         let s = &self.inner;
         format!(

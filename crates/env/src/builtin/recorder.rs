@@ -566,6 +566,9 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
     }
 }
 
+/// Vehicles besides the SDC among a built-in scenario's tracks to predict, at most.
+pub const MAX_TRACKS_TO_PREDICT: usize = 8;
+
 /// The SDC: the vehicle valid at the current step with the most valid steps,
 /// nearest the map origin on ties; tracks to predict: up to 8 other vehicles
 /// valid now and for at least 50 steps, nearest the SDC first.
@@ -597,7 +600,7 @@ fn choose_sdc(tracks: &[Track]) -> (Option<usize>, Vec<usize>) {
             .total_cmp(&(sb.x - p.x).hypot(sb.y - p.y))
             .then(a.cmp(&b))
     });
-    ttp.truncate(8);
+    ttp.truncate(MAX_TRACKS_TO_PREDICT);
     ttp.insert(0, sdc);
     (Some(sdc), ttp)
 }

@@ -5,8 +5,12 @@
 //! one ([`JsonFlavor`]). Differences handled here:
 //! - GPUDrive: headings in radians, 3-D positions, `metadata` with the SDC
 //!   index, objects of interest and tracks to predict.
-//! - Nocturne: headings in degrees, positions read as 2-D (z = 0), sizes'
-//!   `height` optional; `metadata` optional.
+//! - Nocturne: headings in degrees (-10000 at invalid steps), positions
+//!   read as 2-D (z = 0); objects may lack `id` (their index is the id) and
+//!   `height` ([`NOCTURNE_DEFAULT_HEIGHT_M`]); roads may lack `id` (their
+//!   index); `goalPosition` is not read (goals default to the last logged
+//!   position); `metadata` and a scenario name are optional (the file's
+//!   stem names it).
 //!
 //! Neither flavour stores timestamps or the current time index: steps are
 //! taken to be 0.1 s apart from t = 0 and the current index is 10 (the WOMD
@@ -42,6 +46,8 @@ pub enum JsonFlavor {
 pub const JSON_STEP_SECONDS: f64 = 0.1;
 /// Current time index assumed for JSON scenarios (WOMD convention).
 pub const JSON_CURRENT_TIME_INDEX: usize = 10;
+/// Height given to Nocturne objects that record none (m).
+pub const NOCTURNE_DEFAULT_HEIGHT_M: f64 = 1.5;
 
 type Xyz = (f64, f64, f64);
 
@@ -92,7 +98,21 @@ fn per_step<T>(
     }
 }
 
-fn parse_object(n: &Node<'_>, flavor: JsonFlavor, steps: Option<usize>) -> Result<RawObject> {
+/// The `id` of an object or road; Nocturne files may omit it (`index` then).
+fn id_or_index(n: &Node<'_>, flavor: JsonFlavor, index: usize) -> Result<i64> {
+    match (flavor, n.opt("id")?) {
+        (_, Some(id)) => id.i64(),
+        (JsonFlavor::Nocturne, None) => Ok(index as i64),
+        (JsonFlavor::GpuDrive, None) => Err(n.error("missing key id")),
+    }
+}
+
+fn parse_object(
+    n: &Node<'_>,
+    flavor: JsonFlavor,
+    steps: Option<usize>,
+    index: usize,
+) -> Result<RawObject> {
     let type_node = n.get("type")?;
     let object_type = match type_node.str()? {
         "vehicle" => ObjectType::Vehicle,
@@ -118,20 +138,23 @@ fn parse_object(n: &Node<'_>, flavor: JsonFlavor, steps: Option<usize>) -> Resul
             .opt("height")?
             .map(|h| h.f64())
             .transpose()?
-            .unwrap_or(0.0),
+            .unwrap_or(NOCTURNE_DEFAULT_HEIGHT_M),
     };
+    let length = n.get("length")?.f64()?;
+    let width = n.get("width")?.f64()?;
+    if valid.contains(&true) && !(length > 0.0 && width > 0.0 && height >= 0.0) {
+        return Err(n.error(format!(
+            "object size {length} x {width} x {height} m: length and width must be positive, height non-negative"
+        )));
+    }
     Ok(RawObject {
-        id: n.get("id")?.i64()?,
+        id: id_or_index(n, flavor, index)?,
         object_type,
         position,
         heading,
         velocity,
         valid,
-        size: (
-            n.get("length")?.f64()? as f32,
-            n.get("width")?.f64()? as f32,
-            height as f32,
-        ),
+        size: (length as f32, width as f32, height as f32),
     })
 }
 
@@ -164,9 +187,12 @@ pub fn parse_json_scenario(text: &str, file: &str, flavor: JsonFlavor) -> Result
 }
 
 fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario> {
-    let scenario_id = match root.opt("scenario_id")? {
-        Some(n) => n.str()?.to_string(),
-        None => root.get("name")?.str()?.to_string(),
+    let scenario_id = match (root.opt("scenario_id")?, root.opt("name")?, flavor) {
+        (Some(n), _, _) | (None, Some(n), _) => n.str()?.to_string(),
+        (None, None, JsonFlavor::Nocturne) => std::path::Path::new(file)
+            .file_stem()
+            .map_or_else(|| file.to_string(), |s| s.to_string_lossy().into_owned()),
+        (None, None, JsonFlavor::GpuDrive) => return Err(root.error("missing key scenario_id")),
     };
     let objects_node = root.get("objects")?;
     let object_nodes = objects_node.items()?;
@@ -175,8 +201,8 @@ fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario
     }
     let mut raw = Vec::with_capacity(object_nodes.len());
     let mut steps = None;
-    for n in &object_nodes {
-        let o = parse_object(n, flavor, steps)?;
+    for (index, n) in object_nodes.iter().enumerate() {
+        let o = parse_object(n, flavor, steps, index)?;
         steps = Some(o.position.len());
         raw.push(o);
     }
@@ -277,8 +303,8 @@ fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario
         connectivity: ConnectivitySource::DerivedFromGeometry,
         ..Default::default()
     };
-    for (r, geometry) in road_nodes.iter().zip(&raw_roads) {
-        let id = r.get("id")?.i64()?;
+    for (index, (r, geometry)) in road_nodes.iter().zip(&raw_roads).enumerate() {
+        let id = id_or_index(r, flavor, index)?;
         let pts: Vec<MapPoint> = geometry.iter().map(|p| local(*p, &origin)).collect();
         let type_node = r.get("type")?;
         match type_node.str()? {

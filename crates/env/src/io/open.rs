@@ -137,13 +137,42 @@ impl Iterator for ScenarioReader {
                 }
                 let file = path.display().to_string();
                 Some(
-                    std::fs::read_to_string(&*path)
+                    std::fs::read(&*path)
                         .map_err(|e| Error::io(&*path, e))
+                        .and_then(|bytes| json_text(bytes, &file))
                         .and_then(|text| parse_json_scenario(&text, &file, *flavor)),
                 )
             }
         }
     }
+}
+
+/// The text of a JSON file: compressed or non-UTF-8 bytes are a
+/// [`Error::Format`] naming the byte offset.
+fn json_text(bytes: Vec<u8>, file: &str) -> Result<String> {
+    let format = |detail: String| Error::Format {
+        file: file.to_string(),
+        detail,
+    };
+    for (magic, what) in [
+        (&[0x1f, 0x8b][..], "gzip"),
+        (&[0x28, 0xb5, 0x2f, 0xfd][..], "zstd"),
+        (&[0x42, 0x5a, 0x68][..], "bzip2"),
+        (&[0xfd, 0x37, 0x7a, 0x58, 0x5a][..], "xz"),
+        (&[0x50, 0x4b, 0x03, 0x04][..], "zip"),
+    ] {
+        if bytes.starts_with(magic) {
+            return Err(format(format!(
+                "{what}-compressed bytes at byte 0: JSON scenarios must be decompressed first"
+            )));
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        format(format!(
+            "invalid UTF-8 at byte {}: JSON text must be UTF-8",
+            e.utf8_error().valid_up_to()
+        ))
+    })
 }
 
 /// Loads the scenario at `index` (0-based) of a file, skipping the records

@@ -97,3 +97,101 @@ pub struct EnvConfig {
     /// Terminations.
     pub termination: TerminationConfig,
 }
+
+/// Upper bounds on the sizes an RL config may ask for: each is checked
+/// before anything of that size is allocated.
+pub mod limits {
+    /// Nearest agents per observation (K).
+    pub const OBS_AGENTS: usize = 256;
+    /// Map pieces per observation (M).
+    pub const OBS_MAP_CHUNKS: usize = 1024;
+    /// Points per map piece (P).
+    pub const OBS_CHUNK_POINTS: usize = 64;
+    /// Route points per observation (R).
+    pub const OBS_ROUTE_POINTS: usize = 64;
+    /// Any distance setting (m): radii, piece length, route look-ahead.
+    pub const DISTANCE_M: f32 = 10_000.0;
+    /// Controlled agents per scene (agent slots).
+    pub const AGENTS_PER_SCENE: usize = 4096;
+    /// Steps per episode (10,000 steps are 1,000 s).
+    pub const HORIZON: usize = 10_000;
+    /// Absolute value of a reward weight (keeps every reward finite).
+    pub const REWARD_WEIGHT: f32 = 1.0e6;
+    /// Scenes in a batch.
+    pub const NUM_ENVS: usize = 65_536;
+    /// Rows (scenes x agents per scene) in a batch.
+    pub const BATCH_ROWS: usize = 1 << 20;
+    /// Observation values in a batch (1 GiB of float32).
+    pub const BATCH_OBS_VALUES: usize = 1 << 28;
+    /// Worker threads of a batch.
+    pub const THREADS: usize = 256;
+    /// Rows of an env's global state.
+    pub const STATE_ROWS: usize = 65_536;
+}
+
+impl EnvConfig {
+    /// Checks every size and weight against [`limits`]; the error names the
+    /// setting and its limit.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        use crate::error::Error;
+        let count = |name: &str, v: usize, lo: usize, hi: usize| {
+            if v < lo || v > hi {
+                Err(Error::Config(format!(
+                    "{name} must be between {lo} and {hi}, got {v}"
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        let distance = |name: &str, v: f32, zero_ok: bool| {
+            let lo_ok = if zero_ok { v >= 0.0 } else { v > 0.0 };
+            if !(v.is_finite() && lo_ok && v <= limits::DISTANCE_M) {
+                Err(Error::Config(format!(
+                    "{name} must be a finite distance in {}(0, {}] m, got {v}",
+                    if zero_ok { "[0 or " } else { "" },
+                    limits::DISTANCE_M
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        let o = &self.obs;
+        count("obs_agents", o.max_agents, 0, limits::OBS_AGENTS)?;
+        count("obs_map_chunks", o.map_chunks, 0, limits::OBS_MAP_CHUNKS)?;
+        count("obs_chunk_points", o.chunk_points, 2, limits::OBS_CHUNK_POINTS)?;
+        count(
+            "obs_route_lookahead_m (number of route points)",
+            o.route_lookahead_m.len(),
+            0,
+            limits::OBS_ROUTE_POINTS,
+        )?;
+        distance("obs_agent_radius_m", o.agent_radius_m, false)?;
+        distance("obs_map_radius_m", o.map_radius_m, false)?;
+        distance("obs_chunk_length_m", o.chunk_length_m, false)?;
+        for &d in &o.route_lookahead_m {
+            distance("obs_route_lookahead_m", d, true)?;
+        }
+        distance("goal_radius_m", self.sim.goal_radius_m, true)?;
+        if let Some(m) = self.sim.max_controlled {
+            count("max_agents", m, 1, limits::AGENTS_PER_SCENE)?;
+        }
+        if let Some(h) = self.sim.horizon {
+            count("horizon", h, 1, limits::HORIZON)?;
+        }
+        let r = &self.reward;
+        for (name, w) in [
+            ("reward_progress", r.progress),
+            ("reward_collision", r.collision),
+            ("reward_offroad", r.offroad),
+            ("reward_goal", r.goal),
+        ] {
+            if !(w.is_finite() && w.abs() <= limits::REWARD_WEIGHT) {
+                return Err(Error::Config(format!(
+                    "{name} must be a finite weight with |w| <= {:e} (larger ones make rewards overflow), got {w}",
+                    limits::REWARD_WEIGHT
+                )));
+            }
+        }
+        Ok(())
+    }
+}

@@ -18,8 +18,8 @@ pub mod observation;
 pub mod vector;
 
 pub use actions::ActionScale;
-pub use config::{EnvConfig, ObsConfig, RewardConfig, TerminationConfig};
+pub use config::{EnvConfig, ObsConfig, RewardConfig, TerminationConfig, limits};
 pub use map_chunks::{ChunkKind, MapChunks};
-pub use multi_agent::{INFO_NAMES, MultiAgentEnv};
+pub use multi_agent::{INFO_NAMES, MultiAgentEnv, STATE_FEATURES};
 pub use observation::ObsLayout;
-pub use vector::VecEnv;
+pub use vector::{SceneSnapshot, VecEnv};

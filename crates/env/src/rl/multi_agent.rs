@@ -34,7 +34,15 @@ pub const INFO_NAMES: [&str; 12] = [
     "kinematic_infeasible",
 ];
 
-/// One scene with controlled agents.
+/// Columns of [`MultiAgentEnv::state`]: x, y (m, scenario frame), heading
+/// (rad), vx, vy (m/s), length, width (m), valid (0 / 1).
+pub const STATE_FEATURES: usize = 8;
+
+/// One scene with controlled agents. Cloning copies the episode's whole
+/// state (the clone continues bitwise like the original); the normalised
+/// actions of the episode so far ([`MultiAgentEnv::episode_actions`])
+/// rebuild it from a reset ([`MultiAgentEnv::replay`]).
+#[derive(Clone)]
 pub struct MultiAgentEnv {
     sim: Simulator,
     chunks: Arc<MapChunks>,
@@ -52,6 +60,8 @@ pub struct MultiAgentEnv {
     truncated: Vec<bool>,
     scratch: ObsScratch,
     physical: Vec<f32>,
+    /// Every normalised action row given since the reset, `[steps * num_agents * action_dim]`.
+    log: Vec<f32>,
 }
 
 impl MultiAgentEnv {
@@ -69,18 +79,9 @@ impl MultiAgentEnv {
                 config.sim.controller.name()
             )));
         }
+        config.validate()?;
         let scale = ActionScale::new(&config.sim.dynamics)?;
-        let t = scenario.current_time_index;
-        let mut agents = if config.sim.controlled.is_empty() {
-            Vec::new()
-        } else {
-            select_agents(&scenario, &config.sim.controlled, None)?
-        };
-        // Only agents present at the start are controlled.
-        agents.retain(|&i| scenario.tracks[i].states[t].valid);
-        if let Some(m) = config.sim.max_controlled {
-            agents.truncate(m);
-        }
+        let agents = Self::controlled(&scenario, &config)?;
         if agents.is_empty() {
             return Err(Error::Selection {
                 selector: format!("{:?}", config.sim.controlled),
@@ -117,9 +118,56 @@ impl MultiAgentEnv {
             truncated: vec![false; n],
             scratch: ObsScratch::default(),
             physical: Vec::new(),
+            log: Vec::new(),
         };
         env.reset()?;
         Ok(env)
+    }
+
+    /// Track indices of the agents `config` controls in `scenario`: those
+    /// its selectors choose that are valid at the current step, nearest
+    /// the SDC first, at most `max_controlled` (an empty list is not an
+    /// error here).
+    pub fn controlled(scenario: &Scenario, config: &EnvConfig) -> Result<Vec<usize>> {
+        let t = scenario.current_time_index;
+        let mut agents = if config.sim.controlled.is_empty() {
+            Vec::new()
+        } else {
+            select_agents(scenario, &config.sim.controlled, None)?
+        };
+        // Only agents present at the start are controlled.
+        agents.retain(|&i| scenario.tracks[i].states[t].valid);
+        if let Some(m) = config.sim.max_controlled {
+            agents.truncate(m);
+        }
+        Ok(agents)
+    }
+
+    /// The normalised actions given since the last reset, `[steps *
+    /// num_agents * action_dim]`, exactly as [`MultiAgentEnv::step`] took them.
+    pub fn episode_actions(&self) -> &[f32] {
+        &self.log
+    }
+
+    /// Resets and steps through `actions` (what
+    /// [`MultiAgentEnv::episode_actions`] returned): the env ends in the
+    /// state it was in then, bit for bit. On error the env is reset.
+    pub fn replay(&mut self, actions: &[f32]) -> Result<()> {
+        self.reset()?;
+        let row = self.agents.len() * self.scale.dim();
+        if !actions.len().is_multiple_of(row) {
+            return Err(Error::Config(format!(
+                "an action log of {} values is not whole steps of {row} values",
+                actions.len()
+            )));
+        }
+        for step in actions.chunks(row) {
+            if let Err(e) = self.step(step) {
+                self.reset()?;
+                return Err(e);
+            }
+        }
+        Ok(())
     }
 
     /// Back to the scenario's current time index.
@@ -130,6 +178,7 @@ impl MultiAgentEnv {
         self.rewards.fill(0.0);
         self.terminated.fill(false);
         self.truncated.fill(false);
+        self.log.clear();
         let m = self.sim.metrics();
         for (k, &i) in self.agents.iter().enumerate() {
             self.last_progress[k] = m.progress_m[i].unwrap_or(0.0);
@@ -241,6 +290,7 @@ impl MultiAgentEnv {
                 .extend_from_slice(&self.scale.to_physical(a)[..dim]);
         }
         self.sim.step(&self.agents, &self.physical, None)?;
+        self.log.extend_from_slice(actions);
         let m = self.sim.metrics();
         let (w, rules) = (&self.config.reward, &self.config.termination);
         let radius = self.config.sim.goal_radius_m;
@@ -266,7 +316,9 @@ impl MultiAgentEnv {
             self.terminated[k] = (rules.collision && collided)
                 || (rules.offroad && offroad)
                 || (rules.goal && at_goal);
-            self.truncated[k] = horizon && !self.terminated[k];
+            // At the horizon everyone still running is truncated, also an
+            // agent that a rule terminates at that same step.
+            self.truncated[k] = horizon;
             if self.terminated[k] || self.truncated[k] {
                 self.running[k] = false;
             }
@@ -287,6 +339,46 @@ impl MultiAgentEnv {
                 &mut self.scratch,
                 row,
             );
+        }
+    }
+
+    /// The global state into `out`, `[rows * STATE_FEATURES]`: row `k <
+    /// slots` holds controlled agent `k` (zeros past the last agent), the
+    /// rows after them the other tracks valid now, nearest the first agent
+    /// first (ties by track index); rows left over are zeros. Tracks beyond
+    /// the rows are left out.
+    pub fn state(&self, slots: usize, out: &mut [f32]) {
+        const F: usize = STATE_FEATURES;
+        out.fill(0.0);
+        let st = self.sim.states();
+        let row = |i: usize| {
+            let s = &st[i];
+            [
+                s.x,
+                s.y,
+                s.heading,
+                s.vx,
+                s.vy,
+                s.length,
+                s.width,
+                s.valid as u8 as f32,
+            ]
+        };
+        let rows = out.len() / F;
+        for (k, &i) in self.agents.iter().enumerate().take(rows.min(slots)) {
+            out[k * F..(k + 1) * F].copy_from_slice(&row(i));
+        }
+        let Some(&first) = self.agents.first() else {
+            return;
+        };
+        let (cx, cy) = (st[first].x, st[first].y);
+        let mut others: Vec<(f32, usize)> = (0..st.len())
+            .filter(|i| st[*i].valid && !self.agents.contains(i))
+            .map(|i| ((st[i].x - cx).hypot(st[i].y - cy), i))
+            .collect();
+        others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (k, (_, i)) in (slots..rows).zip(others) {
+            out[k * F..(k + 1) * F].copy_from_slice(&row(i));
         }
     }
 

@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::config::EnvConfig;
+use super::config::{EnvConfig, limits};
 use super::map_chunks::MapChunks;
 use super::multi_agent::MultiAgentEnv;
 use super::observation::ObsLayout;
@@ -40,20 +40,54 @@ pub struct VecOutputs<'a> {
     pub episode_done: &'a mut [bool],
 }
 
+/// Where one scene of a batch stands: enough to rebuild it exactly
+/// ([`VecEnv::snapshot`], [`VecEnv::restore`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneSnapshot {
+    /// Index of the scenario it is playing.
+    pub scenario: usize,
+    /// Episodes it has finished.
+    pub episode: u64,
+    /// The normalised actions of its current episode so far (see
+    /// [`MultiAgentEnv::episode_actions`]).
+    pub actions: Vec<f32>,
+}
+
+/// Finished envs kept for reuse by later episodes of their scenario (their
+/// routes are already built), the oldest dropped first: at most
+/// `capacity`, so memory stays bounded however many scenarios there are.
+struct IdleEnvs {
+    capacity: usize,
+    envs: std::collections::VecDeque<(usize, MultiAgentEnv)>,
+}
+
+impl IdleEnvs {
+    fn take(&mut self, scenario: usize) -> Option<MultiAgentEnv> {
+        let k = self.envs.iter().position(|(j, _)| *j == scenario)?;
+        self.envs.remove(k).map(|(_, e)| e)
+    }
+
+    fn put(&mut self, scenario: usize, env: MultiAgentEnv) {
+        if self.envs.len() >= self.capacity {
+            self.envs.pop_front();
+        }
+        self.envs.push_back((scenario, env));
+    }
+}
+
 /// A batch of scenes with automatic resets.
 pub struct VecEnv {
     config: EnvConfig,
     scenarios: Vec<(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>)>,
     envs: Vec<MultiAgentEnv>,
-    /// Finished envs per scenario, reset and reused by later episodes of
-    /// that scenario (their routes are already built).
-    idle: Vec<std::sync::Mutex<Vec<MultiAgentEnv>>>,
+    idle: std::sync::Mutex<IdleEnvs>,
     /// Index into `scenarios` of each env's current episode.
     current: Vec<usize>,
     episodes: Vec<u64>,
     slots: usize,
     seed: u64,
     layout: ObsLayout,
+    threads: usize,
     pool: rayon::ThreadPool,
 }
 
@@ -82,10 +116,9 @@ impl VecEnv {
                 scenarios.len()
             )));
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
-            .build()
-            .map_err(|e| Error::Config(format!("cannot start {threads} threads: {e}")))?;
+        config.validate()?;
+        check_batch_size(num_envs, slots, ObsLayout::new(&config.obs).dim, threads)?;
+        let pool = thread_pool(threads)?;
         let mut config = config;
         // A batch returns no infos: only the metrics of rewards and terminations are needed.
         config.sim.metrics = crate::sim::MetricSet::Essential;
@@ -114,7 +147,10 @@ impl VecEnv {
         let layout = ObsLayout::new(&config.obs);
         let mut out = Self {
             envs: Vec::with_capacity(num_envs),
-            idle: (0..scenarios.len()).map(|_| Default::default()).collect(),
+            idle: std::sync::Mutex::new(IdleEnvs {
+                capacity: 2 * num_envs,
+                envs: Default::default(),
+            }),
             current: Vec::new(),
             episodes: vec![0; num_envs],
             config,
@@ -122,6 +158,7 @@ impl VecEnv {
             slots,
             seed,
             layout,
+            threads,
             pool,
         };
         out.current = (0..num_envs).map(|e| out.pick(e, 0)).collect();
@@ -267,7 +304,7 @@ impl VecEnv {
             .map(|e| self.pick(e, self.episodes[e] + 1))
             .collect();
         let (scenarios, config, idle) = (&self.scenarios, &self.config, &self.idle);
-        let lock = |j: usize| idle[j].lock().unwrap_or_else(|p| p.into_inner());
+        let lock = || idle.lock().unwrap_or_else(|p| p.into_inner());
         let (envs, current, episodes) = (&mut self.envs, &mut self.current, &mut self.episodes);
         let results: Vec<Result<bool>> = self.pool.install(|| {
             envs.par_iter_mut()
@@ -291,7 +328,7 @@ impl VecEnv {
                     tr[..n].copy_from_slice(env.truncated());
                     let over = env.episode_over();
                     if over {
-                        let reused = lock(j).pop();
+                        let reused = lock().take(j);
                         let fresh = match reused {
                             Some(mut e) => {
                                 e.reset()?;
@@ -308,7 +345,7 @@ impl VecEnv {
                             }
                         };
                         let old = std::mem::replace(env, fresh);
-                        lock(*cur).push(old);
+                        lock().put(*cur, old);
                         *cur = j;
                         *ep += 1;
                     }
@@ -321,6 +358,130 @@ impl VecEnv {
         out.episode_done.copy_from_slice(&over);
         Ok(())
     }
+}
+
+impl VecEnv {
+    /// Where every scene stands, `[num_envs]`.
+    pub fn snapshot(&self) -> Vec<SceneSnapshot> {
+        self.envs
+            .iter()
+            .zip(&self.current)
+            .zip(&self.episodes)
+            .map(|((e, &scenario), &episode)| SceneSnapshot {
+                scenario,
+                episode,
+                actions: e.episode_actions().to_vec(),
+            })
+            .collect()
+    }
+
+    /// Rebuilds every scene from `snapshots` (what [`VecEnv::snapshot`]
+    /// returned for a batch of the same scenarios, config and size) and
+    /// sets the seed; on error nothing changes.
+    pub fn restore(&mut self, seed: u64, snapshots: &[SceneSnapshot]) -> Result<()> {
+        if snapshots.len() != self.num_envs() {
+            return Err(Error::Config(format!(
+                "{} scene snapshots for a batch of {} scenes",
+                snapshots.len(),
+                self.num_envs()
+            )));
+        }
+        if let Some((e, s)) = snapshots
+            .iter()
+            .enumerate()
+            .find(|(_, s)| s.scenario >= self.scenarios.len())
+        {
+            return Err(Error::Config(format!(
+                "scene {e} plays scenario {} of a batch of {}",
+                s.scenario,
+                self.scenarios.len()
+            )));
+        }
+        let (scenarios, config) = (&self.scenarios, &self.config);
+        let envs: Vec<MultiAgentEnv> = self.pool.install(|| {
+            snapshots
+                .par_iter()
+                .map(|s| {
+                    let (sc, m, c) = &scenarios[s.scenario];
+                    let mut env = MultiAgentEnv::new(sc.clone(), m.clone(), c.clone(), config.clone())?;
+                    env.replay(&s.actions)?;
+                    Ok(env)
+                })
+                .collect::<Result<_>>()
+        })?;
+        self.envs = envs;
+        self.current = snapshots.iter().map(|s| s.scenario).collect();
+        self.episodes = snapshots.iter().map(|s| s.episode).collect();
+        self.seed = seed;
+        Ok(())
+    }
+
+    /// The seed of the scenario draws.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// An independent copy that continues bitwise like this batch (the
+    /// scenarios and map indexes are shared; the copy has its own threads
+    /// and no idle envs).
+    pub fn try_clone(&self) -> Result<Self> {
+        Ok(Self {
+            config: self.config.clone(),
+            scenarios: self.scenarios.clone(),
+            envs: self.envs.clone(),
+            idle: std::sync::Mutex::new(IdleEnvs {
+                capacity: 2 * self.num_envs(),
+                envs: Default::default(),
+            }),
+            current: self.current.clone(),
+            episodes: self.episodes.clone(),
+            slots: self.slots,
+            seed: self.seed,
+            layout: self.layout.clone(),
+            threads: self.threads,
+            pool: thread_pool(self.threads)?,
+        })
+    }
+}
+
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| Error::Config(format!("cannot start {threads} threads: {e}")))
+}
+
+/// Checks a batch's sizes against [`limits`] before anything is allocated.
+pub fn check_batch_size(num_envs: usize, slots: usize, obs_dim: usize, threads: usize) -> Result<()> {
+    let over = |what: String, limit: usize| {
+        Err(Error::Config(format!("{what} is over the limit of {limit}")))
+    };
+    if num_envs > limits::NUM_ENVS {
+        return over(format!("num_envs = {num_envs}"), limits::NUM_ENVS);
+    }
+    if slots > limits::AGENTS_PER_SCENE {
+        return over(format!("agents_per_env = {slots}"), limits::AGENTS_PER_SCENE);
+    }
+    let rows = num_envs * slots;
+    if rows > limits::BATCH_ROWS {
+        return over(
+            format!("num_envs x agents_per_env = {num_envs} x {slots} = {rows} rows"),
+            limits::BATCH_ROWS,
+        );
+    }
+    if rows.saturating_mul(obs_dim) > limits::BATCH_OBS_VALUES {
+        return over(
+            format!("{rows} rows x {obs_dim} observation values"),
+            limits::BATCH_OBS_VALUES,
+        );
+    }
+    if threads == 0 || threads > limits::THREADS {
+        return Err(Error::Config(format!(
+            "threads must be between 1 and {}, got {threads}",
+            limits::THREADS
+        )));
+    }
+    Ok(())
 }
 
 /// Writes the observation and mask rows of one scene.

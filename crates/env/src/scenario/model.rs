@@ -145,6 +145,20 @@ impl Scenario {
                     ),
                 );
             }
+            if let Some(k) = track
+                .states
+                .iter()
+                .position(|s| s.valid && !(s.length > 0.0 && s.width > 0.0 && s.height >= 0.0))
+            {
+                let s = track.states[k];
+                return err(
+                    format!("tracks[{i}].states[{k}]"),
+                    format!(
+                        "track id {} has a valid state of size {} x {} x {} m: length and width must be positive, height non-negative",
+                        track.id, s.length, s.width, s.height
+                    ),
+                );
+            }
         }
         let m = &self.map;
         let finite = |pts: &[super::map::MapPoint]| {
@@ -169,6 +183,28 @@ impl Scenario {
                 format!("map feature id {id}"),
                 "has a non-finite coordinate".into(),
             );
+        }
+        if let Some(st) = m
+            .stop_signs
+            .iter()
+            .find(|st| !finite(std::slice::from_ref(&st.position)))
+        {
+            return err(
+                format!("stop sign id {}", st.id),
+                "has a non-finite position".into(),
+            );
+        }
+        for (k, d) in self.dynamic_map_states.iter().enumerate() {
+            if let Some(l) = d
+                .lane_states
+                .iter()
+                .find(|l| !finite(std::slice::from_ref(&l.stop_point)))
+            {
+                return err(
+                    format!("dynamic_map_states[{k}]"),
+                    format!("signal of lane {} has a non-finite stop point", l.lane_id),
+                );
+            }
         }
         if !self.dynamic_map_states.is_empty() && self.dynamic_map_states.len() != t {
             return err(

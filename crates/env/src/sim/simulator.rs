@@ -113,7 +113,10 @@ impl Reference {
     }
 }
 
-/// One running simulation of one scenario.
+/// One running simulation of one scenario. Cloning copies the whole
+/// state (the scenario and map indexes are shared): the clone continues
+/// bitwise like the original.
+#[derive(Clone)]
 pub struct Simulator {
     scenario: Arc<Scenario>,
     map: Arc<MapIndex>,
