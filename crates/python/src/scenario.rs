@@ -259,20 +259,44 @@ impl Scenario {
         pyo3::types::PyBytes::new(py, &bytes)
     }
 
-    /// The scenario `to_bytes` encoded.
+    /// The scenario `to_bytes` encoded: re-centred on `origin` (the
+    /// encoded scenario's, for an exact copy) or, without, on its SDC as
+    /// when loading a file; `derived_connectivity` marks lane connectivity
+    /// as derived from geometry (as JSON sources have it) rather than recorded.
     #[staticmethod]
-    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
+    #[pyo3(signature = (data, origin=None, derived_connectivity=false))]
+    fn from_bytes(
+        py: Python<'_>,
+        data: &[u8],
+        origin: Option<(f64, f64, f64)>,
+        derived_connectivity: bool,
+    ) -> PyResult<Self> {
         let data = data.to_vec();
-        py.detach(move || mdgsim_env::io::decode_scenario(&data, "<bytes>", 0))
-            .map(Self::new)
-            .map_err(crate::errors::to_py)
+        let decoded = py.detach(move || match origin {
+            Some((x, y, z)) => mdgsim_env::io::decode_scenario_at(
+                &data,
+                mdgsim_env::scenario::Origin { x, y, z },
+                "<bytes>",
+            ),
+            None => mdgsim_env::io::decode_scenario(&data, "<bytes>", 0),
+        });
+        let mut scenario = decoded.map_err(crate::errors::to_py)?;
+        if derived_connectivity {
+            scenario.map.connectivity = mdgsim_env::scenario::ConnectivitySource::DerivedFromGeometry;
+        }
+        Ok(Self::new(scenario))
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         let py = slf.py();
         let ctor = py.get_type::<Self>().getattr("from_bytes")?;
-        let bytes = slf.borrow().to_bytes(py);
-        (ctor, (bytes,)).into_pyobject(py).map(|t| t.into_any())
+        let me = slf.borrow();
+        let bytes = me.to_bytes(py);
+        let derived = me.inner.map.connectivity
+            == mdgsim_env::scenario::ConnectivitySource::DerivedFromGeometry;
+        (ctor, (bytes, me.origin(), derived))
+            .into_pyobject(py)
+            .map(|t| t.into_any())
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {

@@ -12,5 +12,7 @@ mod write;
 pub use gpudrive::{JSON_CURRENT_TIME_INDEX, JSON_STEP_SECONDS, JsonFlavor, parse_json_scenario};
 pub use open::{Format, ScenarioReader, load_scenario};
 pub use tfrecord::{TfRecordReader, TfRecordWriter, masked_crc32c};
-pub use womd::{MPS_PER_MPH, decode_scenario, encode_scenario, from_proto, to_proto};
+pub use womd::{
+    MPS_PER_MPH, decode_scenario, decode_scenario_at, encode_scenario, from_proto, to_proto,
+};
 pub use write::write_scenarios;

@@ -163,10 +163,26 @@ fn object_type_to_womd(t: ObjectType) -> i32 {
 /// Converts a decoded proto to the scenario model (re-centred, `f32`) and
 /// validates it.
 pub fn from_proto(p: &pb::Scenario, file: &str, record: usize) -> Result<Scenario> {
+    from_proto_at(p, file, record, choose_origin(p))
+}
+
+/// Decodes what [`encode_scenario`] wrote for a scenario whose origin was
+/// `origin`: re-centred on that same origin, the result equals the
+/// encoded scenario exactly (what pickling relies on).
+pub fn decode_scenario_at(bytes: &[u8], origin: Origin, file: &str) -> Result<Scenario> {
+    let proto = pb::Scenario::decode(bytes).map_err(|e| Error::Decode {
+        file: file.to_string(),
+        record: 0,
+        detail: e.to_string(),
+    })?;
+    from_proto_at(&proto, file, 0, origin)
+}
+
+fn from_proto_at(p: &pb::Scenario, file: &str, record: usize, origin: Origin) -> Result<Scenario> {
     let cx = Ctx {
         file,
         record,
-        origin: choose_origin(p),
+        origin,
     };
     let o = cx.origin;
     let mut tracks = Vec::with_capacity(p.tracks.len());
