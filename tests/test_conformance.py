@@ -121,14 +121,18 @@ def test_terminated_and_truncated_together_on_the_last_step():
 
 def test_supersuit_vector_conversion():
     ss = pytest.importorskip("supersuit", reason="supersuit is not installed")
-    # Agents finish at different steps: SuperSuit's tutorial pads them with black_death.
-    venv = ss.pettingzoo_env_to_vec_env_v1(ss.black_death_v3(make(max_agents=4, background="log")))
-    venv = ss.concat_vec_envs_v1(venv, 2, num_cpus=0, base_class="gymnasium")
+    # SuperSuit's vector env needs every slot alive at every step: four
+    # vehicles per scene, no early terminations, all truncated at the horizon.
+    env = make(controlled="vehicles", max_agents=4, horizon=10, terminate_on_collision=False,
+               terminate_on_offroad=False, terminate_on_goal=False)
+    venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(env), 2, num_cpus=0, base_class="gymnasium")
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (8, venv.observation_space.shape[0])
-    for _ in range(5):
+    ends = 0
+    for _ in range(25):  # across two episode ends (automatic resets)
         obs, rew, term, trunc, _ = venv.step(np.stack([venv.action_space.sample() for _ in range(8)]))
-    assert obs.shape[0] == 8 and np.isfinite(rew).all()
+        ends += int(trunc.all())
+    assert obs.shape[0] == 8 and np.isfinite(rew).all() and ends == 2
     venv.close()
 
 

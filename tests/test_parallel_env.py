@@ -38,7 +38,7 @@ def test_default_env_runs_on_builtin_scenarios():
     ids = env.agent_track_ids()
     for a in env.agents:
         assert infos[a]["track_id"] == ids[a]
-        assert infos[a]["object_type"] in ("vehicle", "pedestrian", "cyclist", "other")
+        assert all(isinstance(v, (bool, int, float)) for v in infos[a].values()), infos[a]
     while env.agents:
         env.step({a: env.action_space(a).sample() for a in env.agents})
 
@@ -112,7 +112,7 @@ def test_infos_are_fresh_objects_with_the_metrics():
     _, _, _, _, i1 = env.step({a: np.zeros(2, np.float32) for a in env.agents})
     a = next(iter(i1))
     assert i0[a] is not i1[a]
-    assert set(i1[a]) == set(mdgsim.parallel.INFO_NAMES) | {"track_id", "object_type"}
+    assert set(i1[a]) == set(mdgsim.parallel.INFO_NAMES) | {"track_id"}
     assert isinstance(i1[a]["collision"], bool) and isinstance(i1[a]["progress_m"], float)
 
 

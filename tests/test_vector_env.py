@@ -99,3 +99,88 @@ def test_bad_arguments():
         mdgsim.VectorEnv(scenarios=SCENES, num_envs=0)
     with pytest.raises(ConfigError, match="unknown config key"):
         mdgsim.VectorEnv(scenarios=SCENES, flavour=1)
+
+
+def small_venv(**kw):
+    return mdgsim.VectorEnv(scenarios=mdgsim.Builtin(seeds=range(3)), num_envs=3, agents_per_env=4, threads=2, **kw)
+
+
+@pytest.mark.parametrize(
+    "name, make, match",
+    [
+        ("observations", lambda v: np.asfortranarray(v.observations), "C-contiguous"),
+        ("observations", lambda v: v.observations.astype(np.float64), "float32"),
+        ("rewards", lambda v: v.rewards.astype(np.float64), "float32"),
+        ("mask", lambda v: v.mask.astype(np.uint8), "bool"),
+        ("observations", lambda v: _readonly(v.observations.copy()), "read-only"),
+        ("rewards", lambda v: v.observations[:, 0], "C-contiguous"),
+        ("truncated", lambda v: v.terminated, "overlaps"),
+        ("observations", lambda v: [[0.0]], "NumPy array"),
+    ],
+)
+def test_bad_buffers_are_refused_and_change_nothing(name, make, match):
+    v = small_venv()
+    v.reset(seed=0)
+    before = v.observations.copy()
+    good = getattr(v, name)
+    setattr(v, name, make(v))
+    with pytest.raises(mdgsim.ConfigError, match=match):
+        v.step(np.zeros((v.num_rows, 2), np.float32))
+    setattr(v, name, good)
+    assert np.array_equal(v.observations, before)
+    v.step(np.zeros((v.num_rows, 2), np.float32))
+
+
+def _readonly(a):
+    a.flags.writeable = False
+    return a
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"num_envs": 10**6}, "num_envs = 1000000 is over the limit"),
+        ({"agents_per_env": 10**7}, "over the limit"),
+        ({"num_envs": 60_000, "agents_per_env": 4000}, "rows is over the limit"),
+        ({"threads": 10**5}, "threads must be an int in \\[1, 256\\]"),
+        ({"threads": 0}, "threads"),
+        ({"obs_map_chunks": 1024, "obs_chunk_points": 64, "num_envs": 512, "agents_per_env": 1024}, "over the limit"),
+    ],
+)
+def test_absurd_batch_sizes_are_refused_before_allocation(kw, match):
+    base = {"num_envs": 2, "agents_per_env": 2, "threads": 1}
+    with pytest.raises(mdgsim.ConfigError, match=match):
+        mdgsim.VectorEnv(scenarios=mdgsim.Builtin(seeds=range(1)), **{**base, **kw})
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_vector_env_copies_continue_bitwise(how):
+    import copy
+    import pickle
+
+    v = small_venv(horizon=15)
+    v.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):  # past an automatic reset
+        v.step(rng.uniform(-1, 1, (v.num_rows, 2)).astype(np.float32))
+    twin = pickle.loads(pickle.dumps(v)) if how == "pickle" else copy.deepcopy(v)
+    assert twin.observations is not v.observations
+    for _ in range(25):
+        a = rng.uniform(-1, 1, (v.num_rows, 2)).astype(np.float32)
+        x = [b.copy() for b in v.step(a)]
+        y = [b.copy() for b in twin.step(a)]
+        for p, q in zip(x, y):
+            assert p.tobytes() == q.tobytes()
+    assert v.scenario_indices() == twin.scenario_indices()
+    v.close()
+    with pytest.raises(mdgsim.StateError, match="closed"):
+        v.step(np.zeros((v.num_rows, 2), np.float32))
+    twin.step(np.zeros((twin.num_rows, 2), np.float32))
+
+
+def test_vector_env_spaces_follow_gymnasium():
+    v = small_venv()
+    assert v.observation_space.shape == (v.num_rows, v.single_observation_space.shape[0])
+    assert v.action_space.shape == (v.num_rows, 2)
+    obs, _ = v.reset(seed=0)
+    assert v.observation_space.contains(obs)

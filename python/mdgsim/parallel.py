@@ -19,9 +19,10 @@ from .scenario_pool import ScenarioPool
 
 _LIMITS = dict(_core.limits())
 
-#: Per-agent info keys (booleans: collision, offroad, at_fault_collision,
-#: goal_reached, comfortable, kinematic_infeasible; the others floats;
-#: ``None`` where a metric does not apply, e.g. off-road for a pedestrian).
+#: Per-agent info keys besides ``track_id`` (booleans: collision, offroad,
+#: at_fault_collision, goal_reached, comfortable, kinematic_infeasible, False
+#: where a flag does not apply, e.g. off-road for a pedestrian; the others
+#: floats, NaN where they do not apply).
 INFO_NAMES: tuple[str, ...] = tuple(_core.Env.info_names())
 
 
@@ -121,8 +122,8 @@ class MdgsimParallelEnv(ParallelEnv):
     SDC and its tracks to predict). Each episode fills slots ``agent_0``,
     ``agent_1``, ... with its controlled agents, nearest the SDC first;
     ``agents`` lists the filled slots still acting and shrinks as agents
-    finish. ``infos[agent]["track_id"]`` and ``["object_type"]`` say which
-    scenario agent holds a slot (also :meth:`agent_track_ids`).
+    finish. ``infos[agent]["track_id"]`` says which scenario agent holds a
+    slot (also :meth:`agent_track_ids`).
 
     ## Action Space
 
@@ -178,12 +179,12 @@ class MdgsimParallelEnv(ParallelEnv):
 
     ## Infos
 
-    Per agent, fresh dicts on every call: ``track_id`` (int),
-    ``object_type`` (str), ``collision``, ``offroad``,
+    Per agent, fresh dicts of numbers on every call: ``track_id`` (int),
+    ``collision``, ``offroad``,
     ``at_fault_collision``, ``goal_reached``, ``comfortable``,
     ``kinematic_infeasible`` (bools), ``progress_m``, ``goal_distance_m``,
     ``log_displacement_m``, ``ttc_s``, ``speed_excess_mps``, ``wrong_way_m``
-    (floats); ``None`` where a metric does not apply.
+    (floats, NaN where a metric does not apply; flags False).
 
     ## Arguments
 

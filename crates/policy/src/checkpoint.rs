@@ -92,8 +92,9 @@ pub fn load(vars: &VarMap, file: &Path) -> Result<()> {
             ));
         }
     }
-    let tensors: HashMap<String, Tensor> = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
-        .map_err(|e| err(file, e.to_string()))?;
+    let tensors: HashMap<String, Tensor> =
+        candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+            .map_err(|e| err(file, e.to_string()))?;
     let data = vars.data().lock().unwrap_or_else(|p| p.into_inner());
     let mut names: Vec<&String> = data.keys().collect();
     names.sort();

@@ -87,7 +87,13 @@ fn checkpoints_round_trip_and_refuse_tensors_that_do_not_fit() {
     let read = checkpoint::read_metadata(&file).unwrap();
     let bytes = std::fs::read(&file).unwrap();
     assert_eq!(read.checksum, Some(checkpoint::checksum(&bytes)));
-    assert_eq!(Metadata { checksum: None, ..read }, meta);
+    assert_eq!(
+        Metadata {
+            checksum: None,
+            ..read
+        },
+        meta
+    );
     let (vm2, m2) = fresh(&c);
     checkpoint::load(&vm2, &file).unwrap();
     let after = m2

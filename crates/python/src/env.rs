@@ -120,8 +120,10 @@ impl Env {
             .into_pyarray(py))
     }
 
-    /// One fresh dict per agent: booleans for the flag metrics, floats for
-    /// the others, `None` where a metric does not apply.
+    /// One fresh dict per agent: `track_id`, booleans for the flag
+    /// metrics (false where a flag does not apply, e.g. off-road for a
+    /// pedestrian), floats for the others (NaN where they do not apply).
+    /// Every value is a number, as tensor-building clients (TorchRL) need.
     fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let keys: Vec<Bound<'py, PyString>> =
             INFO_NAMES.iter().map(|k| PyString::new(py, k)).collect();
@@ -130,12 +132,9 @@ impl Env {
         for (k, &i) in self.inner.agents().iter().enumerate() {
             let d = PyDict::new(py);
             d.set_item("track_id", tracks[i].id)?;
-            d.set_item("object_type", tracks[i].object_type.as_str())?;
             for ((key, v), is_bool) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_BOOL) {
-                if v.is_nan() {
-                    d.set_item(key, py.None())?;
-                } else if is_bool {
-                    d.set_item(key, v != 0.0)?;
+                if is_bool {
+                    d.set_item(key, v == 1.0)?;
                 } else {
                     d.set_item(key, v)?;
                 }
@@ -503,17 +502,23 @@ fn writable<'py, T: numpy::Element, D: numpy::ndarray::Dimension>(
     let bad = |why: String| raise("ConfigError", format!("the {name} buffer {why}"), &[]);
     let Ok(a) = value.cast::<numpy::PyArray<T, D>>() else {
         let got = match value.cast::<numpy::PyUntypedArray>() {
-            Ok(u) => format!("an array of dtype {} and {} dimensions", u.dtype(), u.ndim()),
+            Ok(u) => format!(
+                "an array of dtype {} and {} dimensions",
+                u.dtype(),
+                u.ndim()
+            ),
             Err(_) => format!("a {}", value.get_type().name()?),
         };
         return Err(bad(format!(
             "must be a {}-D {} NumPy array, got {got}",
             D::NDIM.unwrap_or(0),
-            std::any::type_name::<T>()
+            numpy::dtype::<T>(value.py())
         )));
     };
     if !a.is_c_contiguous() {
-        return Err(bad("must be C-contiguous (a Fortran-ordered or strided view was given)".into()));
+        return Err(bad(
+            "must be C-contiguous (a Fortran-ordered or strided view was given)".into(),
+        ));
     }
     a.try_readwrite().map_err(|e| {
         bad(format!(

@@ -30,7 +30,10 @@ pub fn policy_err(err: Error) -> PyErr {
     // candle appends a backtrace to its errors where RUST_BACKTRACE is set:
     // the message keeps only what precedes it.
     let full = err.to_string();
-    let message = match full.find("\nstack backtrace:").or_else(|| full.find("\n   0: ")) {
+    let message = match full
+        .find("\nstack backtrace:")
+        .or_else(|| full.find("\n   0: "))
+    {
         Some(k) => full[..k].to_string(),
         None => full,
     };

@@ -282,7 +282,8 @@ impl Scenario {
         });
         let mut scenario = decoded.map_err(crate::errors::to_py)?;
         if derived_connectivity {
-            scenario.map.connectivity = mdgsim_env::scenario::ConnectivitySource::DerivedFromGeometry;
+            scenario.map.connectivity =
+                mdgsim_env::scenario::ConnectivitySource::DerivedFromGeometry;
         }
         Ok(Self::new(scenario))
     }
@@ -300,9 +301,9 @@ impl Scenario {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other
-            .cast::<Self>()
-            .is_ok_and(|o| Arc::ptr_eq(&o.get().inner, &self.inner) || *o.get().inner == *self.inner)
+        other.cast::<Self>().is_ok_and(|o| {
+            Arc::ptr_eq(&o.get().inner, &self.inner) || *o.get().inner == *self.inner
+        })
     }
 
     fn __hash__(&self) -> u64 {

@@ -158,7 +158,12 @@ impl EnvConfig {
         let o = &self.obs;
         count("obs_agents", o.max_agents, 0, limits::OBS_AGENTS)?;
         count("obs_map_chunks", o.map_chunks, 0, limits::OBS_MAP_CHUNKS)?;
-        count("obs_chunk_points", o.chunk_points, 2, limits::OBS_CHUNK_POINTS)?;
+        count(
+            "obs_chunk_points",
+            o.chunk_points,
+            2,
+            limits::OBS_CHUNK_POINTS,
+        )?;
         count(
             "obs_route_lookahead_m (number of route points)",
             o.route_lookahead_m.len(),

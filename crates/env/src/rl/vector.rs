@@ -403,7 +403,8 @@ impl VecEnv {
                 .par_iter()
                 .map(|s| {
                     let (sc, m, c) = &scenarios[s.scenario];
-                    let mut env = MultiAgentEnv::new(sc.clone(), m.clone(), c.clone(), config.clone())?;
+                    let mut env =
+                        MultiAgentEnv::new(sc.clone(), m.clone(), c.clone(), config.clone())?;
                     env.replay(&s.actions)?;
                     Ok(env)
                 })
@@ -452,15 +453,25 @@ fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
 }
 
 /// Checks a batch's sizes against [`limits`] before anything is allocated.
-pub fn check_batch_size(num_envs: usize, slots: usize, obs_dim: usize, threads: usize) -> Result<()> {
+pub fn check_batch_size(
+    num_envs: usize,
+    slots: usize,
+    obs_dim: usize,
+    threads: usize,
+) -> Result<()> {
     let over = |what: String, limit: usize| {
-        Err(Error::Config(format!("{what} is over the limit of {limit}")))
+        Err(Error::Config(format!(
+            "{what} is over the limit of {limit}"
+        )))
     };
     if num_envs > limits::NUM_ENVS {
         return over(format!("num_envs = {num_envs}"), limits::NUM_ENVS);
     }
     if slots > limits::AGENTS_PER_SCENE {
-        return over(format!("agents_per_env = {slots}"), limits::AGENTS_PER_SCENE);
+        return over(
+            format!("agents_per_env = {slots}"),
+            limits::AGENTS_PER_SCENE,
+        );
     }
     let rows = num_envs * slots;
     if rows > limits::BATCH_ROWS {
