@@ -13,7 +13,8 @@ import mdgsim
 
 def main() -> None:
     env = PettingZooWrapper(
-        mdgsim.parallel_env(max_agents=4, horizon=30), use_mask=True, group_map={"agents": [f"agent_{k}" for k in range(4)]}
+        # TorchRL builds tensors from infos: metrics that do not apply are NaN, not None.
+        mdgsim.parallel_env(max_agents=4, horizon=30, info_fill=float("nan")), use_mask=True, group_map={"agents": [f"agent_{k}" for k in range(4)]}
     )
     check_env_specs(env)
     print("check_env_specs: ok")

@@ -8,4 +8,4 @@ source scripts/setup.sh
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace
-.venv/bin/python -m pytest
+MPLBACKEND=Agg .venv/bin/python -m pytest

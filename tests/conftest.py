@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
-SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+# MDGSIM_SHARED_DATA moves (or, pointed at a missing folder, hides) the data:
+# .ci/run reruns the suite with it hidden, as in a user's fresh clone.
+SHARED_DATA = Path(os.environ.get("MDGSIM_SHARED_DATA") or Path(__file__).resolve().parents[1].parent / "shared" / "data")
 WOMD = SHARED_DATA / "womd" / "motion_data_one_scenario.tfrecord"
 GPUDRIVE = SHARED_DATA / "gpudrive" / "tfrecord-00000-of-01000_4.json"
 

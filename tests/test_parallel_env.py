@@ -38,7 +38,6 @@ def test_default_env_runs_on_builtin_scenarios():
     ids = env.agent_track_ids()
     for a in env.agents:
         assert infos[a]["track_id"] == ids[a]
-        assert all(isinstance(v, (bool, int, float)) for v in infos[a].values()), infos[a]
     while env.agents:
         env.step({a: env.action_space(a).sample() for a in env.agents})
 

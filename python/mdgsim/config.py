@@ -147,6 +147,10 @@ class EnvConfig:
             the M nearest map pieces (lanes, road lines, road edges, crosswalk
             outlines cut into pieces of at most this length, P points each).
         obs_route_lookahead_m: distances along the route of the route points.
+        info_fill: what infos hold for a metric that does not apply (e.g.
+            off-road for a pedestrian): ``None`` by default, or a number
+            such as ``float("nan")`` (flags then read False) for clients that
+            build tensors from infos, such as TorchRL.
         state_tracks: rows of the parallel env's ``state()`` (at least the
             number of agent slots; tracks beyond are left out).
         scenario_order: ``"cycle"`` (episode k of seed s plays scenario
@@ -179,6 +183,7 @@ class EnvConfig:
     obs_map_radius_m: float = 50.0
     obs_route_lookahead_m: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 50.0)
     state_tracks: int = 128
+    info_fill: float | None = None
     scenario_order: str = "cycle"
     render_mode: str | None = None
     render_width: int = 400
@@ -230,6 +235,8 @@ class EnvConfig:
         if len(look) > LIMITS["obs_route_points"]:
             raise ConfigError(f"obs_route_lookahead_m has {len(look)} points, over the limit of {int(LIMITS['obs_route_points'])}")
         set_("obs_route_lookahead_m", look)
+        if self.info_fill is not None:
+            set_("info_fill", _number("info_fill", self.info_fill) if not (isinstance(self.info_fill, float) and math.isnan(self.info_fill)) else self.info_fill)
         set_("state_tracks", _count("state_tracks", self.state_tracks, minimum=1, limit="state_rows"))
         for name in ("render_width", "render_height"):
             v = _count(name, getattr(self, name), minimum=1)
@@ -277,4 +284,5 @@ class EnvConfig:
             "obs_chunk_length_m": self.obs_chunk_length_m,
             "obs_map_radius_m": self.obs_map_radius_m,
             "obs_route_lookahead_m": list(self.obs_route_lookahead_m),
+            "info_fill": self.info_fill,
         }

@@ -20,9 +20,9 @@ from .scenario_pool import ScenarioPool
 _LIMITS = dict(_core.limits())
 
 #: Per-agent info keys besides ``track_id`` (booleans: collision, offroad,
-#: at_fault_collision, goal_reached, comfortable, kinematic_infeasible, False
-#: where a flag does not apply, e.g. off-road for a pedestrian; the others
-#: floats, NaN where they do not apply).
+#: at_fault_collision, goal_reached, comfortable, kinematic_infeasible; the
+#: others floats; ``None`` where a metric does not apply, e.g. off-road for
+#: a pedestrian, or the config's ``info_fill``).
 INFO_NAMES: tuple[str, ...] = tuple(_core.Env.info_names())
 
 
@@ -179,12 +179,13 @@ class MdgsimParallelEnv(ParallelEnv):
 
     ## Infos
 
-    Per agent, fresh dicts of numbers on every call: ``track_id`` (int),
+    Per agent, fresh dicts on every call: ``track_id`` (int),
     ``collision``, ``offroad``,
     ``at_fault_collision``, ``goal_reached``, ``comfortable``,
     ``kinematic_infeasible`` (bools), ``progress_m``, ``goal_distance_m``,
     ``log_displacement_m``, ``ttc_s``, ``speed_excess_mps``, ``wrong_way_m``
-    (floats, NaN where a metric does not apply; flags False).
+    (floats); ``None`` where a metric does not apply, or with ``info_fill``
+    set (e.g. ``float("nan")`` for TorchRL) that number and False for flags.
 
     ## Arguments
 

@@ -296,8 +296,12 @@ fn unknown_extension_asks_for_a_format() {
 
 #[test]
 fn real_fixture_with_flipped_byte_is_rejected() {
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord");
+    let src = std::env::var_os("MDGSIM_SHARED_DATA")
+        .map_or_else(
+            || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+            PathBuf::from,
+        )
+        .join("womd/motion_data_one_scenario.tfrecord");
     if !src.exists() {
         eprintln!("SKIPPED: {} is absent", src.display());
         return;

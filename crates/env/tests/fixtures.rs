@@ -10,8 +10,11 @@ use mdgsim_env::scenario::{ObjectType, Scenario};
 use mdgsim_env::{Format, ScenarioReader, load_scenario};
 
 fn fixture(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
+    let p = std::env::var_os("MDGSIM_SHARED_DATA")
+        .map_or_else(
+            || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+            PathBuf::from,
+        )
         .join(rel);
     if p.exists() {
         Some(p)

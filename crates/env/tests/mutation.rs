@@ -196,8 +196,12 @@ fn mutated_inputs_never_panic() {
     let base = generate(Family::Intersection, 11);
     let proto = encode_scenario(&base);
     let mut womd = vec![proto];
-    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord");
+    let shared = std::env::var_os("MDGSIM_SHARED_DATA")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+            std::path::PathBuf::from,
+        )
+        .join("womd/motion_data_one_scenario.tfrecord");
     if let Ok(file) = std::fs::read(&shared) {
         // The real record's payload: 8-byte length, 4-byte CRC, payload, 4-byte CRC.
         let n = u64::from_le_bytes(file[..8].try_into().unwrap()) as usize;

@@ -8,8 +8,12 @@ use mdgsim_env::sim::{BackgroundMode, Controller, SimConfig, Simulator};
 use mdgsim_env::{Scenario, load_scenario};
 
 fn womd() -> Option<Arc<Scenario>> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord");
+    let p = std::env::var_os("MDGSIM_SHARED_DATA")
+        .map_or_else(
+            || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+            PathBuf::from,
+        )
+        .join("womd/motion_data_one_scenario.tfrecord");
     if !p.exists() {
         eprintln!("SKIPPED: {} is absent", p.display());
         return None;

@@ -158,13 +158,14 @@ impl MdgConfig {
         if !(0.0..1.0).contains(&self.dropout) {
             return bad(format!("dropout {} must be in [0, 1)", self.dropout));
         }
-        if self.action_mean.iter().any(|m| !m.is_finite())
-            || !self.prediction_weight.is_finite()
-            || !(self.learning_rate.is_finite() && self.learning_rate >= 0.0)
-            || !self.weight_decay.is_finite()
-            || !self.lr_decay.is_finite()
-            || !self.grad_clip.is_finite()
-        {
+        let finite = self.action_mean.iter().all(|m| m.is_finite())
+            && self.prediction_weight.is_finite()
+            && self.learning_rate.is_finite()
+            && self.learning_rate >= 0.0
+            && self.weight_decay.is_finite()
+            && self.lr_decay.is_finite()
+            && self.grad_clip.is_finite();
+        if !finite {
             return bad(
                 "action_mean, prediction_weight, learning_rate, weight_decay, lr_decay and grad_clip must be finite"
                     .into(),

@@ -44,9 +44,16 @@ fn fresh_model(c: &MdgConfig) -> Mdg {
     .unwrap()
 }
 
-fn womd_fixture() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/womd/motion_data_one_scenario.tfrecord")
+/// A one-record WOMD file of a built-in scenario, written here (so the
+/// test needs no ../shared).
+fn one_record_file(dir: &Path) -> PathBuf {
+    let path = dir.join("one.tfrecord");
+    let scenario = mdgsim_env::builtin::generate(mdgsim_env::builtin::Family::Highway, 3);
+    let mut w = mdgsim_env::io::TfRecordWriter::create(&path).unwrap();
+    w.write_record(&mdgsim_env::io::encode_scenario(&scenario))
+        .unwrap();
+    w.into_inner().unwrap();
+    path
 }
 
 #[test]
@@ -108,7 +115,8 @@ fn resuming_with_another_config_is_refused() {
 
 #[test]
 fn file_scenes_stream_and_cycle() {
-    let path = womd_fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let path = one_record_file(dir.path());
     let mut src = SceneSource::Files(FileScenes::new(vec![path.clone()]).unwrap());
     let c = common::tiny();
     let a = src.scenario(0).unwrap();

@@ -135,6 +135,8 @@ pub fn parse_env_config(d: &Bound<'_, PyDict>) -> PyResult<EnvConfig> {
             "obs_route_lookahead_m" => {
                 c.obs.route_lookahead_m = v.extract().map_err(|_| bad("a list of numbers"))?
             }
+            // Read by the `Env` binding itself (how infos show missing metrics).
+            "info_fill" => {}
             other => return Err(config_error(format!("unknown config key {other:?}"))),
         }
     }

@@ -57,6 +57,8 @@ pub struct Env {
     rows: std::collections::HashMap<String, usize>,
     /// Scratch for the actions of [`Env::step_named`].
     batch: Vec<f32>,
+    /// What infos hold for metrics that do not apply (`None`: `None`).
+    info_fill: Option<f64>,
 }
 
 /// The per-step outputs of [`Env::step_named`]: dicts keyed by agent name
@@ -121,9 +123,9 @@ impl Env {
     }
 
     /// One fresh dict per agent: `track_id`, booleans for the flag
-    /// metrics (false where a flag does not apply, e.g. off-road for a
-    /// pedestrian), floats for the others (NaN where they do not apply).
-    /// Every value is a number, as tensor-building clients (TorchRL) need.
+    /// metrics, floats for the others; a metric that does not apply (e.g.
+    /// off-road for a pedestrian) is `None`, or with `info_fill` set that
+    /// number (flags: false), for clients that build tensors from infos.
     fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let keys: Vec<Bound<'py, PyString>> =
             INFO_NAMES.iter().map(|k| PyString::new(py, k)).collect();
@@ -133,10 +135,12 @@ impl Env {
             let d = PyDict::new(py);
             d.set_item("track_id", tracks[i].id)?;
             for ((key, v), is_bool) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_BOOL) {
-                if is_bool {
-                    d.set_item(key, v == 1.0)?;
-                } else {
-                    d.set_item(key, v)?;
+                match (v.is_nan(), self.info_fill, is_bool) {
+                    (true, None, _) => d.set_item(key, py.None())?,
+                    (true, Some(_), true) => d.set_item(key, false)?,
+                    (true, Some(fill), false) => d.set_item(key, fill)?,
+                    (false, _, true) => d.set_item(key, v != 0.0)?,
+                    (false, _, false) => d.set_item(key, v)?,
                 }
             }
             out.append(d)?;
@@ -157,6 +161,16 @@ impl Env {
     /// An env over `scenario` with the flat `config` dict of `mdgsim.env.EnvConfig`.
     #[new]
     fn new(py: Python<'_>, scenario: &Scenario, config: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let info_fill = match config.get_item("info_fill")? {
+            Some(v) if !v.is_none() => Some(v.extract::<f64>().map_err(|_| {
+                raise(
+                    "ConfigError",
+                    "info_fill must be a number or None".into(),
+                    &[],
+                )
+            })?),
+            _ => None,
+        };
         let config = parse_env_config(config)?;
         let s = scenario.inner.clone();
         let inner = py
@@ -171,6 +185,7 @@ impl Env {
             names: Vec::new(),
             rows: Default::default(),
             batch: Vec::new(),
+            info_fill,
         })
     }
 
@@ -457,6 +472,7 @@ impl Env {
             names: self.names.iter().map(|n| n.clone_ref(py)).collect(),
             rows: self.rows.clone(),
             batch: Vec::new(),
+            info_fill: self.info_fill,
         }
     }
 
