@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from typing import Any
 
@@ -14,12 +13,12 @@ from . import _core
 from .actions import check_action
 from .config import EnvConfig
 from .errors import ConfigError, StateError
-from .episodes import CoreCache, Exclusive, ScenarioSelector
+from .episodes import CoreCache, EpisodeCopies, Exclusive, ScenarioSelector
 from .parallel import HumanWindow, render_frame
 from .scenario_pool import ScenarioPool
 
 
-class EgoEnv(gymnasium.Env):
+class EgoEnv(EpisodeCopies, gymnasium.Env):
     """Drive the SDC through real logs or built-in scenarios (Gymnasium API).
 
     ## Description
@@ -58,10 +57,17 @@ class EgoEnv(gymnasium.Env):
     ``max_agents`` are fixed to the SDC): ``gymnasium.make("mdgsim/Ego-v0",
     background="log", scenarios="path/to/file.tfrecord")``.
 
+    ## Copies
+
+    Pickles and deep-copies like the parallel env: a copy made mid-episode
+    continues bitwise like the original. One thread at a time.
+
     ## Version History
 
     * v0: initial release.
     """
+
+    _SHARED = ("config", "observation_space", "action_space")
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
@@ -126,35 +132,3 @@ class EgoEnv(gymnasium.Env):
         """Closes the ``"human"`` window, if any."""
         if self._window is not None:
             self._window.close()
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickled like the parallel env: config, scenario choice, and the
-        current episode as its actions (replayed: the copy continues bitwise)."""
-        with self._exclusive("pickle"):
-            state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_cores")}
-            state["_pool"] = self._cores.pool
-            state["_episode_actions"] = self._core.episode_actions() if self._started else None
-            return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        actions = state.pop("_episode_actions")
-        pool = state.pop("_pool")
-        self.__dict__.update(state)
-        self._cores = CoreCache(pool, self._core_config)
-        self._core = self._cores.get(self._core_index)
-        if self._started:
-            self._core.replay(actions)
-
-    def __deepcopy__(self, memo: dict[int, Any]) -> EgoEnv:
-        """A copy in the same state that continues bitwise like this env."""
-        with self._exclusive("deepcopy"):
-            new = self.__class__.__new__(self.__class__)
-            memo[id(self)] = new
-            for k, v in self.__dict__.items():
-                if k == "_core":
-                    new._core = v.copy()
-                elif k in ("config", "observation_space", "action_space"):
-                    setattr(new, k, v)
-                else:
-                    setattr(new, k, copy.deepcopy(v, memo))
-            return new

@@ -4,6 +4,7 @@ the fixed agent slots, and exclusive access from one thread at a time."""
 
 from __future__ import annotations
 
+import copy
 import os
 import threading
 from collections import OrderedDict
@@ -171,6 +172,57 @@ def agent_slots(config: EnvConfig, pool: ScenarioPool, core_config: dict[str, An
             bound += sum(len(p[1]) for p in pairs)
             return max(bound, 1)
     return max(_core.controlled_count(pool[k], core_config) for k in range(len(pool)))
+
+
+class EpisodeCopies:
+    """Pickling and deep copies of a single-scene env (a mixin of the
+    parallel env and ``Ego-v0``): pickled as the config, the scenario
+    choice so far and the current episode's actions, replayed on
+    unpickling; deep-copied by cloning the Rust core. Either copy continues
+    bitwise like the original. The env has ``_core``, ``_cores``,
+    ``_core_index``, ``_core_config``, ``_started`` and ``_exclusive``;
+    attributes named in ``_SHARED`` (immutable) are shared by copies."""
+
+    _SHARED: tuple[str, ...] = ("config",)
+    _core: _core.Env
+    _cores: CoreCache
+    _core_index: int
+    _core_config: dict[str, Any]
+    _started: bool
+    _exclusive: Exclusive
+
+    def _restored(self) -> None:
+        """Called once an unpickled copy has replayed its episode."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        with self._exclusive("pickle"):
+            state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_cores")}
+            state["_pool"] = self._cores.pool
+            state["_episode_actions"] = self._core.episode_actions() if self._started else None
+            return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        actions = state.pop("_episode_actions")
+        pool = state.pop("_pool")
+        self.__dict__.update(state)
+        self._cores = CoreCache(pool, self._core_config)
+        self._core = self._cores.get(self._core_index)
+        if self._started:
+            self._core.replay(actions)
+            self._restored()
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Any:
+        with self._exclusive("deepcopy"):
+            new = self.__class__.__new__(self.__class__)
+            memo[id(self)] = new
+            for k, v in self.__dict__.items():
+                if k == "_core":
+                    new._core = v.copy()
+                elif k in self._SHARED:
+                    setattr(new, k, v)
+                else:
+                    setattr(new, k, copy.deepcopy(v, memo))
+            return new
 
 
 class Exclusive:

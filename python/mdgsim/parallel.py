@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import gymnasium
@@ -13,7 +12,7 @@ from pettingzoo import ParallelEnv
 from . import _core
 from .actions import check_action
 from .config import EnvConfig
-from .episodes import CoreCache, Exclusive, ScenarioSelector, agent_slots
+from .episodes import CoreCache, EpisodeCopies, Exclusive, ScenarioSelector, agent_slots
 from .errors import ActionError, ConfigError, StateError
 from .scenario_pool import ScenarioPool
 
@@ -101,7 +100,7 @@ def state_space(rows: int) -> spaces.Box:
     return spaces.Box(np.tile(low, (rows, 1)), np.tile(high, (rows, 1)), dtype=np.float32)
 
 
-class MdgsimParallelEnv(ParallelEnv):
+class MdgsimParallelEnv(EpisodeCopies, ParallelEnv):
     """Multi-agent driving on real logs or built-in scenarios (PettingZoo parallel API).
 
     ## Description
@@ -212,6 +211,8 @@ class MdgsimParallelEnv(ParallelEnv):
     * v0: initial release; fixed agent slots, truncation of agents that
       terminate on the last step, ``state_space``, pickling.
     """
+
+    _SHARED = ("config", "_obs_space", "_act_space", "state_space", "observation_spaces", "action_spaces")
 
     metadata = {
         "name": "mdgsim_parallel_v0",
@@ -333,40 +334,8 @@ class MdgsimParallelEnv(ParallelEnv):
         if self._window is not None:
             self._window.close()
 
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickled: the config, the scenario choice so far, and the current
-        episode as its actions (replayed on unpickling: the copy continues
-        bitwise like the original)."""
-        with self._exclusive("pickle"):
-            state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_cores")}
-            state["_pool"] = self._cores.pool
-            state["_episode_actions"] = self._core.episode_actions() if self._started else None
-            return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        actions = state.pop("_episode_actions")
-        pool = state.pop("_pool")
-        self.__dict__.update(state)
-        self._cores = CoreCache(pool, self._core_config)
-        self._core = self._cores.get(self._core_index)
-        if self._started:
-            self._core.replay(actions)
-            self._core.set_names(self.possible_agents[: len(self._core.agent_ids())])
-
-    def __deepcopy__(self, memo: dict[int, Any]) -> MdgsimParallelEnv:
-        """A copy in the same state that continues bitwise like this env
-        (the core is cloned in Rust; the scenarios are shared)."""
-        with self._exclusive("deepcopy"):
-            new = self.__class__.__new__(self.__class__)
-            memo[id(self)] = new
-            for k, v in self.__dict__.items():
-                if k == "_core":
-                    new._core = v.copy()
-                elif k in ("config", "_obs_space", "_act_space", "state_space", "observation_spaces", "action_spaces"):
-                    setattr(new, k, v)  # immutable or shared by design
-                else:
-                    setattr(new, k, copy.deepcopy(v, memo))
-            return new
+    def _restored(self) -> None:
+        self._core.set_names(self.possible_agents[: len(self._core.agent_ids())])
 
 
 def parallel_env(config: EnvConfig | None = None, **kwargs: Any) -> MdgsimParallelEnv:

@@ -292,3 +292,140 @@ fn reused_envs_start_episodes_exactly_like_new_ones() {
     }
     assert!(restarts >= num_envs * 4, "{restarts} restarts");
 }
+
+#[test]
+fn every_running_agent_is_truncated_at_the_horizon_even_when_it_terminates_there() {
+    let s = Arc::new(generate(Family::Highway, 3));
+    let mut c = config(BackgroundMode::Log);
+    c.sim.horizon = Some(2);
+    // Everyone is within the goal radius from the start: terminated at once.
+    c.sim.goal_radius_m = 5_000.0;
+    let mut e = env(&s, c);
+    let n = e.agents().len();
+    e.step(&vec![0.0; n * 2]).unwrap();
+    assert!(e.terminated().iter().all(|t| *t));
+    assert!(!e.truncated().iter().any(|t| *t), "not the last step yet");
+    let mut c = config(BackgroundMode::Log);
+    c.sim.horizon = Some(1);
+    c.sim.goal_radius_m = 5_000.0;
+    let mut e = env(&s, c);
+    e.step(&vec![0.0; n * 2]).unwrap();
+    assert!(e.terminated().iter().all(|t| *t) && e.truncated().iter().all(|t| *t));
+}
+
+#[test]
+fn a_clone_and_a_replay_continue_bitwise() {
+    let s = Arc::new(generate(Family::Intersection, 12));
+    let mut e = env(&s, config(BackgroundMode::Idm));
+    let n = e.agents().len();
+    let act = |k: usize| -> Vec<f32> {
+        (0..n * 2)
+            .map(|i| ((i * 3 + k) % 11) as f32 / 11.0 - 0.5)
+            .collect()
+    };
+    for k in 0..20 {
+        e.step(&act(k)).unwrap();
+    }
+    let mut twin = e.clone();
+    let mut replayed = env(&s, config(BackgroundMode::Idm));
+    replayed.replay(e.episode_actions()).unwrap();
+    assert_eq!(observe(&mut replayed), observe(&mut e));
+    for k in 20..40 {
+        if e.episode_over() {
+            break;
+        }
+        for x in [&mut e, &mut twin, &mut replayed] {
+            x.step(&act(k)).unwrap();
+        }
+        let o = observe(&mut e);
+        assert_eq!(observe(&mut twin), o, "clone, step {k}");
+        assert_eq!(observe(&mut replayed), o, "replay, step {k}");
+        assert_eq!(twin.rewards(), e.rewards());
+    }
+    assert!(
+        replayed.replay(&[0.0; 3]).is_err(),
+        "a log of part of a step"
+    );
+}
+
+#[test]
+fn batch_snapshots_restore_and_clones_continue_bitwise() {
+    let scen: Vec<Arc<Scenario>> = (0..3u64)
+        .map(|k| Arc::new(generate(Family::ALL[k as usize], 30 + k)))
+        .collect();
+    let mut c = config(BackgroundMode::Idm);
+    c.sim.horizon = Some(12);
+    let (num_envs, slots) = (3, 5);
+    let mut v = VecEnv::new(scen.clone(), c.clone(), num_envs, slots, 4, 2).unwrap();
+    let rows = num_envs * slots;
+    let mut b = Buffers::new(&v);
+    v.reset(4, &mut b.obs, &mut b.mask).unwrap();
+    let act = |k: usize| -> Vec<f32> {
+        (0..rows * 2)
+            .map(|i| ((i + k) % 5) as f32 / 5.0 - 0.4)
+            .collect()
+    };
+    for k in 0..17 {
+        v.step(&act(k), b.outputs()).unwrap();
+    }
+    let mut clone = v.try_clone().unwrap();
+    let mut restored = VecEnv::new(scen.clone(), c.clone(), num_envs, slots, 0, 1).unwrap();
+    restored.restore(v.seed(), &v.snapshot()).unwrap();
+    let (mut bc, mut br) = (Buffers::new(&v), Buffers::new(&v));
+    for k in 17..40 {
+        v.step(&act(k), b.outputs()).unwrap();
+        clone.step(&act(k), bc.outputs()).unwrap();
+        restored.step(&act(k), br.outputs()).unwrap();
+        assert_eq!(
+            (&b.obs, &b.rew, &b.done),
+            (&bc.obs, &bc.rew, &bc.done),
+            "clone, step {k}"
+        );
+        assert_eq!(
+            (&b.obs, &b.rew, &b.done),
+            (&br.obs, &br.rew, &br.done),
+            "restored, step {k}"
+        );
+    }
+    assert_eq!(v.scenario_indices(), restored.scenario_indices());
+    let mut bad = v.snapshot();
+    bad[0].scenario = 99;
+    assert!(restored.restore(1, &bad).is_err());
+}
+
+#[test]
+fn sizes_over_the_limits_are_refused_before_allocation() {
+    use mdgsim_env::rl::limits;
+    let s = Arc::new(generate(Family::Highway, 3));
+    for edit in [
+        (|c: &mut EnvConfig| c.obs.max_agents = limits::OBS_AGENTS + 1) as fn(&mut EnvConfig),
+        |c| c.obs.map_chunks = usize::MAX,
+        |c| c.obs.chunk_points = 1,
+        |c| c.obs.route_lookahead_m = vec![1.0; 100],
+        |c| c.obs.map_radius_m = f32::INFINITY,
+        |c| c.sim.horizon = Some(1_000_000_000),
+        |c| c.reward.progress = 1e30,
+        |c| c.sim.max_controlled = Some(0),
+    ] {
+        let mut c = config(BackgroundMode::Log);
+        edit(&mut c);
+        let map = Arc::new(MapIndex::new(&s));
+        let chunks = Arc::new(MapChunks::new(&s.map, &EnvConfig::default().obs));
+        let err = MultiAgentEnv::new(s.clone(), map, chunks, c)
+            .err()
+            .expect("refused");
+        assert!(matches!(err, Error::Config(_)), "{err}");
+    }
+    let c = config(BackgroundMode::Log);
+    for (envs, slots, threads) in [
+        (1 << 20, 64, 1),
+        (4, 1 << 20, 1),
+        (4, 4, 100_000),
+        (4, 4, 0),
+    ] {
+        let err = VecEnv::new(vec![s.clone()], c.clone(), envs, slots, 0, threads)
+            .err()
+            .expect("refused");
+        assert!(matches!(err, Error::Config(_)), "{err}");
+    }
+}

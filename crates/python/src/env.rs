@@ -172,6 +172,8 @@ impl Env {
             _ => None,
         };
         let config = parse_env_config(config)?;
+        // Sizes are checked before the map pieces of that size are cut.
+        config.validate().map_err(to_py)?;
         let s = scenario.inner.clone();
         let inner = py
             .detach(|| {
