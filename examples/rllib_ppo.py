@@ -1,5 +1,10 @@
 """RLlib PPO (new API stack) on the PettingZoo env, one policy shared by every agent slot.
 
+The env goes through ``mdgsim.rllib.rllib_env``: RLlib's own
+``ParallelPettingZooEnv`` with the spaces of every agent slot declared (the
+plain wrapper takes them from the first episode's agents, and the default
+built-in set has scenes with fewer agents than slots).
+
     .venv/bin/python examples/rllib_ppo.py          # two training iterations
 """
 
@@ -7,14 +12,14 @@ from __future__ import annotations
 
 import ray
 from ray.rllib.algorithms.ppo import PPOConfig
-from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 from ray.tune.registry import register_env
 
-import mdgsim
+from mdgsim.rllib import rllib_env
 
 
-def make_env(_config: dict) -> ParallelPettingZooEnv:
-    return ParallelPettingZooEnv(mdgsim.parallel_env(max_agents=4, horizon=40))
+def make_env(_config: dict):
+    # The SDC and its tracks to predict: 9 slots, filled differently per scene.
+    return rllib_env(horizon=40)
 
 
 def main() -> None:

@@ -337,3 +337,30 @@ fn non_finite_values_are_rejected_with_their_field() {
         "{err}"
     );
 }
+
+#[test]
+fn far_flung_coordinates_are_bounded_or_refused() {
+    use mdgsim_env::builtin::{Family, generate};
+    use mdgsim_env::scenario::MAX_COORDINATE_M;
+    use mdgsim_env::sim::{SimConfig, Simulator};
+    // Road edges at both ends of the allowed range: the edge grid coarsens
+    // instead of allocating a cell per 4 m of a 2,000 km map.
+    let mut s = generate(Family::Highway, 2);
+    s.map.road_edges[0].polyline[0].x = 0.99 * MAX_COORDINATE_M;
+    s.map.road_edges[1].polyline[0].x = -0.99 * MAX_COORDINATE_M;
+    s.validate("far.json", 0).unwrap();
+    let mut sim = Simulator::new(std::sync::Arc::new(s.clone()), SimConfig::reactive()).unwrap();
+    sim.step(&[], &[], None).unwrap();
+    // Beyond the bound: a schema error naming the feature.
+    s.map.road_edges[0].polyline[0].x = 2.0 * MAX_COORDINATE_M;
+    let err = s.validate("far.json", 0).unwrap_err().to_string();
+    assert!(
+        err.contains("map feature id") && err.contains("from the scenario origin"),
+        "{err}"
+    );
+    let mut s = generate(Family::Highway, 2);
+    let k = s.tracks[0].states.iter().position(|x| x.valid).unwrap();
+    s.tracks[0].states[k].y = -1e30;
+    let err = s.validate("far.json", 0).unwrap_err().to_string();
+    assert!(err.contains("tracks[0].states"), "{err}");
+}

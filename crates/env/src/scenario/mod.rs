@@ -19,7 +19,7 @@ pub use map::{
     BoundarySegment, ConnectivitySource, Lane, LaneNeighbor, LaneType, MapPoint, PolygonFeature,
     RoadEdge, RoadEdgeType, RoadLine, RoadLineType, RoadMap, StopSign,
 };
-pub use model::{Origin, RequiredPrediction, Scenario};
+pub use model::{MAX_COORDINATE_M, Origin, RequiredPrediction, Scenario};
 pub use signals::{DynamicMapState, SignalLaneState, SignalState};
 pub use summary::{MapFeatureCounts, Summary, TrackTypeCounts};
 pub use tracks::{ObjectType, Track, TrackState};

@@ -63,6 +63,10 @@ pub struct Scenario {
     pub origin: Origin,
 }
 
+/// Farthest a valid state or map point may lie from the scenario origin
+/// (m); real scenes span a few kilometres.
+pub const MAX_COORDINATE_M: f32 = 1.0e6;
+
 impl Scenario {
     /// Number of timesteps.
     pub fn num_timesteps(&self) -> usize {
@@ -148,6 +152,19 @@ impl Scenario {
             if let Some(k) = track
                 .states
                 .iter()
+                .position(|s| s.valid && [s.x, s.y, s.z].iter().any(|v| v.abs() > MAX_COORDINATE_M))
+            {
+                return err(
+                    format!("tracks[{i}].states[{k}]"),
+                    format!(
+                        "track id {} is more than {MAX_COORDINATE_M} m from the scenario origin",
+                        track.id
+                    ),
+                );
+            }
+            if let Some(k) = track
+                .states
+                .iter()
                 .position(|s| s.valid && !(s.length > 0.0 && s.width > 0.0 && s.height >= 0.0))
             {
                 let s = track.states[k];
@@ -162,8 +179,11 @@ impl Scenario {
         }
         let m = &self.map;
         let finite = |pts: &[super::map::MapPoint]| {
-            pts.iter()
-                .all(|p| p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
+            pts.iter().all(|p| {
+                [p.x, p.y, p.z]
+                    .iter()
+                    .all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE_M)
+            })
         };
         let bad = m
             .lanes
@@ -181,7 +201,9 @@ impl Scenario {
         if let Some((id, _)) = bad {
             return err(
                 format!("map feature id {id}"),
-                "has a non-finite coordinate".into(),
+                format!(
+                    "has a non-finite coordinate or one more than {MAX_COORDINATE_M} m from the scenario origin"
+                ),
             );
         }
         if let Some(st) = m
@@ -191,7 +213,7 @@ impl Scenario {
         {
             return err(
                 format!("stop sign id {}", st.id),
-                "has a non-finite position".into(),
+                format!("has a non-finite position or one more than {MAX_COORDINATE_M} m away"),
             );
         }
         for (k, d) in self.dynamic_map_states.iter().enumerate() {

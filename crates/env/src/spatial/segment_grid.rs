@@ -3,7 +3,9 @@
 use super::cell_key::cell_coord;
 
 /// Segments `[ax, ay, bx, by]` bucketed by every cell their bounding box
-/// touches; cells are stored in one flat array (CSR layout).
+/// touches; cells are stored in one flat array (CSR layout). The cell side
+/// doubles while the grid would exceed [`MAX_CELLS`] cells, so that memory
+/// stays bounded for maps of any extent.
 #[derive(Clone, Debug, Default)]
 pub struct SegmentGrid {
     cell: f32,
@@ -13,8 +15,13 @@ pub struct SegmentGrid {
     items: Vec<u32>,
 }
 
+/// Most cells of one grid (about 4 M, 16 MB of counts).
+pub const MAX_CELLS: u64 = 1 << 22;
+
 impl SegmentGrid {
-    /// Buckets `segments` into cells of `cell` metres.
+    /// Buckets `segments` (finite coordinates) into cells of `cell`
+    /// metres, or larger cells where the segments spread over more than
+    /// [`MAX_CELLS`] of them.
     pub fn new(segments: &[[f32; 4]], cell: f32) -> Self {
         if segments.is_empty() {
             return Self {
@@ -29,15 +36,26 @@ impl SegmentGrid {
             x1 = x1.max(s[0]).max(s[2]);
             y1 = y1.max(s[1]).max(s[3]);
         }
-        let dims = (((x1 - x0) / cell) as i32 + 1, ((y1 - y0) / cell) as i32 + 1);
+        // Extents in f64: the difference of two large f32 values may overflow f32.
+        let (ex, ey) = (f64::from(x1) - f64::from(x0), f64::from(y1) - f64::from(y0));
+        let side = |extent: f64, cell: f32| (extent / f64::from(cell)).floor() as u64 + 1;
+        let mut cell = cell;
+        while side(ex, cell).saturating_mul(side(ey, cell)) > MAX_CELLS {
+            cell *= 2.0;
+        }
+        let dims = (side(ex, cell) as i32, side(ey, cell) as i32);
         let ncell = (dims.0 * dims.1) as usize;
         let mut counts = vec![0u32; ncell + 1];
+        let index = |v: f32, o: f32, n: i32| {
+            (((f64::from(v) - f64::from(o)) / f64::from(cell)).floor() as i64)
+                .clamp(0, i64::from(n) - 1) as i32
+        };
         let span = |s: &[f32; 4]| {
             (
-                ((s[0].min(s[2]) - x0) / cell) as i32,
-                ((s[0].max(s[2]) - x0) / cell) as i32,
-                ((s[1].min(s[3]) - y0) / cell) as i32,
-                ((s[1].max(s[3]) - y0) / cell) as i32,
+                index(s[0].min(s[2]), x0, dims.0),
+                index(s[0].max(s[2]), x0, dims.0),
+                index(s[1].min(s[3]), y0, dims.1),
+                index(s[1].max(s[3]), y0, dims.1),
             )
         };
         for s in segments {
