@@ -112,7 +112,7 @@ def test_unknown_format_and_bad_index(womd_path, tmp_path):
     with pytest.raises(mdgsim.ScenarioIndexError, match="index 4 out of range: the file holds 1") as info:
         mdgsim.load_scenario(womd_path, index=4)
     assert isinstance(info.value, IndexError) and info.value.available == 1
-    with pytest.raises(mdgsim.ConfigError, match="non-negative int"):
+    with pytest.raises(mdgsim.ConfigError, match="index must be an int in"):
         mdgsim.load_scenario(womd_path, index=-1)
 
 
@@ -127,3 +127,25 @@ def test_bad_input_never_aborts_the_interpreter(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "caught TruncatedFileError"
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: mdgsim.load_scenario("x.tfrecord", index=2**70),
+        lambda: mdgsim.load_scenario(123),
+        lambda: list(mdgsim.load_scenarios(123)),
+        lambda: mdgsim.parallel_env().reset(options=5),
+        lambda: mdgsim.parallel_env().reset(seed=2**64),
+        lambda: mdgsim.save_scenarios("/tmp/never-written.tfrecord", [1]),
+        lambda: mdgsim.save_scenarios("/tmp/never-written.tfrecord", 5),
+        lambda: mdgsim.embedded("highway", 2**70),
+        lambda: mdgsim.Scenario.from_bytes(b"\xff\xff\xff"),
+        lambda: mdgsim.MDGPolicy.load(123),
+        lambda: mdgsim.VectorEnv(num_envs=1, agents_per_env=1, seed=-1),
+        lambda: mdgsim.parallel_env(controlled=("within_m", float("nan"))),
+    ],
+)
+def test_misuse_raises_an_mdgsim_error(call):
+    with pytest.raises(mdgsim.MdgsimError):
+        call()

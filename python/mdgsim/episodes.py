@@ -60,6 +60,8 @@ class ScenarioSelector:
         starts (``rng``: draw from this generator instead of the selector's).
         A rejected call changes nothing."""
         n = len(self.pool)
+        if options is not None and not isinstance(options, dict):
+            raise ConfigError(f"options must be a dict or None, got {type(options).__name__}")
         options = dict(options or {})
         # Other keys are ignored (PettingZoo's API test passes arbitrary options).
         index = options.get("scenario_index")

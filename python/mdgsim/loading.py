@@ -11,6 +11,19 @@ from ._core import Scenario
 FORMATS = ("womd", "gpudrive", "nocturne")
 
 
+def _path(path: object) -> str:
+    """``path`` as a str, or a :class:`ConfigError` naming what was given."""
+    from .errors import ConfigError
+
+    try:
+        p = os.fspath(path)  # type: ignore[arg-type]
+    except TypeError:
+        raise ConfigError(f"path must be a str or os.PathLike, got {type(path).__name__}") from None
+    if isinstance(p, bytes):
+        raise ConfigError("paths must be str, not bytes")
+    return p
+
+
 def load_scenarios(path: str | os.PathLike[str], format: str | None = None) -> Iterator[Scenario]:
     """Stream the scenarios of one file, decoding one record at a time.
 
@@ -30,21 +43,32 @@ def load_scenarios(path: str | os.PathLike[str], format: str | None = None) -> I
         ScenarioFileNotFoundError, FormatError, CorruptRecordError,
         TruncatedFileError, DecodeError, SchemaError, ConfigError.
     """
-    return _core.ScenarioReader(os.fspath(path), format)
+    return _core.ScenarioReader(_path(path), format)
 
 
 def load_scenario(path: str | os.PathLike[str], index: int = 0, format: str | None = None) -> Scenario:
     """Load the scenario at ``index`` (0-based) of a file; earlier records are skipped undecoded."""
-    if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < 2**63:
         from .errors import ConfigError
 
-        raise ConfigError(f"index must be a non-negative int, got {index!r}")
-    return _core.load_scenario(os.fspath(path), format, index)
+        raise ConfigError(f"index must be an int in [0, 2**63), got {index!r}")
+    return _core.load_scenario(_path(path), format, index)
 
 
 def save_scenarios(path: str | os.PathLike[str], scenarios: Iterable[Scenario], gzip: bool = False) -> int:
     """Write scenarios to a WOMD TFRecord file in global coordinates; returns the number written."""
-    return _core.save_scenarios(os.fspath(path), list(scenarios), gzip)
+    from .errors import ConfigError
+
+    try:
+        items = list(scenarios)
+    except TypeError:
+        raise ConfigError(f"scenarios must be an iterable of Scenario, got {type(scenarios).__name__}") from None
+    bad = next((i for i, s in enumerate(items) if not isinstance(s, Scenario)), None)
+    if bad is not None:
+        raise ConfigError(f"scenarios[{bad}] is a {type(items[bad]).__name__}, not a Scenario")
+    if not isinstance(gzip, bool):
+        raise ConfigError(f"gzip must be a bool, got {gzip!r}")
+    return _core.save_scenarios(_path(path), items, gzip)
 
 
 FAMILIES = ("intersection", "t_junction", "highway")
