@@ -4,9 +4,13 @@
 //! every 0.1 s simulator step, and is scored against the log:
 //!
 //! - **CR** (collision rate): the share of (agent, sample) pairs whose box
-//!   overlaps another row agent's predicted box at any future step;
-//! - **OR** (off-road rate): the same share for vehicles and cyclists
-//!   whose box crosses a road edge (the simulator's off-road test);
+//!   overlaps another row agent's predicted box at any future step, over
+//!   the agents not already overlapping one at the current step;
+//! - **OR** (off-road rate): the share of (agent, sample) pairs whose box
+//!   crosses a road edge (the simulator's off-road test) at any future
+//!   step, over the vehicles and cyclists on the road at the current step:
+//!   pedestrians and agents already off-road (parked beyond the mapped
+//!   edges, say) are not counted, so the log itself scores about 0;
 //! - **SADE**: scene average displacement error, the mean over the row
 //!   agents (at steps where the log is valid) of the distance to the log,
 //!   averaged over samples;
@@ -301,6 +305,26 @@ fn score(
         .map(|&i| scenario.tracks[i].object_type)
         .collect();
     let edges = &sim.map_index().edges;
+    // Who is scored: agents not colliding now (CR), vehicles and cyclists
+    // on the road now (OR).
+    let (mut grid, mut hits, mut pairs) = (PointGrid::new(12.0), Vec::new(), Vec::new());
+    grid.rebuild(
+        now.iter()
+            .enumerate()
+            .filter(|(_, s)| s.valid)
+            .map(|(r, s)| (r, s.x, s.y)),
+    );
+    collision_flags(&now, &grid, &mut hits, &mut pairs);
+    let colliding_now = hits.clone();
+    let mut flags = Vec::new();
+    offroad_flags(
+        &now,
+        &types,
+        edges,
+        &mut OffroadState::default(),
+        &mut flags,
+    );
+    let on_road_now: Vec<bool> = flags.iter().map(|&(off, valid)| valid && !off).collect();
     let mut scene_ades = Vec::with_capacity(futures.len());
     for future in futures {
         let horizon = future.first().map_or(0, |f| f.len());
@@ -308,8 +332,6 @@ fn score(
         let mut offroad = vec![false; n];
         let mut offroad_valid = vec![false; n];
         let mut cache = OffroadState::default();
-        let mut flags = Vec::new();
-        let (mut grid, mut hits, mut pairs) = (PointGrid::new(12.0), Vec::new(), Vec::new());
         let mut states = now.clone();
         for k in 0..horizon {
             for (r, s) in states.iter_mut().enumerate() {
@@ -332,12 +354,17 @@ fn score(
             }
             offroad_flags(&states, &types, edges, &mut cache, &mut flags);
             for (r, &(off, valid)) in flags.iter().enumerate() {
-                offroad[r] |= off && valid;
-                offroad_valid[r] |= valid;
+                offroad[r] |= off && valid && on_road_now[r];
+                offroad_valid[r] |= valid && on_road_now[r];
             }
         }
-        tally.collided += collided.iter().filter(|&&c| c).count();
-        tally.agent_samples += n;
+        let scored = colliding_now.iter().filter(|&&c| !c).count();
+        tally.collided += collided
+            .iter()
+            .zip(&colliding_now)
+            .filter(|&(&c, &now)| c && !now)
+            .count();
+        tally.agent_samples += scored;
         tally.offroad += offroad.iter().filter(|&&c| c).count();
         tally.road_samples += offroad_valid.iter().filter(|&&c| c).count();
         // Scene ADE against the log.

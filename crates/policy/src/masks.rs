@@ -1,7 +1,10 @@
 //! Training masks: per sample, temporal or agent masking with a masking
-//! rate `delta`, the rates spread evenly over the batch (stratified: sample
-//! `b` of `B` draws `delta` in `[b / B, (b + 1) / B)`). i.i.d. random levels
-//! train badly (the paper's ablation), so neither kind is i.i.d.
+//! rate `delta`, the rates spread evenly over the batch and reaching 1
+//! (stratified with the top stratum pinned: sample `b < B - 1` of `B` draws
+//! `delta` in `[b / B, (b + 1) / B)`, the last sample has `delta = 1`, the
+//! fully noised mask that one-step inference starts from; so at least 1 / B
+//! of every batch is fully masked). i.i.d. random levels train badly (the
+//! paper's ablation), so neither kind is i.i.d.
 //!
 //! - Temporal: the last `ceil(delta T_a)` action steps of every agent get
 //!   level K; the earlier steps of each agent get random levels below K that
@@ -41,6 +44,11 @@ impl Mask {
         }
     }
 
+    /// Whether every entry is at `level` (with K: fully masked).
+    pub fn all_at(&self, level: u8) -> bool {
+        self.levels.iter().all(|&l| l == level)
+    }
+
     /// Level of agent `i` at step `t`.
     pub fn get(&self, i: usize, t: usize) -> u8 {
         self.levels[i * self.steps + t]
@@ -58,7 +66,7 @@ pub struct TrainingMask {
     pub mask: Mask,
     /// Temporal or agent masking.
     pub kind: MaskKind,
-    /// The masking rate `delta` in `[0, 1)`.
+    /// The masking rate `delta` in `[0, 1]`.
     pub rate: f32,
 }
 
@@ -73,7 +81,11 @@ pub fn training_masks(
 ) -> Vec<TrainingMask> {
     (0..batch)
         .map(|b| {
-            let rate = (b as f32 + rng.unit()) / batch as f32;
+            let rate = if b + 1 == batch {
+                1.0
+            } else {
+                (b as f32 + rng.unit()) / batch as f32
+            };
             let kind = if rng.chance(0.5) {
                 MaskKind::Temporal
             } else {

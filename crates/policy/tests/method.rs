@@ -44,8 +44,14 @@ fn training_masks_spread_rates_and_keep_their_structure() {
     assert_eq!(masks.len(), b);
     let (mut temporal, mut agent) = (0, 0);
     for (i, m) in masks.iter().enumerate() {
-        // Stratified: sample i's rate lies in its own slice of [0, 1).
-        assert!(m.rate >= i as f32 / b as f32 && m.rate < (i + 1) as f32 / b as f32);
+        // Stratified: sample i's rate lies in its own slice of [0, 1), the
+        // last one is pinned to 1 (fully masked).
+        if i + 1 == b {
+            assert_eq!(m.rate, 1.0);
+            assert!(m.mask.all_at(k), "delta = 1 is the fully noised mask");
+        } else {
+            assert!(m.rate >= i as f32 / b as f32 && m.rate < (i + 1) as f32 / b as f32);
+        }
         assert!(m.mask.levels.iter().all(|&l| l <= k));
         match m.kind {
             MaskKind::Temporal => {
@@ -82,6 +88,15 @@ fn training_masks_spread_rates_and_keep_their_structure() {
     );
     // Deterministic per seed, different across seeds.
     assert_eq!(masks, training_masks(b, n, t, k, &mut Rng::new(3, 0)));
+    // At batch 4 (the shipped preset's), a quarter of every batch is fully
+    // masked, and no sample is left clean.
+    for seed in 0..50 {
+        let batch = training_masks(4, n, t, k, &mut Rng::new(seed, 0));
+        let full = batch.iter().filter(|m| m.mask.all_at(k)).count();
+        assert!((1..=2).contains(&full), "{full} fully masked of 4");
+        assert!(batch.iter().all(|m| !m.mask.all_at(0)));
+        assert_eq!(batch[3].rate, 1.0);
+    }
     assert_ne!(masks, training_masks(b, n, t, k, &mut Rng::new(4, 0)));
 }
 

@@ -207,3 +207,55 @@ fn sample_many_equals_one_sample_per_seed() {
     let states = model.rollout(&p, &many[0]).unwrap();
     assert_eq!(states.dims(), [1, c.agents, c.horizon, 4]);
 }
+
+#[test]
+fn off_road_rate_skips_agents_already_off_road_and_pedestrians() {
+    // A highway whose vehicle nearest the SDC is parked 60 m off the road
+    // for the whole log: the log must still score OR 0 (it is off-road
+    // already at the current step), while it would count if scored.
+    let mut s = mdgsim_env::builtin::generate(mdgsim_env::builtin::Family::Highway, 5);
+    let t0 = s.current_time_index;
+    let sdc = s.sdc_track_index.unwrap();
+    let p = s.tracks[sdc].states[t0];
+    let victim = (0..s.tracks.len())
+        .filter(|&i| i != sdc && s.tracks[i].states[t0].valid)
+        .min_by(|&a, &b| {
+            let d = |i: usize| {
+                let q = s.tracks[i].states[t0];
+                (q.x - p.x).hypot(q.y - p.y)
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    for st in s.tracks[victim].states.iter_mut().filter(|x| x.valid) {
+        st.y += 60.0;
+    }
+    // The setup holds: the simulator sees the vehicle off-road now.
+    let sim = mdgsim_env::sim::Simulator::new(
+        std::sync::Arc::new(s.clone()),
+        mdgsim_env::sim::SimConfig::replay(),
+    )
+    .unwrap();
+    assert!(sim.metrics().offroad[victim] && sim.metrics().offroad_valid[victim]);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("parked.tfrecord");
+    let mut w = mdgsim_env::io::TfRecordWriter::create(&path).unwrap();
+    w.write_record(&mdgsim_env::io::encode_scenario(&s))
+        .unwrap();
+    w.into_inner().unwrap();
+    let c = common::tiny();
+    let model = fresh_model(&c);
+    let opts = EvalOptions {
+        scenes: 1,
+        first: 0,
+        samples: 1,
+        seed: 0,
+    };
+    let mut src = SceneSource::Files(FileScenes::new(vec![path]).unwrap());
+    let scores = open_loop(&model, &[Method::Log], &mut src, &opts, |_| true).unwrap();
+    assert_eq!(
+        scores[0].offroad_rate, 0.0,
+        "the parked vehicle is not scored"
+    );
+    assert_eq!(scores[0].collision_rate, 0.0);
+}
