@@ -33,6 +33,11 @@ pub struct MdgConfig {
     /// presets' value) leaves them out, as for behaviour simulation.
     #[serde(default)]
     pub route_pieces: usize,
+    /// Whose surroundings the `N_m` map pieces cover: every agent row's
+    /// (the presets'; query-centric as in the paper) or only the SDC's
+    /// (checkpoints written before this setting existed).
+    #[serde(default)]
+    pub map_around: MapAround,
     /// History steps including the current one (H).
     pub history: usize,
     /// Future steps of 0.1 s (T).
@@ -63,6 +68,20 @@ pub struct MdgConfig {
     pub grad_clip: f64,
 }
 
+/// How the map pieces of a scene are chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapAround {
+    /// The pieces nearest the SDC (the first checkpoints' choice: agents far
+    /// from the SDC see little map).
+    #[default]
+    Sdc,
+    /// Round robin over the agent rows: each row's nearest piece first,
+    /// then each row's second nearest, ... (the union of every agent's
+    /// nearest pieces), so that every agent sees its own lane.
+    Agents,
+}
+
 impl MdgConfig {
     /// The paper's size: D = 256, 6 encoder layers, 2 blocks of 3 denoiser
     /// layers, 8 heads, about 10 M parameters.
@@ -81,6 +100,7 @@ impl MdgConfig {
             waypoints: 16,
             signals: 16,
             route_pieces: 0,
+            map_around: MapAround::Agents,
             history: 11,
             horizon: 80,
             chunk: 2,

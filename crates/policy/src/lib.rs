@@ -57,7 +57,7 @@ pub mod scene;
 pub mod schedule;
 pub mod train;
 
-pub use config::MdgConfig;
+pub use config::{MapAround, MdgConfig};
 pub use error::{Error, Result};
 pub use masks::{Mask, MaskKind, training_masks};
 pub use model::Mdg;

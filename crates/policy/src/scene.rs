@@ -28,7 +28,7 @@ use mdgsim_env::rl::{ChunkKind, MapChunks, ObsConfig};
 use mdgsim_env::scenario::{ObjectType, Scenario, SignalState, TrackState};
 use mdgsim_env::sim::Simulator;
 
-use crate::config::MdgConfig;
+use crate::config::{MapAround, MdgConfig};
 
 /// Features per history step.
 pub const AGENT_FEATURES: usize = 7;
@@ -217,21 +217,9 @@ impl SceneBuilder {
                 }
             }
         }
-        // Map pieces nearest the centre.
-        let mut pieces: Vec<(f32, usize)> = (0..self.chunks.len())
-            .map(|p| {
-                let d = self
-                    .chunks
-                    .points(p)
-                    .iter()
-                    .map(|q| d2(q[0], q[1]))
-                    .fold(f32::INFINITY, f32::min);
-                (d, p)
-            })
-            .collect();
-        pieces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let chosen = self.choose_pieces(&out, d2);
         let signals = sim.map_index().signals.get(sim.t());
-        for (row, &(_, p)) in pieces.iter().take(nm).enumerate() {
+        for (row, &p) in chosen.iter().enumerate() {
             let pts: Vec<[f32; 2]> = self.chunks.points(p).iter().map(|q| [q[0], q[1]]).collect();
             out.polyline_valid[row] = true;
             out.polyline_pose[row] = local_piece(
@@ -270,6 +258,64 @@ impl SceneBuilder {
             self.route(sim, i, &mut out);
         }
         out
+    }
+
+    /// Indices of the `N_m` map pieces of the scene, in row order (see
+    /// [`MapAround`]); `d2` is the squared distance to the SDC.
+    fn choose_pieces(&self, out: &SceneTensors, d2: impl Fn(f32, f32) -> f32) -> Vec<usize> {
+        let nm = self.config.polylines;
+        let nearest = |dist: &dyn Fn(f32, f32) -> f32| -> Vec<usize> {
+            let mut pieces: Vec<(f32, usize)> = (0..self.chunks.len())
+                .map(|p| {
+                    let d = self
+                        .chunks
+                        .points(p)
+                        .iter()
+                        .map(|q| dist(q[0], q[1]))
+                        .fold(f32::INFINITY, f32::min);
+                    (d, p)
+                })
+                .collect();
+            let k = nm.min(pieces.len());
+            if k < pieces.len() {
+                pieces.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                pieces.truncate(k);
+            }
+            pieces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            pieces.into_iter().map(|(_, p)| p).collect()
+        };
+        match self.config.map_around {
+            MapAround::Sdc => nearest(&d2),
+            MapAround::Agents => {
+                // Each agent row's nearest pieces, then a round robin over
+                // the rows by rank until N_m pieces are chosen.
+                let lists: Vec<Vec<usize>> = out
+                    .agents
+                    .iter()
+                    .zip(&out.agent_pose)
+                    .filter(|(a, _)| a.is_some())
+                    .map(|(_, pose)| {
+                        let (x, y) = (pose[0], pose[1]);
+                        nearest(&move |px: f32, py: f32| (px - x).powi(2) + (py - y).powi(2))
+                    })
+                    .collect();
+                let mut taken = vec![false; self.chunks.len()];
+                let mut chosen = Vec::with_capacity(nm);
+                for rank in 0..nm {
+                    for list in &lists {
+                        if chosen.len() == nm {
+                            return chosen;
+                        }
+                        if let Some(&p) = list.get(rank)
+                            && !std::mem::replace(&mut taken[p], true)
+                        {
+                            chosen.push(p);
+                        }
+                    }
+                }
+                chosen
+            }
+        }
     }
 
     /// The SDC's route pieces ahead of it (see the module docs).

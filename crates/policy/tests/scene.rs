@@ -134,3 +134,68 @@ fn built_in_batches_are_a_function_of_their_seeds() {
             .all(|s| s.agents[0].is_some() && s.target_valid.iter().any(|&v| v))
     );
 }
+
+/// Distance from each agent row to its nearest chosen map point (m),
+/// from the pieces' local points and poses.
+fn nearest_piece_m(scene: &mdgsim_policy::scene::SceneTensors, nw: usize) -> Vec<f32> {
+    let mut pts = Vec::new();
+    for (m, pose) in scene.polyline_pose.iter().enumerate() {
+        if !scene.polyline_valid[m] {
+            continue;
+        }
+        let (sin, cos) = pose[2].sin_cos();
+        for k in 0..nw {
+            let f = &scene.polylines[(m * nw + k) * POLYLINE_FEATURES..];
+            pts.push((
+                pose[0] + f[0] * cos - f[1] * sin,
+                pose[1] + f[0] * sin + f[1] * cos,
+            ));
+        }
+    }
+    scene
+        .agents
+        .iter()
+        .zip(&scene.agent_pose)
+        .filter(|(a, _)| a.is_some())
+        .map(|(_, p)| {
+            pts.iter()
+                .map(|q| (q.0 - p[0]).hypot(q.1 - p[1]))
+                .fold(f32::INFINITY, f32::min)
+        })
+        .collect()
+}
+
+#[test]
+fn every_agent_row_sees_map_within_10_m_when_pieces_cover_all_agents() {
+    use mdgsim_policy::MapAround;
+    let mut worst_sdc_only = 0.0f32;
+    for fam in Family::ALL {
+        for seed in 0..4 {
+            let s = Arc::new(generate(fam, 40 + seed));
+            let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
+            let config = MdgConfig::cpu_small();
+            assert_eq!(config.map_around, MapAround::Agents);
+            let scene = SceneBuilder::new(&s, &config).build(&sim);
+            let d = nearest_piece_m(&scene, config.waypoints);
+            assert!(d.iter().all(|&x| x <= 10.0), "{fam:?} {seed}: {d:?}");
+            let old = MdgConfig {
+                map_around: MapAround::Sdc,
+                ..config.clone()
+            };
+            let scene = SceneBuilder::new(&s, &old).build(&sim);
+            worst_sdc_only = nearest_piece_m(&scene, old.waypoints)
+                .into_iter()
+                .fold(worst_sdc_only, f32::max);
+        }
+    }
+    // The old choice (around the SDC only) leaves some agents far from any piece.
+    assert!(worst_sdc_only > 10.0, "{worst_sdc_only}");
+}
+
+#[test]
+fn checkpoints_without_the_setting_keep_the_old_choice() {
+    let mut json = serde_json::to_value(MdgConfig::cpu_small()).unwrap();
+    json.as_object_mut().unwrap().remove("map_around");
+    let c: MdgConfig = serde_json::from_value(json).unwrap();
+    assert_eq!(c.map_around, mdgsim_policy::MapAround::Sdc);
+}
