@@ -6,8 +6,9 @@
 //!
 //! Tokens: the `N` agents, the `N_m` map pieces, then (for planning) the
 //! `R` pieces of the ego's route, encoded like map pieces with a route
-//! embedding of their own. Only the ego (row 0) and the route pieces
-//! themselves attend to route pieces.
+//! embedding of their own, then the `N_s` traffic lights (an embedding of
+//! their state, placed at their stop point by the relations). Only the ego
+//! (row 0) and the route pieces themselves attend to route pieces.
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{Embedding, Module, VarBuilder, embedding};
@@ -22,7 +23,7 @@ use crate::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneTensors, relative_pos
 /// Frequencies per input of the relation embedding.
 const FOURIER_BANDS: usize = 8;
 
-/// A batch of scenes as tensors (`B` scenes, `T = N + N_m + R` tokens).
+/// A batch of scenes as tensors (`B` scenes, `T = N + N_m + R + N_s` tokens).
 #[derive(Clone, Debug)]
 pub struct SceneBatch {
     /// `[B, N, H, 7]`.
@@ -37,6 +38,8 @@ pub struct SceneBatch {
     pub polyline_signal: Tensor,
     /// `[B, R, N_w, 3]` route pieces (`None` when `R = 0`).
     pub route: Option<Tensor>,
+    /// `[B, N_s]` u32 traffic-light states (`None` when `N_s = 0`).
+    pub signal_state: Option<Tensor>,
     /// `[B, T, T, 3]`: pose of token `j` in token `i`'s frame.
     pub relations: Tensor,
     /// `[B, T, T]` u8: token `i` may attend to token `j` (valid keys, and itself).
@@ -55,8 +58,8 @@ impl SceneBatch {
             config.polylines,
             config.waypoints,
         );
-        let r = config.route_pieces;
-        let t = n + nm + r;
+        let (r, ns) = (config.route_pieces, config.signals);
+        let t = n + nm + r + ns;
         let cat_f = |f: &dyn Fn(&SceneTensors) -> &[f32]| -> Vec<f32> {
             scenes.iter().flat_map(|s| f(s).iter().copied()).collect()
         };
@@ -70,11 +73,11 @@ impl SceneBatch {
         let mut attend = Vec::with_capacity(b * t * t);
         let mut valid = Vec::with_capacity(b);
         for s in scenes {
-            if s.route_valid.len() != r {
+            if s.route_valid.len() != r || s.signal_valid.len() != ns {
                 return Err(crate::Error::Shape {
                     what: "scene tensors".into(),
-                    expected: format!("{r} route pieces (this config)"),
-                    got: format!("{}", s.route_valid.len()),
+                    expected: format!("{r} route pieces and {ns} traffic lights (this config)"),
+                    got: format!("{} and {}", s.route_valid.len(), s.signal_valid.len()),
                 });
             }
             let poses: Vec<[f32; 3]> = s
@@ -82,6 +85,7 @@ impl SceneBatch {
                 .iter()
                 .chain(&s.polyline_pose)
                 .chain(&s.route_pose)
+                .chain(&s.signal_pose)
                 .copied()
                 .collect();
             rel.extend(relative_poses(&poses, &poses).into_iter().flatten());
@@ -91,14 +95,16 @@ impl SceneBatch {
                 .map(|a| a.is_some())
                 .chain(s.polyline_valid.iter().copied())
                 .chain(s.route_valid.iter().copied())
+                .chain(s.signal_valid.iter().copied())
                 .collect();
+            let is_route = |j: usize| (n + nm..n + nm + r).contains(&j);
             for i in 0..t {
                 // Route keys: for the ego and the route itself only.
-                let sees_route = i == 0 || i >= n + nm;
+                let sees_route = i == 0 || is_route(i);
                 attend.extend(
                     v.iter()
                         .enumerate()
-                        .map(|(j, &ok)| ((ok && (j < n + nm || sees_route)) || i == j) as u8),
+                        .map(|(j, &ok)| ((ok && (!is_route(j) || sees_route)) || i == j) as u8),
                 );
             }
             valid.push(v);
@@ -121,6 +127,11 @@ impl SceneBatch {
                     (b, r, nw, POLYLINE_FEATURES),
                     dev,
                 )?)
+            },
+            signal_state: if ns == 0 {
+                None
+            } else {
+                Some(Tensor::from_vec(cat_u(&|s| &s.signal_state), (b, ns), dev)?)
             },
             relations: Tensor::from_vec(rel, (b, t, t, 3), dev)?,
             attend: Tensor::from_vec(attend, (b, t, t), dev)?,
@@ -168,6 +179,8 @@ pub struct SceneEncoder {
     signal: Embedding,
     /// Added to every route token (`None` without route pieces).
     route: Option<Tensor>,
+    /// Traffic-light tokens by state (`None` without traffic lights).
+    signal_token: Option<Embedding>,
     relation: FourierEmbedding,
     layers: Vec<EncoderLayer>,
     dim: usize,
@@ -202,6 +215,11 @@ impl SceneEncoder {
                     },
                 )?)
             },
+            signal_token: if c.signals == 0 {
+                None
+            } else {
+                Some(embedding(4, d, vb.pp("signal_token"))?)
+            },
             relation: FourierEmbedding::new(FOURIER_BANDS, d, vb.pp("relation"))?,
             layers: (0..c.encoder_layers)
                 .map(|k| EncoderLayer::new(c, vb.pp(format!("layer.{k}"))))
@@ -211,8 +229,8 @@ impl SceneEncoder {
         })
     }
 
-    /// Tokens of every agent, every map piece and every route piece,
-    /// `[B, N + N_m + R, D]`, and the relation encodings `[B, T, T, D]`
+    /// Tokens of every agent, map piece, route piece and traffic light,
+    /// `[B, N + N_m + R + N_s, D]`, and the relation encodings `[B, T, T, D]`
     /// (reused by the denoiser).
     pub fn forward(&self, batch: &SceneBatch) -> Result<(Tensor, Tensor)> {
         let (b, n, h, f) = batch.history.dims4()?;
@@ -239,6 +257,9 @@ impl SceneEncoder {
         if let (Some(route), Some(embed)) = (&batch.route, &self.route) {
             let r = route.dim(1)?;
             tokens.push(pieces(route, r)?.broadcast_add(embed)?);
+        }
+        if let (Some(states), Some(embed)) = (&batch.signal_state, &self.signal_token) {
+            tokens.push(embed.forward(states)?);
         }
         let mut x = Tensor::cat(&tokens, 1)?;
         let rel = self.relation.forward(&batch.relations)?;

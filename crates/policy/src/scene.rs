@@ -70,6 +70,23 @@ pub struct SceneTensors {
     pub route_valid: Vec<bool>,
     /// First point and heading of each route piece, `[R][x, y, heading]`.
     pub route_pose: Vec<[f32; 3]>,
+    /// Traffic-light tokens: the stop point and its lane's heading,
+    /// `[N_s][x, y, heading]` (scenario frame), nearest an agent row first.
+    pub signal_pose: Vec<[f32; 3]>,
+    /// `[N_s]`: 0 unknown, 1 stop, 2 caution, 3 go.
+    pub signal_state: Vec<u8>,
+    /// `[N_s]`: the light exists.
+    pub signal_valid: Vec<bool>,
+}
+
+/// The token code of a signal state: 0 unknown, 1 stop, 2 caution, 3 go.
+pub fn signal_code(state: Option<SignalState>) -> u8 {
+    match state {
+        Some(SignalState::Stop | SignalState::ArrowStop | SignalState::FlashingStop) => 1,
+        Some(SignalState::Caution | SignalState::ArrowCaution | SignalState::FlashingCaution) => 2,
+        Some(SignalState::Go | SignalState::ArrowGo) => 3,
+        _ => 0,
+    }
 }
 
 /// Writes `pts` (at least two) into `out` `[N_w, 3]` in the frame of the
@@ -158,6 +175,9 @@ impl SceneBuilder {
             route: vec![0.0; c.route_pieces * nw * POLYLINE_FEATURES],
             route_valid: vec![false; c.route_pieces],
             route_pose: vec![[0.0; 3]; c.route_pieces],
+            signal_pose: vec![[0.0; 3]; c.signals],
+            signal_state: vec![0; c.signals],
+            signal_valid: vec![false; c.signals],
         };
         let model = DynamicsModel::default();
         for (row, &i) in order.iter().enumerate() {
@@ -233,19 +253,7 @@ impl SceneBuilder {
                             .ok()
                             .map(|x| rows[x].1)
                     });
-                    let code = match state {
-                        Some(
-                            SignalState::Stop | SignalState::ArrowStop | SignalState::FlashingStop,
-                        ) => 1,
-                        Some(
-                            SignalState::Caution
-                            | SignalState::ArrowCaution
-                            | SignalState::FlashingCaution,
-                        ) => 2,
-                        Some(SignalState::Go | SignalState::ArrowGo) => 3,
-                        _ => 0,
-                    };
-                    (0, code)
+                    (0, signal_code(state))
                 }
                 ChunkKind::RoadLine => (1, 0),
                 ChunkKind::RoadEdge => (2, 0),
@@ -257,7 +265,57 @@ impl SceneBuilder {
         if let Some(i) = sdc.filter(|_| c.route_pieces > 0) {
             self.route(sim, i, &mut out);
         }
+        if c.signals > 0 {
+            self.signals(sim, &mut out);
+        }
         out
+    }
+
+    /// The `N_s` traffic lights of the current step nearest an agent row
+    /// (ties by lane index): stop point, the heading of its lane there, state.
+    fn signals(&self, sim: &Simulator, out: &mut SceneTensors) {
+        let Some(rows) = sim.map_index().signals.get(sim.t()) else {
+            return;
+        };
+        let lanes = &sim.scenario().map.lanes;
+        let agents: Vec<[f32; 3]> = out
+            .agents
+            .iter()
+            .zip(&out.agent_pose)
+            .filter(|(a, _)| a.is_some())
+            .map(|(_, p)| *p)
+            .collect();
+        let mut lights: Vec<(f32, usize)> = rows
+            .iter()
+            .enumerate()
+            .map(|(k, &(_, _, [x, y]))| {
+                let d = agents
+                    .iter()
+                    .map(|p| (p[0] - x).powi(2) + (p[1] - y).powi(2))
+                    .fold(f32::INFINITY, f32::min);
+                (d, k)
+            })
+            .collect();
+        lights.sort_by(|a, b| a.0.total_cmp(&b.0).then(rows[a.1].0.cmp(&rows[b.1].0)));
+        for (slot, &(_, k)) in lights.iter().take(self.config.signals).enumerate() {
+            let (lane, state, [x, y]) = rows[k];
+            // The heading of the lane segment nearest the stop point.
+            let heading = lanes.get(lane).map_or(0.0, |l| {
+                l.polyline
+                    .windows(2)
+                    .min_by(|a, b| {
+                        let d = |w: &[mdgsim_env::scenario::MapPoint]| {
+                            (0.5 * (w[0].x + w[1].x) - x).powi(2)
+                                + (0.5 * (w[0].y + w[1].y) - y).powi(2)
+                        };
+                        d(a).total_cmp(&d(b))
+                    })
+                    .map_or(0.0, |w| (w[1].y - w[0].y).atan2(w[1].x - w[0].x))
+            });
+            out.signal_pose[slot] = [x, y, heading];
+            out.signal_state[slot] = signal_code(Some(state));
+            out.signal_valid[slot] = true;
+        }
     }
 
     /// Indices of the `N_m` map pieces of the scene, in row order (see

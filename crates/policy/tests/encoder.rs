@@ -10,6 +10,7 @@ use candle_nn::{VarBuilder, VarMap};
 use mdgsim_env::builtin::Family;
 use mdgsim_policy::MdgConfig;
 use mdgsim_policy::encoder::{SceneBatch, SceneEncoder, all_finite};
+use mdgsim_policy::scene::SceneTensors;
 
 fn tiny() -> MdgConfig {
     MdgConfig {
@@ -36,11 +37,9 @@ fn encodes_real_scenes_and_passes_gradients_everywhere() {
     ];
     let batch = SceneBatch::new(&scenes, &c, &dev).unwrap();
     let (tokens, rel) = enc.forward(&batch).unwrap();
-    assert_eq!(tokens.dims(), [2, c.agents + c.polylines, c.dim]);
-    assert_eq!(
-        rel.dims(),
-        [2, c.agents + c.polylines, c.agents + c.polylines, c.dim]
-    );
+    let t = c.agents + c.polylines + c.signals;
+    assert_eq!(tokens.dims(), [2, t, c.dim]);
+    assert_eq!(rel.dims(), [2, t, t, c.dim]);
     assert!(all_finite(&tokens).unwrap());
     let grads = tokens.sqr().unwrap().sum_all().unwrap().backward().unwrap();
     common::assert_every_variable_has_a_gradient(&vm, &grads, 1);
@@ -80,4 +79,54 @@ fn padding_does_not_reach_real_tokens() {
         &b.index_select(&idx, 1).unwrap(),
     );
     assert!(diff < 1e-5, "{diff}");
+}
+
+#[test]
+fn traffic_lights_are_tokens_that_reach_the_agents() {
+    // The signalised intersection: its lights are tokens, and changing
+    // their states changes the agents' encodings.
+    let c = tiny();
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let enc = SceneEncoder::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let s = scene(&c, Family::Intersection, 1);
+    assert!(
+        s.signal_valid.iter().any(|v| *v),
+        "the intersection has lights"
+    );
+    assert!(
+        s.signal_state
+            .iter()
+            .zip(&s.signal_valid)
+            .all(|(&st, &v)| !v || (1..=3).contains(&st))
+    );
+    let mut flipped = s.clone();
+    for (st, &v) in flipped.signal_state.iter_mut().zip(&s.signal_valid) {
+        if v {
+            *st = if *st == 1 { 3 } else { 1 };
+        }
+    }
+    let encode = |x: &SceneTensors| {
+        let b = SceneBatch::new(std::slice::from_ref(x), &c, &dev).unwrap();
+        enc.forward(&b).unwrap().0.narrow(1, 0, c.agents).unwrap()
+    };
+    let diff = (encode(&s) - encode(&flipped))
+        .unwrap()
+        .abs()
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    assert!(diff > 0.0, "signal states reach the agent tokens");
+    // Without light tokens (N_s = 0) there is nothing to flip.
+    let none = MdgConfig {
+        signals: 0,
+        ..c.clone()
+    };
+    assert!(
+        scene(&none, Family::Intersection, 1)
+            .signal_valid
+            .is_empty()
+    );
 }

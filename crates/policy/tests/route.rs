@@ -13,9 +13,12 @@ use mdgsim_env::builtin::rng::Rng;
 use mdgsim_policy::encoder::SceneBatch;
 use mdgsim_policy::{Mdg, MdgConfig, Schedule, training_masks};
 
+/// Route pieces, no traffic-light tokens (the T-junction has no lights,
+/// which would leave their embedding without a gradient).
 fn with_route() -> MdgConfig {
     MdgConfig {
         route_pieces: 3,
+        signals: 0,
         ..tiny()
     }
 }
@@ -70,7 +73,14 @@ fn only_the_ego_and_the_route_attend_to_the_route() {
         }
     }
     // Scenes built for another route size are refused.
-    let other = scene(&tiny(), Family::Intersection, 2);
+    let other = scene(
+        &MdgConfig {
+            route_pieces: 0,
+            ..c.clone()
+        },
+        Family::Intersection,
+        2,
+    );
     assert!(SceneBatch::new(&[other], &c, &dev).is_err());
 }
 
