@@ -57,6 +57,19 @@ def test_train_writes_checkpoint_csv_and_curve(tiny_checkpoint: Path) -> None:
     assert (out / "loss.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_train_writes_the_learning_curve(tmp_path: Path) -> None:
+    out = tmp_path / "curve"
+    args = ["train", "--out", str(out), "--steps", "2", "--batch-size", "2", "--quiet",
+            "--eval-every", "1", "--eval-scenes", "2", "--eval-samples", "1", *_tiny_args()]
+    assert main(args) == 0
+    rows = (out / "eval.csv").read_text().splitlines()
+    assert rows[0] == "step,collision_rate,offroad_rate,sade,min_sade,seconds"
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [1, 2]
+    for r in rows[1:]:
+        step, cr, orr, sade, min_sade, _ = (float(v) for v in r.split(","))
+        assert 0 <= cr <= 1 and 0 <= orr <= 1 and 0 < min_sade <= sade
+
+
 def test_resume_continues_the_run(tmp_path: Path, tiny_checkpoint: Path) -> None:
     out = tmp_path / "run"
     shutil.copytree(tiny_checkpoint.parent, out)

@@ -218,6 +218,9 @@ def train(
     first_seed: int = 0,
     paths: list[str | os.PathLike[str]] = ...,
     overrides_json: str | None = None,
+    eval_every: int = 0,
+    eval_scenes: int = 24,
+    eval_samples: int = 2,
 ) -> dict[str, Any]: ...
 def eval_openloop(
     checkpoint: str | os.PathLike[str],

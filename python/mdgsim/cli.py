@@ -217,6 +217,9 @@ def _train(args: argparse.Namespace) -> int:
         max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes,
         notes=notes,
         overrides_json=_overrides(args.set),
+        eval_every=args.eval_every,
+        eval_scenes=args.eval_scenes,
+        eval_samples=args.eval_samples,
         **data,
     )
     if not args.quiet:
@@ -334,6 +337,11 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--checkpoint-every", type=_bounded(1, 10**9), default=200)
     tr.add_argument("--resume", nargs="?", const="last", default=None,
                     help="continue from a checkpoint (default: the one in --out)")
+    tr.add_argument("--eval-every", type=_bounded(0, 10**9), default=0,
+                    help="score the model open loop every N steps into eval.csv, the learning curve (default 0: never)")
+    tr.add_argument("--eval-scenes", type=_bounded(1, 10_000), default=24,
+                    help="held-out built-in scenes of each evaluation (seeds from 1,000,000; default 24)")
+    tr.add_argument("--eval-samples", type=_bounded(1, 64), default=2, help="samples per scene of each evaluation")
     tr.add_argument("--max-minutes", type=_positive_float, default=None, help="stop with a checkpoint after this long")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config setting, e.g. --set learning_rate=1e-3 (repeatable)")

@@ -6,7 +6,11 @@
 //!   notes) and `model.safetensors.optim` (AdamW moments);
 //! - `losses.csv`: `step,total,denoise,predict,grad_norm,lr,samples_per_s,elapsed_s`
 //!   (`predict` is `L_p` before the weight lambda);
-//! - `loss.png`: the curve of `losses.csv` ([`crate::plot`]).
+//! - `loss.png`: the curve of `losses.csv` ([`crate::plot`]);
+//! - `eval.csv` (with `eval_every > 0`): the learning curve,
+//!   `step,collision_rate,offroad_rate,sade,min_sade,seconds`, the
+//!   one-step open-loop scores ([`crate::eval`]) of the model at that step
+//!   on a fixed set of held-out built-in scenes.
 //!
 //! Batch `k` holds scenes `k * batch_size ..`, so a run resumed from a
 //! checkpoint sees the scenes, masks and noise an uninterrupted run would.
@@ -19,10 +23,12 @@ use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 
 use crate::config::MdgConfig;
-use crate::data::SceneSource;
+use crate::data::{BuiltinScenes, SceneSource};
 use crate::error::{Error, Result};
+use crate::eval::{EvalOptions, Method, open_loop};
 use crate::model::Mdg;
 use crate::plot::{LossPoint, write_loss_curve};
+use crate::schedule::Schedule;
 use crate::train::{Trainer, learning_rate};
 
 /// Settings of [`train`].
@@ -48,6 +54,16 @@ pub struct TrainOptions {
     pub max_seconds: Option<f64>,
     /// Recorded in the checkpoint's metadata (the data used, the command).
     pub notes: String,
+    /// Score the model every this many steps (and at the end) into
+    /// `eval.csv`; 0 never.
+    pub eval_every: usize,
+    /// Held-out built-in scenes of each evaluation (the same every time:
+    /// scene `k` is family `k mod 3`, seed `eval_first_seed + k / 3`).
+    pub eval_scenes: usize,
+    /// Samples per scene of each evaluation.
+    pub eval_samples: usize,
+    /// Seed of the first held-out scene (far from the training seeds).
+    pub eval_first_seed: u64,
 }
 
 impl Default for TrainOptions {
@@ -62,8 +78,63 @@ impl Default for TrainOptions {
             resume: None,
             max_seconds: None,
             notes: String::new(),
+            eval_every: 0,
+            eval_scenes: 24,
+            eval_samples: 2,
+            eval_first_seed: 1_000_000,
         }
     }
+}
+
+const EVAL_HEADER: &str = "step,collision_rate,offroad_rate,sade,min_sade,seconds";
+
+/// One row of `eval.csv`: the one-step open-loop scores of `model` on the
+/// run's held-out scenes.
+fn learning_curve_row(model: &Mdg, step: usize, opts: &TrainOptions) -> Result<String> {
+    let c = &model.config;
+    let start = Instant::now();
+    let method = Method::Mdg {
+        name: "MDG 1-step".into(),
+        schedule: Schedule::one_step(c.agents, c.action_steps(), c.levels as u8),
+    };
+    let mut held_out = SceneSource::Builtin(BuiltinScenes {
+        first_seed: opts.eval_first_seed,
+        ..BuiltinScenes::default()
+    });
+    let eval = EvalOptions {
+        scenes: opts.eval_scenes,
+        first: 0,
+        samples: opts.eval_samples,
+        seed: 0,
+    };
+    let s = &open_loop(model, &[method], &mut held_out, &eval, |_| true)?[0];
+    Ok(format!(
+        "{step},{:.5},{:.5},{:.4},{:.4},{:.1}",
+        s.collision_rate,
+        s.offroad_rate,
+        s.sade,
+        s.min_sade,
+        start.elapsed().as_secs_f64()
+    ))
+}
+
+/// Reads the rows of an `eval.csv` written by [`train`]: `(step, line)`.
+pub fn read_learning_curve(path: &Path) -> Result<Vec<(usize, String)>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    text.lines()
+        .enumerate()
+        .skip(1)
+        .map(|(n, line)| {
+            let step = line.split(',').next().and_then(|f| f.parse::<usize>().ok());
+            match step {
+                Some(k) if line.split(',').count() == 6 => Ok((k, line.to_string())),
+                _ => Err(Error::io(
+                    path,
+                    format!("line {}: not an eval row: {line:?}", n + 1),
+                )),
+            }
+        })
+        .collect()
 }
 
 /// What a step reports to the caller's progress callback.
@@ -148,6 +219,11 @@ pub fn train(
             "batch_size and checkpoint_every must be positive".into(),
         ));
     }
+    if opts.eval_every > 0 && (opts.eval_scenes == 0 || opts.eval_samples == 0) {
+        return Err(Error::Config(
+            "eval_scenes and eval_samples must be positive when eval_every is".into(),
+        ));
+    }
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| Error::io(&opts.out_dir, e))?;
     let dev = Device::Cpu;
     let vars = VarMap::new();
@@ -175,6 +251,37 @@ pub fn train(
     csv.write_all(lines.as_bytes())
         .map_err(|e| Error::io(&csv_path, e))?;
     let mut points: Vec<LossPoint> = rows.into_iter().map(|(p, _)| p).collect();
+    // The learning curve: rows of the steps before this process's first kept.
+    let eval_path = opts.out_dir.join("eval.csv");
+    let mut eval_csv = if opts.eval_every > 0 {
+        let mut kept = String::from(EVAL_HEADER);
+        kept.push('\n');
+        if opts.resume.is_some() && eval_path.exists() {
+            for (step, line) in read_learning_curve(&eval_path)? {
+                if step <= trainer.step {
+                    kept.push_str(&line);
+                    kept.push('\n');
+                }
+            }
+        }
+        let mut f = std::fs::File::create(&eval_path).map_err(|e| Error::io(&eval_path, e))?;
+        f.write_all(kept.as_bytes())
+            .map_err(|e| Error::io(&eval_path, e))?;
+        Some(f)
+    } else {
+        None
+    };
+    let mut last_eval = None;
+    let mut evaluate = |trainer: &Trainer, last: &mut Option<usize>| -> Result<()> {
+        if let Some(f) = eval_csv.as_mut()
+            && *last != Some(trainer.step)
+        {
+            let row = learning_curve_row(&trainer.model, trainer.step, opts)?;
+            writeln!(f, "{row}").map_err(|e| Error::io(&eval_path, e))?;
+            *last = Some(trainer.step);
+        }
+        Ok(())
+    };
     let start = Instant::now();
     let first_step = trainer.step;
     let mut stopped_early = false;
@@ -239,8 +346,14 @@ pub fn train(
         if trainer.step.is_multiple_of(opts.checkpoint_every) {
             save(&trainer, &points)?;
         }
+        if opts.eval_every > 0 && trainer.step.is_multiple_of(opts.eval_every) {
+            evaluate(&trainer, &mut last_eval)?;
+        }
     }
     save(&trainer, &points)?;
+    if opts.eval_every > 0 {
+        evaluate(&trainer, &mut last_eval)?;
+    }
     let tail = &points[points.len().saturating_sub(50)..];
     let final_loss = if tail.is_empty() {
         f32::NAN

@@ -27,6 +27,7 @@ fn options(dir: &Path, steps: usize) -> TrainOptions {
         resume: None,
         max_seconds: None,
         notes: "test".into(),
+        ..TrainOptions::default()
     }
 }
 
@@ -258,4 +259,39 @@ fn off_road_rate_skips_agents_already_off_road_and_pedestrians() {
         "the parked vehicle is not scored"
     );
     assert_eq!(scores[0].collision_rate, 0.0);
+}
+
+#[test]
+fn the_learning_curve_is_written_and_kept_across_a_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = TrainOptions {
+        eval_every: 2,
+        eval_scenes: 2,
+        eval_samples: 1,
+        ..options(dir.path(), 4)
+    };
+    // Stop after 3 steps, then resume to 4.
+    let part = train(&opts, &mut builtin(), |p| p.step < 3).unwrap();
+    let path = dir.path().join("eval.csv");
+    let rows = mdgsim_policy::run::read_learning_curve(&path).unwrap();
+    let steps: Vec<usize> = rows.iter().map(|r| r.0).collect();
+    assert_eq!(steps, vec![2, 3], "every 2 steps and at the stop");
+    let resumed = TrainOptions {
+        resume: Some(part.checkpoint),
+        ..opts.clone()
+    };
+    train(&resumed, &mut builtin(), |_| true).unwrap();
+    let rows = mdgsim_policy::run::read_learning_curve(&path).unwrap();
+    assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![2, 3, 4]);
+    for (_, line) in &rows {
+        let f: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        assert!(
+            (0.0..=1.0).contains(&f[1]) && (0.0..=1.0).contains(&f[2]),
+            "{line}"
+        );
+        assert!(
+            f[4] > 0.0 && f[4] <= f[3] + 1e-9 && f[4].is_finite(),
+            "{line}"
+        );
+    }
 }

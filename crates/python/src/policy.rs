@@ -325,7 +325,8 @@ impl MdgPolicy {
 #[pyfunction]
 #[pyo3(signature = (out_dir, on_step, preset_name="cpu-small", steps=1000, batch_size=4, seed=0,
     checkpoint_every=200, resume=None, max_seconds=None, notes=String::new(),
-    data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), overrides_json=None))]
+    data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), overrides_json=None,
+    eval_every=0, eval_scenes=24, eval_samples=2))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -344,6 +345,9 @@ pub fn train<'py>(
     first_seed: u64,
     paths: Vec<PathBuf>,
     overrides_json: Option<String>,
+    eval_every: usize,
+    eval_scenes: usize,
+    eval_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut config = preset(preset_name)?;
     if let Some(json) = overrides_json {
@@ -377,6 +381,10 @@ pub fn train<'py>(
         resume,
         max_seconds,
         notes,
+        eval_every,
+        eval_scenes,
+        eval_samples,
+        ..TrainOptions::default()
     };
     let callback = on_step.unbind();
     let mut raised: Option<PyErr> = None;
