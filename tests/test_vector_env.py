@@ -184,3 +184,34 @@ def test_vector_env_spaces_follow_gymnasium():
     assert v.action_space.shape == (v.num_rows, 2)
     obs, _ = v.reset(seed=0)
     assert v.observation_space.contains(obs)
+
+
+def test_one_vector_env_stepped_from_two_threads_is_refused():
+    import threading
+
+    v = mdgsim.VectorEnv(scenarios=mdgsim.Builtin(seeds=range(2)), num_envs=6, agents_per_env=16, threads=1,
+                         obs_map_chunks=256, obs_map_radius_m=200.0)
+    v.reset(seed=0)
+    errors = []
+
+    def work():
+        for _ in range(20):
+            try:
+                v.step(np.zeros((v.num_rows, 2), np.float32))
+            except Exception as e:  # noqa: BLE001 - anything but StateError is the failure looked for
+                errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(isinstance(e, mdgsim.StateError) and "another thread" in str(e) for e in errors), errors
+
+
+def test_a_replaced_mask_of_another_dtype_is_a_config_error():
+    v = mdgsim.VectorEnv(scenarios=mdgsim.Builtin(seeds=range(1)), num_envs=2, agents_per_env=2, threads=1)
+    v.reset(seed=0)
+    v.mask = v.mask.astype(np.float32)
+    with pytest.raises(mdgsim.ConfigError, match="mask"):
+        v.step(np.zeros((v.num_rows, 2), np.float32))

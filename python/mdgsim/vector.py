@@ -31,6 +31,7 @@ from gymnasium import spaces
 from . import _core
 from .config import LIMITS, EnvConfig
 from .errors import ActionError, ConfigError, StateError
+from .episodes import Exclusive
 from .scenario_pool import ScenarioPool
 
 
@@ -110,6 +111,7 @@ class VectorEnv:
         self.episode_done = np.zeros(num_envs, dtype=bool)
         self._actions = np.zeros((rows, self._core.action_dim), dtype=np.float32)
         self._started = False
+        self._exclusive = Exclusive()
 
     metadata: dict[str, Any] = {"autoreset_mode": "next_step_observation_in_place"}
     closed = False
@@ -127,9 +129,10 @@ class VectorEnv:
     def __getstate__(self) -> dict[str, Any]:
         """Pickled: the config, sizes, buffers and each scene's current
         episode as its actions (replayed on unpickling: bitwise the same)."""
-        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "scenarios")}
-        state["_snapshot"] = None if self._core is None else self._core.snapshot()
-        return state
+        with self._exclusive("pickle"):
+            state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "scenarios")}
+            state["_snapshot"] = None if self._core is None else self._core.snapshot()
+            return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         snapshot = state.pop("_snapshot")
@@ -145,17 +148,18 @@ class VectorEnv:
 
     def __deepcopy__(self, memo: dict[int, Any]) -> VectorEnv:
         """A copy in the same state (scenes cloned in Rust, own buffers and threads)."""
-        new = self.__class__.__new__(self.__class__)
-        memo[id(self)] = new
-        for k, v in self.__dict__.items():
-            if k == "_core":
-                new._core = None if v is None else v.copy()
-            elif k in ("scenarios", "config", "single_observation_space", "single_action_space",
-                       "observation_space", "action_space"):
-                setattr(new, k, v)
-            else:
-                setattr(new, k, copy.deepcopy(v, memo))
-        return new
+        with self._exclusive("deepcopy"):
+            new = self.__class__.__new__(self.__class__)
+            memo[id(self)] = new
+            for k, v in self.__dict__.items():
+                if k == "_core":
+                    new._core = None if v is None else v.copy()
+                elif k in ("scenarios", "config", "single_observation_space", "single_action_space",
+                           "observation_space", "action_space"):
+                    setattr(new, k, v)
+                else:
+                    setattr(new, k, copy.deepcopy(v, memo))
+            return new
 
     def scenario_indices(self) -> list[int]:
         """Index into :attr:`scenarios` of the scenario each scene is playing."""
@@ -163,6 +167,10 @@ class VectorEnv:
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Restarts every scene; returns ``(observations, mask)``."""
+        with self._exclusive("reset()"):
+            return self._reset(seed)
+
+    def _reset(self, seed: int | None) -> tuple[np.ndarray, np.ndarray]:
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
             raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
         seed = self._seed if seed is None else seed
@@ -183,6 +191,12 @@ class VectorEnv:
 
         Returns ``(observations, rewards, terminated, truncated, mask, episode_done)``.
         """
+        with self._exclusive("step()"):
+            return self._step(actions)
+
+    def _step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         core = self._live()
         if not self._started:
             raise StateError("step() called before reset()")
@@ -191,9 +205,12 @@ class VectorEnv:
             raise ActionError(f"actions have dtype {a.dtype}, expected a floating-point array")
         if a.shape != self._actions.shape:
             raise ActionError(f"actions have shape {a.shape}, expected {self._actions.shape}")
-        live = a[self.mask]
+        mask = self.mask
+        # A replaced mask buffer of another kind is refused by the core below, naming it.
+        usable = isinstance(mask, np.ndarray) and mask.dtype == bool and mask.shape == (self.num_rows,)
+        live = a[mask] if usable else a[:0]
         if not np.all(np.isfinite(live)):
-            row = int(np.flatnonzero(self.mask)[np.flatnonzero(~np.isfinite(live).all(axis=1))[0]])
+            row = int(np.flatnonzero(mask)[np.flatnonzero(~np.isfinite(live).all(axis=1))[0]])
             env, slot = divmod(row, self.agents_per_env)
             raise ActionError(
                 f"non-finite action in row {row} (env {env}, slot {slot}): {a[row].tolist()}", agent=row
