@@ -13,7 +13,7 @@ use candle_nn::{Embedding, Module, VarBuilder, embedding};
 use crate::config::MdgConfig;
 use crate::dynamics::UnicycleLayer;
 use crate::error::Result;
-use crate::layers::{Mlp, Norm, Relations, RelativeAttention, mask_bias};
+use crate::layers::{Dropout, Mlp, Norm, Relations, RelativeAttention, mask_bias};
 
 /// One denoiser layer: three residual attentions and a feed-forward.
 #[derive(Clone, Debug)]
@@ -26,10 +26,11 @@ struct DenoiserLayer {
     scene: RelativeAttention,
     norm_ff: Norm,
     ff: Mlp,
+    drop: Dropout,
 }
 
 impl DenoiserLayer {
-    fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
+    fn new(c: &MdgConfig, drop: Dropout, vb: VarBuilder) -> Result<Self> {
         let (d, h) = (c.dim, c.heads);
         Ok(Self {
             norm_time: Norm::new(d, vb.pp("norm_time"))?,
@@ -40,6 +41,7 @@ impl DenoiserLayer {
             scene: RelativeAttention::new(d, h, vb.pp("scene"))?,
             norm_ff: Norm::new(d, vb.pp("norm_ff"))?,
             ff: Mlp::new(d, c.feed_forward, d, vb.pp("ff"))?,
+            drop,
         })
     }
 }
@@ -109,6 +111,8 @@ pub struct Denoiser {
     layers: Vec<DenoiserLayer>,
     norm_out: Norm,
     head: Mlp,
+    /// Dropout of every layer (see [`Dropout`]).
+    pub dropout: Dropout,
     config: MdgConfig,
 }
 
@@ -116,16 +120,18 @@ impl Denoiser {
     /// A denoiser of `config`'s sizes.
     pub fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
         let d = c.dim;
+        let dropout = Dropout::new(c.dropout);
         Ok(Self {
             dynamics: UnicycleLayer::new(c),
             embed: Mlp::new(6, d, d, vb.pp("embed"))?,
             level: embedding(c.levels + 1, d, vb.pp("level"))?,
             step: embedding(c.action_steps(), d, vb.pp("step"))?,
             layers: (0..c.denoiser_blocks * c.layers_per_block)
-                .map(|k| DenoiserLayer::new(c, vb.pp(format!("layer.{k}"))))
+                .map(|k| DenoiserLayer::new(c, dropout.clone(), vb.pp(format!("layer.{k}"))))
                 .collect::<Result<_>>()?,
             norm_out: Norm::new(d, vb.pp("norm_out"))?,
             head: Mlp::new(d, d, 2, vb.pp("head"))?,
+            dropout,
             config: c.clone(),
         })
     }
@@ -173,7 +179,7 @@ impl Denoiser {
         for l in &self.layers {
             // Along time, within each agent.
             let y = l.norm_time.forward(&x)?;
-            x = (&x + l.time.forward_plain(&y)?)?;
+            x = (&x + l.drop.forward(&l.time.forward_plain(&y)?)?)?;
             // Across agents, at each step.
             let y = l.norm_agents.forward(&x)?;
             let y = y.reshape((b, n, ta, d))?.transpose(1, 2)?.contiguous()?;
@@ -182,15 +188,15 @@ impl Denoiser {
                 .forward_grouped(&y, &ctx.agent_rel, &ctx.agent_bias)?
                 .transpose(1, 2)?
                 .reshape((b * n, ta, d))?;
-            x = (&x + a)?;
+            x = (&x + l.drop.forward(&a)?)?;
             // To the scene.
             let y = l.norm_scene.forward(&x)?.reshape((b, n, ta, d))?;
             let s = l
                 .scene
                 .forward_shared(&y, &ctx.map_tokens, &ctx.map_rel, &ctx.map_bias)?;
-            x = (&x + s.reshape((b * n, ta, d))?)?;
+            x = (&x + l.drop.forward(&s.reshape((b * n, ta, d))?)?)?;
             let y = l.norm_ff.forward(&x)?;
-            x = (&x + l.ff.forward(&y)?)?;
+            x = (&x + l.drop.forward(&l.ff.forward(&y)?)?)?;
         }
         let out = self.head.forward(&self.norm_out.forward(&x)?)?;
         Ok(out.reshape((b, n, ta, 2))?)

@@ -16,7 +16,7 @@ use candle_nn::{Embedding, Module, VarBuilder, embedding};
 use crate::config::MdgConfig;
 use crate::error::Result;
 use crate::layers::{
-    FourierEmbedding, MixerLayer, Mlp, Norm, Relations, RelativeAttention, mask_bias,
+    Dropout, FourierEmbedding, MixerLayer, Mlp, Norm, Relations, RelativeAttention, mask_bias,
 };
 use crate::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneTensors, relative_poses};
 
@@ -147,23 +147,25 @@ struct EncoderLayer {
     attn: RelativeAttention,
     norm_ff: Norm,
     ff: Mlp,
+    drop: Dropout,
 }
 
 impl EncoderLayer {
-    fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
+    fn new(c: &MdgConfig, drop: Dropout, vb: VarBuilder) -> Result<Self> {
         Ok(Self {
             norm_attn: Norm::new(c.dim, vb.pp("norm_attn"))?,
             attn: RelativeAttention::new(c.dim, c.heads, vb.pp("attn"))?,
             norm_ff: Norm::new(c.dim, vb.pp("norm_ff"))?,
             ff: Mlp::new(c.dim, c.feed_forward, c.dim, vb.pp("ff"))?,
+            drop,
         })
     }
 
     fn forward(&self, x: &Tensor, rel: &Relations, bias: &Tensor) -> Result<Tensor> {
         let y = self.norm_attn.forward(x)?;
-        let x = (x + self.attn.forward(&y, &y, rel, bias)?)?;
+        let x = (x + self.drop.forward(&self.attn.forward(&y, &y, rel, bias)?)?)?;
         let y = self.norm_ff.forward(&x)?;
-        Ok((&x + self.ff.forward(&y)?)?)
+        Ok((&x + self.drop.forward(&self.ff.forward(&y)?)?)?)
     }
 }
 
@@ -183,6 +185,8 @@ pub struct SceneEncoder {
     signal_token: Option<Embedding>,
     relation: FourierEmbedding,
     layers: Vec<EncoderLayer>,
+    /// Dropout of every layer (see [`Dropout`]).
+    pub dropout: Dropout,
     dim: usize,
     heads: usize,
 }
@@ -191,6 +195,7 @@ impl SceneEncoder {
     /// An encoder of `config`'s sizes.
     pub fn new(c: &MdgConfig, vb: VarBuilder) -> Result<Self> {
         let d = c.dim;
+        let dropout = Dropout::new(c.dropout);
         Ok(Self {
             agent_in: Mlp::new(AGENT_FEATURES, d, d, vb.pp("agent_in"))?,
             agent_mix: (0..c.mixer_layers)
@@ -222,8 +227,9 @@ impl SceneEncoder {
             },
             relation: FourierEmbedding::new(FOURIER_BANDS, d, vb.pp("relation"))?,
             layers: (0..c.encoder_layers)
-                .map(|k| EncoderLayer::new(c, vb.pp(format!("layer.{k}"))))
+                .map(|k| EncoderLayer::new(c, dropout.clone(), vb.pp(format!("layer.{k}"))))
                 .collect::<Result<_>>()?,
+            dropout,
             dim: d,
             heads: c.heads,
         })

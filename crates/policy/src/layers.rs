@@ -8,7 +8,9 @@
 //! - [`FourierEmbedding`]: MLP of Fourier features of a relative pose
 //!   `(dx, dy, dheading)`, the relation encoding `e_ij`;
 //! - [`RelativeAttention`]: multi-head attention of queries `i` over keys
-//!   `j` with `attention(q_i, k_j + e_ij, v_j + e_ij)` and a key mask.
+//!   `j` with `attention(q_i, k_j + e_ij, v_j + e_ij)` and a key mask;
+//! - [`Dropout`]: dropout on residual branches in training, its masks drawn
+//!   from a seeded generator.
 //!
 //! Shapes are stated per function; `B` is a batch of query sets (for
 //! example agents), `Q` queries, `K` keys, `D` the model width.
@@ -17,6 +19,60 @@ use candle_core::{D, DType, Module, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 
 use crate::error::{Error, Result};
+
+/// Dropout of probability `p` on the residual branches of a module's
+/// layers while training is on ([`Dropout::begin`] to [`Dropout::end`]);
+/// the identity otherwise (sampling, evaluation). Masks come from a
+/// generator seeded per optimiser step, so that a run, and a resumed run,
+/// are reproducible (candle's own dropout draws from its CPU generator,
+/// which cannot be seeded). Clones share the state: one per module,
+/// cloned into its layers.
+#[derive(Clone, Debug)]
+pub struct Dropout {
+    p: f32,
+    rng: std::sync::Arc<std::sync::Mutex<Option<mdgsim_env::builtin::rng::Rng>>>,
+}
+
+impl Dropout {
+    /// Dropout of probability `p` in `[0, 1)`, off until [`Dropout::begin`].
+    pub fn new(p: f32) -> Self {
+        Self {
+            p,
+            rng: Default::default(),
+        }
+    }
+
+    /// Training on: masks from a generator seeded by `(seed, stream)`.
+    pub fn begin(&self, seed: u64, stream: u64) {
+        if self.p > 0.0 {
+            *self.rng.lock().unwrap_or_else(|e| e.into_inner()) =
+                Some(mdgsim_env::builtin::rng::Rng::new(seed, stream));
+        }
+    }
+
+    /// Training off: the identity again.
+    pub fn end(&self) {
+        *self.rng.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
+    /// `x` with each value zeroed with probability `p` and the others
+    /// scaled by `1 / (1 - p)` in training; `x` itself otherwise.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        if self.p <= 0.0 {
+            return Ok(x.clone());
+        }
+        let mut guard = self.rng.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(rng) = guard.as_mut() else {
+            return Ok(x.clone());
+        };
+        let keep = 1.0 - self.p;
+        let mask: Vec<f32> = (0..x.elem_count())
+            .map(|_| if rng.unit() < keep { 1.0 / keep } else { 0.0 })
+            .collect();
+        let mask = Tensor::from_vec(mask, x.shape(), x.device())?.to_dtype(x.dtype())?;
+        Ok((x * mask)?)
+    }
+}
 
 /// Layer norm over the last dimension (learned scale and shift).
 #[derive(Clone, Debug)]

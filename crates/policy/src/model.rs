@@ -71,6 +71,25 @@ impl Mdg {
         })
     }
 
+    /// Dropout on (masks seeded by `(seed, step)`) or, with `None`, off
+    /// (the default: sampling and evaluation never drop).
+    pub fn set_training(&self, seeded: Option<(u64, u64)>) {
+        match seeded {
+            Some((seed, step)) => {
+                self.encoder
+                    .dropout
+                    .begin(seed, 0x656e_6300_0000_0000 ^ step);
+                self.denoiser
+                    .dropout
+                    .begin(seed, 0x6465_6e00_0000_0000 ^ step);
+            }
+            None => {
+                self.encoder.dropout.end();
+                self.denoiser.dropout.end();
+            }
+        }
+    }
+
     /// Tensors of `scenes` for [`Mdg::loss`] and [`Mdg::sample`].
     pub fn prepare(&self, scenes: &[SceneTensors], dev: &Device) -> Result<Prepared> {
         let c = &self.config;

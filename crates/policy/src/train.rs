@@ -161,7 +161,11 @@ impl Trainer {
             })
             .collect();
         let eps = Tensor::from_vec(noise, (rows, ta, 2), dev)?;
-        let losses = self.model.loss(&p, &levels, &eps)?;
+        // Dropout (where configured) only for this step's forward pass.
+        self.model.set_training(Some((self.seed, self.step as u64)));
+        let losses = self.model.loss(&p, &levels, &eps);
+        self.model.set_training(None);
+        let losses = losses?;
         let mut grads = losses.total.backward()?;
         // Clip the global gradient norm (variables in name order).
         let data = self

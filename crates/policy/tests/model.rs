@@ -75,3 +75,50 @@ fn samples_are_seeded_and_follow_the_schedule() {
     }
     assert!(m.sample(&p, &Schedule::one_step(n + 1, ta, k), 0).is_err());
 }
+
+#[test]
+fn dropout_changes_training_outputs_and_not_eval_outputs() {
+    let c = mdgsim_policy::MdgConfig {
+        dropout: 0.5,
+        ..tiny()
+    };
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let m = Mdg::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    // The same variables without dropout.
+    let plain = Mdg::new(
+        &mdgsim_policy::MdgConfig {
+            dropout: 0.0,
+            ..c.clone()
+        },
+        VarBuilder::from_varmap(&vm, DType::F32, &dev),
+    )
+    .unwrap();
+    let scenes = [scene(&c, Family::Intersection, 3)];
+    let p = m.prepare(&scenes, &dev).unwrap();
+    let rows = c.agents;
+    let levels = vec![c.levels as u8; rows * c.action_steps()];
+    let eps = Tensor::ones((rows, c.action_steps(), 2), DType::F32, &dev).unwrap();
+    let loss = |model: &Mdg, seeded: Option<(u64, u64)>| {
+        model.set_training(seeded);
+        let l = model.loss(&p, &levels, &eps).unwrap().denoise;
+        model.set_training(None);
+        l
+    };
+    let eval = loss(&m, None);
+    assert_eq!(eval, loss(&plain, None), "no dropout outside training");
+    let a = loss(&m, Some((1, 0)));
+    assert_ne!(a, eval, "dropout changes the training loss");
+    assert_eq!(
+        a,
+        loss(&m, Some((1, 0))),
+        "seeded masks: the same step drops the same units"
+    );
+    assert_ne!(a, loss(&m, Some((1, 1))), "another step, other masks");
+    assert_eq!(loss(&plain, Some((1, 0))), eval, "dropout 0 drops nothing");
+    // Sampling never drops.
+    let s = Schedule::one_step(c.agents, c.action_steps(), c.levels as u8);
+    let x = m.sample(&p, &s, 3).unwrap();
+    let y = plain.sample(&p, &s, 3).unwrap();
+    assert_eq!(common::max_abs_diff(&x, &y), 0.0);
+}
