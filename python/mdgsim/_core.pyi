@@ -221,6 +221,7 @@ def train(
     eval_every: int = 0,
     eval_scenes: int = 24,
     eval_samples: int = 2,
+    densities: list[float] = ...,
 ) -> dict[str, Any]: ...
 def eval_openloop(
     checkpoint: str | os.PathLike[str],
@@ -235,4 +236,5 @@ def eval_openloop(
     families: list[str] = ...,
     first_seed: int = 0,
     paths: list[str | os.PathLike[str]] = ...,
+    densities: list[float] = ...,
 ) -> str: ...

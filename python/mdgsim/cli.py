@@ -137,7 +137,19 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _data(specs: Sequence[str], first_seed: int) -> dict[str, Any]:
+def _densities(text: str) -> list[float]:
+    """``0.5,1,2`` as traffic densities in (0, 16]."""
+    try:
+        out = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"--densities expects comma-separated numbers, got {text!r}") from None
+    bad = [d for d in out if not (math.isfinite(d) and 0 < d <= 16)]
+    if bad or not out:
+        raise ConfigError(f"--densities must be numbers in (0, 16], got {text!r}")
+    return out
+
+
+def _data(specs: Sequence[str], first_seed: int, densities: str | None = None) -> dict[str, Any]:
     """``builtin[:FAMILY,...]`` or scenario files / globs, as keyword arguments of the core."""
     if len(specs) == 1 and specs[0].split(":")[0] == "builtin":
         parts = specs[0].split(":", 1)
@@ -145,7 +157,14 @@ def _data(specs: Sequence[str], first_seed: int) -> dict[str, Any]:
         for f in families:
             if f not in FAMILIES:
                 raise ConfigError(f"unknown built-in family {f!r}: expected {', '.join(FAMILIES)}")
-        return {"data": "builtin", "families": families, "first_seed": first_seed}
+        return {
+            "data": "builtin",
+            "families": families,
+            "first_seed": first_seed,
+            "densities": _densities(densities) if densities else [],
+        }
+    if densities:
+        raise ConfigError("--densities applies to built-in data only")
     paths: list[str] = []
     for spec in specs:
         hits = sorted(glob.glob(spec)) if any(c in spec for c in "*?[") else [spec]
@@ -185,7 +204,7 @@ def _train(args: argparse.Namespace) -> int:
         resume = Path(args.resume) if args.resume != "last" else out / "model.safetensors"
         if not resume.exists():
             raise ConfigError(f"--resume: no checkpoint at {resume}")
-    data = _data(args.data, args.first_seed)
+    data = _data(args.data, args.first_seed, args.densities)
     command = "mdgsim " + " ".join(shlex.quote(a) for a in (args.argv or []))
     notes = f"trained with: {command}"
     last = [0.0]
@@ -337,6 +356,8 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--checkpoint-every", type=_bounded(1, 10**9), default=200)
     tr.add_argument("--resume", nargs="?", const="last", default=None,
                     help="continue from a checkpoint (default: the one in --out)")
+    tr.add_argument("--densities", default=None, metavar="D,D,...",
+                    help="built-in traffic densities cycled over the seeds, e.g. 0.5,1,1.5,2 (default 1)")
     tr.add_argument("--eval-every", type=_bounded(0, 10**9), default=0,
                     help="score the model open loop every N steps into eval.csv, the learning curve (default 0: never)")
     tr.add_argument("--eval-scenes", type=_bounded(1, 10_000), default=24,

@@ -13,7 +13,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::builtin::{Family, generate_with_density};
 use mdgsim_env::sim::{SimConfig, Simulator};
 use mdgsim_env::{Scenario, ScenarioReader};
 
@@ -29,6 +29,9 @@ pub struct BuiltinScenes {
     pub families: Vec<Family>,
     /// Seed of scene 0.
     pub first_seed: u64,
+    /// Traffic densities (multipliers of every arrival rate) cycled over
+    /// the seeds: scene `k` has `densities[(k / families) % len]`.
+    pub densities: Vec<f32>,
 }
 
 impl Default for BuiltinScenes {
@@ -36,6 +39,7 @@ impl Default for BuiltinScenes {
         Self {
             families: Family::ALL.to_vec(),
             first_seed: 0,
+            densities: vec![1.0],
         }
     }
 }
@@ -54,13 +58,34 @@ impl BuiltinScenes {
         (self.families[(k % len) as usize], self.first_seed + k / len)
     }
 
+    /// The traffic density of scene `k`.
+    pub fn density(&self, k: u64) -> f32 {
+        let (f, d) = (
+            self.families.len().max(1) as u64,
+            self.densities.len().max(1) as u64,
+        );
+        self.densities
+            .get(((k / f) % d) as usize)
+            .copied()
+            .unwrap_or(1.0)
+    }
+
     /// The scenario of scene `k`.
     pub fn scenario(&self, k: u64) -> Result<Arc<Scenario>> {
         if self.families.is_empty() {
             return Err(Error::Config("no built-in families given".into()));
         }
+        if let Some(d) = self
+            .densities
+            .iter()
+            .find(|d| !(d.is_finite() && **d > 0.0 && **d <= 16.0))
+        {
+            return Err(Error::Config(format!(
+                "built-in densities must be in (0, 16], got {d}"
+            )));
+        }
         let (f, seed) = self.family_seed(k);
-        Ok(Arc::new(generate(f, seed)))
+        Ok(Arc::new(generate_with_density(f, seed, self.density(k))))
     }
 
     /// The tensors of scene `k` for `config`.

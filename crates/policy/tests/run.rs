@@ -295,3 +295,23 @@ fn the_learning_curve_is_written_and_kept_across_a_resume() {
         );
     }
 }
+
+#[test]
+fn built_in_training_data_cycles_densities_over_the_seeds() {
+    let src = BuiltinScenes {
+        densities: vec![0.5, 2.0],
+        ..BuiltinScenes::default()
+    };
+    // Scenes 0-2 (seed 0) at 0.5, scenes 3-5 (seed 1) at 2.0, then 0.5 again.
+    let d: Vec<f32> = (0..9).map(|k| src.density(k)).collect();
+    assert_eq!(d, vec![0.5, 0.5, 0.5, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5]);
+    let busy = src.scenario(3).unwrap();
+    let calm = BuiltinScenes::default().scenario(3).unwrap();
+    assert_eq!(busy.scenario_id, calm.scenario_id, "same family and seed");
+    assert!(busy.tracks.len() > calm.tracks.len(), "density 2 is busier");
+    let bad = BuiltinScenes {
+        densities: vec![f32::NAN],
+        ..BuiltinScenes::default()
+    };
+    assert!(bad.scenario(0).is_err());
+}

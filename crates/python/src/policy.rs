@@ -75,6 +75,7 @@ fn source(
     families: Vec<String>,
     first_seed: u64,
     paths: Vec<PathBuf>,
+    densities: Vec<f32>,
 ) -> PyResult<SceneSource> {
     match kind {
         "builtin" => {
@@ -89,6 +90,11 @@ fn source(
             Ok(SceneSource::Builtin(BuiltinScenes {
                 families,
                 first_seed,
+                densities: if densities.is_empty() {
+                    vec![1.0]
+                } else {
+                    densities
+                },
             }))
         }
         "files" => Ok(SceneSource::Files(
@@ -326,7 +332,7 @@ impl MdgPolicy {
 #[pyo3(signature = (out_dir, on_step, preset_name="cpu-small", steps=1000, batch_size=4, seed=0,
     checkpoint_every=200, resume=None, max_seconds=None, notes=String::new(),
     data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), overrides_json=None,
-    eval_every=0, eval_scenes=24, eval_samples=2))]
+    eval_every=0, eval_scenes=24, eval_samples=2, densities=Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -348,6 +354,7 @@ pub fn train<'py>(
     eval_every: usize,
     eval_scenes: usize,
     eval_samples: usize,
+    densities: Vec<f32>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut config = preset(preset_name)?;
     if let Some(json) = overrides_json {
@@ -370,7 +377,7 @@ pub fn train<'py>(
         config = serde_json::from_value(value)
             .map_err(|e| config_error(format!("config overrides: {e}")))?;
     }
-    let mut src = source(data, families, first_seed, paths)?;
+    let mut src = source(data, families, first_seed, paths, densities)?;
     let opts = TrainOptions {
         config,
         steps,
@@ -428,7 +435,8 @@ pub fn train<'py>(
 /// JSON list of `mdgsim_policy::eval::Scores`; `on_scene(done)` after each scene.
 #[pyfunction]
 #[pyo3(signature = (checkpoint, on_scene, schedules, scenes=100, first=0, samples=6, seed=0,
-    baselines=true, data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new()))]
+    baselines=true, data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(),
+    densities=Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn eval_openloop(
     py: Python<'_>,
@@ -444,6 +452,7 @@ pub fn eval_openloop(
     families: Vec<String>,
     first_seed: u64,
     paths: Vec<PathBuf>,
+    densities: Vec<f32>,
 ) -> PyResult<String> {
     let (model, _) = py.detach(|| load_model(&checkpoint)).map_err(policy_err)?;
     let mut methods = Vec::new();
@@ -457,7 +466,7 @@ pub fn eval_openloop(
     if baselines {
         methods.extend([Method::ConstantVelocity, Method::Idm, Method::Log]);
     }
-    let mut src = source(data, families, first_seed, paths)?;
+    let mut src = source(data, families, first_seed, paths, densities)?;
     let opts = EvalOptions {
         scenes,
         first,
