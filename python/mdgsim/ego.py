@@ -14,11 +14,11 @@ from .actions import check_action
 from .config import EnvConfig
 from .errors import ConfigError, StateError
 from .episodes import CoreCache, EpisodeCopies, Exclusive, ScenarioSelector
-from .parallel import HumanWindow, render_frame
+from .parallel import FrameRendering, HumanWindow
 from .scenario_pool import ScenarioPool
 
 
-class EgoEnv(EpisodeCopies, gymnasium.Env):
+class EgoEnv(EpisodeCopies, FrameRendering, gymnasium.Env):
     """Drive the SDC through real logs or built-in scenarios (Gymnasium API).
 
     ## Description
@@ -122,13 +122,3 @@ class EgoEnv(EpisodeCopies, gymnasium.Env):
             self._over = terminated or truncated
             return obs[0], float(rew[0]), terminated, truncated, info[0]
 
-    def render(self) -> np.ndarray | None:
-        """The current top-down frame ``(H, W, 3)`` uint8 with
-        ``render_mode="rgb_array"``; shown in a window with ``"human"``."""
-        with self._exclusive("render()"):
-            return render_frame(self._core, self.config, self._started, self._window)
-
-    def close(self) -> None:
-        """Closes the ``"human"`` window, if any."""
-        if self._window is not None:
-            self._window.close()

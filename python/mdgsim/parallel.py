@@ -90,6 +90,28 @@ class HumanWindow:
         return HumanWindow(self.fps)
 
 
+class FrameRendering:
+    """``render()`` and ``close()`` of a single-scene env (a mixin of the
+    parallel env and ``Ego-v0``)."""
+
+    _core: _core.Env
+    config: EnvConfig
+    _started: bool
+    _window: HumanWindow | None
+    _exclusive: Exclusive
+
+    def render(self) -> np.ndarray | None:
+        """The current top-down frame ``(H, W, 3)`` uint8 with
+        ``render_mode="rgb_array"``; shown in a window with ``"human"``."""
+        with self._exclusive("render()"):
+            return render_frame(self._core, self.config, self._started, self._window)
+
+    def close(self) -> None:
+        """Closes the ``"human"`` window, if any."""
+        if self._window is not None:
+            self._window.close()
+
+
 def state_space(rows: int) -> spaces.Box:
     """The space of ``state()``: ``rows`` x 8 float32, positions and speeds
     unbounded (headings are not wrapped in logs), sizes non-negative,
@@ -100,7 +122,7 @@ def state_space(rows: int) -> spaces.Box:
     return spaces.Box(np.tile(low, (rows, 1)), np.tile(high, (rows, 1)), dtype=np.float32)
 
 
-class MdgsimParallelEnv(EpisodeCopies, ParallelEnv):
+class MdgsimParallelEnv(EpisodeCopies, FrameRendering, ParallelEnv):
     """Multi-agent driving on real logs or built-in scenarios (PettingZoo parallel API).
 
     ## Description
@@ -323,16 +345,6 @@ class MdgsimParallelEnv(EpisodeCopies, ParallelEnv):
                 raise StateError("state() called before reset()")
             return self._core.state(len(self.possible_agents), self._state_rows)
 
-    def render(self) -> np.ndarray | None:
-        """The current top-down frame ``(H, W, 3)`` uint8 with
-        ``render_mode="rgb_array"``; shown in a window with ``"human"``."""
-        with self._exclusive("render()"):
-            return render_frame(self._core, self.config, self._started, self._window)
-
-    def close(self) -> None:
-        """Closes the ``"human"`` window, if any."""
-        if self._window is not None:
-            self._window.close()
 
     def _restored(self) -> None:
         self._core.set_names(self.possible_agents[: len(self._core.agent_ids())])

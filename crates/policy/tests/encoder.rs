@@ -110,14 +110,7 @@ fn traffic_lights_are_tokens_that_reach_the_agents() {
         let b = SceneBatch::new(std::slice::from_ref(x), &c, &dev).unwrap();
         enc.forward(&b).unwrap().0.narrow(1, 0, c.agents).unwrap()
     };
-    let diff = (encode(&s) - encode(&flipped))
-        .unwrap()
-        .abs()
-        .unwrap()
-        .sum_all()
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let diff = common::max_abs_diff(&encode(&s), &encode(&flipped));
     assert!(diff > 0.0, "signal states reach the agent tokens");
     // Without light tokens (N_s = 0) there is nothing to flip.
     let none = MdgConfig {
