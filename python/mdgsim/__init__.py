@@ -15,7 +15,23 @@ of a scene's agents from the MDG behaviour model (:class:`MDGPolicy`)::
 
 from __future__ import annotations
 
-from ._core import Scenario, __version__
+import os as _os
+
+# candle's pool for elementwise operations (read once, when the first tensor
+# operation runs) spins between operations and competes with the matrix
+# products' threads for a laptop's few cores; MDG's hot elementwise kernels
+# and its training shards bring their own parallelism instead. Set
+# CANDLE_NUM_THREADS before importing mdgsim to choose otherwise.
+_os.environ.setdefault("CANDLE_NUM_THREADS", "1")
+# The extension allocates with mimalloc, which reads these when it loads:
+# keep freed memory in the process instead of returning it to the kernel
+# after 10 ms (every tensor operation would fault its pages in again), and
+# reserve (not commit) 1 GiB of address space for its arenas. The resident
+# size stays at the peak of the work done.
+_os.environ.setdefault("MIMALLOC_PURGE_DELAY", "-1")
+_os.environ.setdefault("MIMALLOC_RESERVE_OS_MEMORY", "1GiB")
+
+from ._core import Scenario, __version__  # noqa: E402
 from .errors import (
     ActionError,
     ConfigError,

@@ -11,10 +11,22 @@ use std::hint::black_box;
 
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use mdgsim_policy::data::BuiltinScenes;
 use mdgsim_policy::train::Trainer;
 use mdgsim_policy::{Mdg, MdgConfig, Schedule};
+
+/// The allocator of the Python extension (`crates/python`), which runs
+/// training and sampling for users.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+/// The environment `mdgsim/__init__.py` sets before loading the extension.
+const EXTENSION_ENV: [(&str, &str); 3] = [
+    ("CANDLE_NUM_THREADS", "1"),
+    ("MIMALLOC_PURGE_DELAY", "-1"),
+    ("MIMALLOC_RESERVE_OS_MEMORY", "1GiB"),
+];
 
 fn bench_inference(c: &mut Criterion) {
     let dev = Device::Cpu;
@@ -65,4 +77,25 @@ fn bench_training(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_inference, bench_training);
-criterion_main!(benches);
+
+/// Runs the benchmarks in the extension's environment: where a variable
+/// of [`EXTENSION_ENV`] is unset, runs itself again with the defaults set
+/// (mimalloc reads them at load, candle at its first operation), so that
+/// it measures what users run. Set a variable to measure another setting.
+fn main() {
+    let missing: Vec<_> = EXTENSION_ENV
+        .iter()
+        .filter(|(k, _)| std::env::var_os(k).is_none())
+        .collect();
+    if !missing.is_empty() {
+        let exe = std::env::current_exe().expect("the bench's own path");
+        let status = std::process::Command::new(exe)
+            .args(std::env::args_os().skip(1))
+            .envs(missing.iter().map(|(k, v)| (*k, *v)))
+            .status()
+            .expect("the bench runs itself");
+        std::process::exit(status.code().unwrap_or(1));
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

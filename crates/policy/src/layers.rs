@@ -1,6 +1,7 @@
-//! Building blocks of the encoder and denoiser, written with operations
-//! whose gradients candle implements (its fused layer norm and
-//! `softmax_last_dim` have none; see the stack notes):
+//! Building blocks of the encoder and denoiser. Norms, softmax, GELU and
+//! biases are the fused kernels of [`crate::kernels`] with their own
+//! gradients (candle's fused layer norm and `softmax_last_dim` have none;
+//! see the stack notes); products are candle's:
 //!
 //! - [`Norm`]: layer norm over the last dimension;
 //! - [`Mlp`]: two linear layers with GELU;
@@ -15,23 +16,48 @@
 //! Shapes are stated per function; `B` is a batch of query sets (for
 //! example agents), `Q` queries, `K` keys, `D` the model width.
 
-use candle_core::{D, DType, Module, Tensor};
+use candle_core::{DType, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 
 use crate::error::{Error, Result};
+use crate::kernels;
+
+/// `x` `[..., in]` through `layer` (weight `[out, in]`, bias `[out]`):
+/// one product over all leading dimensions folded into rows, and the bias
+/// added by [`kernels::add_bias`]. Returns `[..., out]`.
+pub fn dense(layer: &Linear, x: &Tensor) -> Result<Tensor> {
+    let dims = x.dims().to_vec();
+    let (lead, k) = dims.split_at(dims.len().saturating_sub(1));
+    let rows: usize = lead.iter().product();
+    let w = layer.weight();
+    let y = x
+        .contiguous()?
+        .reshape((rows, k.first().copied().unwrap_or(1)))?
+        .matmul(&w.t()?)?;
+    let y = match layer.bias() {
+        Some(b) => kernels::add_bias(&y, b)?,
+        None => y,
+    };
+    let mut shape = lead.to_vec();
+    shape.push(w.dim(0)?);
+    Ok(y.reshape(shape)?)
+}
 
 /// Dropout of probability `p` on the residual branches of a module's
-/// layers while training is on ([`Dropout::begin`] to [`Dropout::end`]);
-/// the identity otherwise (sampling, evaluation). Masks come from a
-/// generator seeded per optimiser step, so that a run, and a resumed run,
+/// layers while training is on ([`Dropout::begin`] to [`Dropout::end`],
+/// per thread: shards of a batch train on threads of their own); the
+/// identity otherwise (sampling, evaluation). Masks come from a generator
+/// seeded per optimiser step and shard, so that a run, and a resumed run,
 /// are reproducible (candle's own dropout draws from its CPU generator,
 /// which cannot be seeded). Clones share the state: one per module,
 /// cloned into its layers.
 #[derive(Clone, Debug)]
 pub struct Dropout {
     p: f32,
-    rng: std::sync::Arc<std::sync::Mutex<Option<mdgsim_env::builtin::rng::Rng>>>,
+    rng: std::sync::Arc<std::sync::Mutex<DropoutStreams>>,
 }
+
+type DropoutStreams = std::collections::HashMap<std::thread::ThreadId, mdgsim_env::builtin::rng::Rng>;
 
 impl Dropout {
     /// Dropout of probability `p` in `[0, 1)`, off until [`Dropout::begin`].
@@ -42,17 +68,26 @@ impl Dropout {
         }
     }
 
-    /// Training on: masks from a generator seeded by `(seed, stream)`.
+    /// Training on for the calling thread: masks from a generator seeded
+    /// by `(seed, stream)`.
     pub fn begin(&self, seed: u64, stream: u64) {
         if self.p > 0.0 {
-            *self.rng.lock().unwrap_or_else(|e| e.into_inner()) =
-                Some(mdgsim_env::builtin::rng::Rng::new(seed, stream));
+            self.rng
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .insert(
+                    std::thread::current().id(),
+                    mdgsim_env::builtin::rng::Rng::new(seed, stream),
+                );
         }
     }
 
-    /// Training off: the identity again.
+    /// Training off for the calling thread: the identity again.
     pub fn end(&self) {
-        *self.rng.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        self.rng
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(&std::thread::current().id());
     }
 
     /// `x` with each value zeroed with probability `p` and the others
@@ -61,14 +96,16 @@ impl Dropout {
         if self.p <= 0.0 {
             return Ok(x.clone());
         }
-        let mut guard = self.rng.lock().unwrap_or_else(|e| e.into_inner());
-        let Some(rng) = guard.as_mut() else {
-            return Ok(x.clone());
-        };
         let keep = 1.0 - self.p;
-        let mask: Vec<f32> = (0..x.elem_count())
-            .map(|_| if rng.unit() < keep { 1.0 / keep } else { 0.0 })
-            .collect();
+        let mask: Vec<f32> = {
+            let mut guard = self.rng.lock().unwrap_or_else(|e| e.into_inner());
+            let Some(rng) = guard.get_mut(&std::thread::current().id()) else {
+                return Ok(x.clone());
+            };
+            (0..x.elem_count())
+                .map(|_| if rng.unit() < keep { 1.0 / keep } else { 0.0 })
+                .collect()
+        };
         let mask = Tensor::from_vec(mask, x.shape(), x.device())?.to_dtype(x.dtype())?;
         Ok((x * mask)?)
     }
@@ -92,12 +129,7 @@ impl Norm {
 
     /// `[..., dim]` to the same shape.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        Ok(candle_nn::ops::layer_norm_slow(
-            x,
-            &self.scale,
-            &self.shift,
-            1e-5,
-        )?)
+        kernels::layer_norm(x, &self.scale, &self.shift, 1e-5)
     }
 }
 
@@ -119,7 +151,7 @@ impl Mlp {
 
     /// `[..., input]` to `[..., output]`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        Ok(self.b.forward(&self.a.forward(x)?.gelu_erf()?)?)
+        dense(&self.b, &kernels::gelu_erf(&dense(&self.a, x)?)?)
     }
 }
 
@@ -282,8 +314,7 @@ impl RelativeAttention {
     /// `[B, S, D]` through `proj`, split into heads: `[B, H, S, dh]`.
     fn split(&self, proj: &Linear, x: &Tensor) -> Result<Tensor> {
         let (b, s, d) = x.dims3()?;
-        Ok(proj
-            .forward(x)?
+        Ok(dense(proj, x)?
             .reshape((b, s, self.heads, d / self.heads))?
             .transpose(1, 2)?
             .contiguous()?)
@@ -292,9 +323,7 @@ impl RelativeAttention {
     /// `[B, H, S, dh]` back to `[B, S, D]` through the output projection.
     fn merge(&self, x: &Tensor) -> Result<Tensor> {
         let (b, h, s, dh) = x.dims4()?;
-        Ok(self
-            .out
-            .forward(&x.transpose(1, 2)?.reshape((b, s, h * dh))?)?)
+        dense(&self.out, &x.transpose(1, 2)?.reshape((b, s, h * dh))?)
     }
 
     fn scale(&self, d: usize) -> f64 {
@@ -330,7 +359,7 @@ impl RelativeAttention {
             .reshape((b, nq, h, nk))?
             .transpose(1, 2)?;
         let scores = ((plain + related)? * self.scale(d))?.broadcast_add(&bias.unsqueeze(1)?)?;
-        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let w = kernels::softmax_last(&scores)?;
         // sum_j w_ij v_j, plus sum_j w_ij e_ij as [B, Q, H, 1, K] x [B, Q, H, K, dh].
         let mixed = w.matmul(&v)?;
         let we = w
@@ -375,7 +404,7 @@ impl RelativeAttention {
             .reshape((b, g, h, n, n))?
             .broadcast_add(&bias.unsqueeze(1)?.unsqueeze(1)?)?
             .reshape((b * g, h, n, n))?;
-        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let w = kernels::softmax_last(&scores)?;
         let mixed = w.matmul(&v)?;
         let related = back(by_agent(&w, n)?.matmul(&rel.values)?, dh)?;
         Ok(self.merge(&(mixed + related)?)?.reshape((b, g, n, d))?)
@@ -397,8 +426,7 @@ impl RelativeAttention {
         let h = self.heads;
         let q = self.split(&self.q, &x.reshape((b * r, nq, d))?)?;
         let per_row = |proj: &Linear| -> Result<Tensor> {
-            Ok(proj
-                .forward(y)?
+            Ok(dense(proj, y)?
                 .unsqueeze(1)?
                 .broadcast_add(rel)?
                 .reshape((b * r, nk, h, d / h))?
@@ -412,7 +440,7 @@ impl RelativeAttention {
             1,
             nk,
         ))?)?;
-        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let w = kernels::softmax_last(&scores)?;
         Ok(self.merge(&w.matmul(&v)?)?.reshape((b, r, nq, d))?)
     }
 
@@ -426,7 +454,7 @@ impl RelativeAttention {
             self.split(&self.v, x)?,
         );
         let scores = (q.matmul(&k.t()?)? * self.scale(d))?;
-        let w = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let w = kernels::softmax_last(&scores)?;
         self.merge(&w.matmul(&v)?)
     }
 }

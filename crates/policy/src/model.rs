@@ -46,6 +46,26 @@ pub struct Prepared {
     scenes: usize,
 }
 
+/// What the loss sums are divided by: the counts of valid (agent, step)
+/// pairs and of valid agents of a batch, at least 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Normalisers {
+    /// Valid (agent, action step) pairs.
+    pub steps: f64,
+    /// Agents with at least one valid step.
+    pub agents: f64,
+}
+
+impl Normalisers {
+    /// The counts of two batches together.
+    pub fn add(self, other: Self) -> Self {
+        Self {
+            steps: self.steps + other.steps,
+            agents: self.agents + other.agents,
+        }
+    }
+}
+
 /// The two losses of one batch.
 #[derive(Clone, Debug)]
 pub struct Losses {
@@ -55,6 +75,43 @@ pub struct Losses {
     pub denoise: f32,
     /// `L_p`.
     pub predict: f32,
+}
+
+impl Prepared {
+    /// Scenes in the batch.
+    pub fn scenes(&self) -> usize {
+        self.scenes
+    }
+
+    /// The raw counts of this batch (valid (agent, step) pairs, valid
+    /// agents), unclamped, to add over shards.
+    pub fn counts(&self) -> Result<Normalisers> {
+        let steps = self.valid.sum_all()?.to_scalar::<f32>()? as f64;
+        let agents = self
+            .valid
+            .sum(1)?
+            .squeeze(1)?
+            .gt(0.0)?
+            .to_dtype(DType::F32)?
+            .sum_all()?
+            .to_scalar::<f32>()? as f64;
+        Ok(Normalisers { steps, agents })
+    }
+
+    /// [`Prepared::counts`] clamped to at least 1 (what the loss divides by).
+    pub fn normalisers(&self) -> Result<Normalisers> {
+        Ok(Normalisers::clamped(self.counts()?))
+    }
+}
+
+impl Normalisers {
+    /// Each count at least 1.
+    pub fn clamped(self) -> Self {
+        Self {
+            steps: self.steps.max(1.0),
+            agents: self.agents.max(1.0),
+        }
+    }
 }
 
 impl Mdg {
@@ -125,6 +182,25 @@ impl Mdg {
         })
     }
 
+    /// Splits a batch of prepared scenes into consecutive shards of
+    /// `sizes` scenes each (summing to the batch).
+    pub fn prepare_shards(
+        &self,
+        scenes: &[SceneTensors],
+        sizes: &[usize],
+        dev: &Device,
+    ) -> Result<Vec<Prepared>> {
+        let mut start = 0;
+        sizes
+            .iter()
+            .map(|&k| {
+                let p = self.prepare(&scenes[start..start + k], dev);
+                start += k;
+                p
+            })
+            .collect()
+    }
+
     fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
         let (tokens, rel) = self.encoder.forward(&p.batch)?;
         DenoiserContext::new(&tokens, &rel, &p.batch.attend, &p.state, &self.config)
@@ -134,6 +210,20 @@ impl Mdg {
     /// (`[B * N * T_a]`, e.g. from [`crate::training_masks`]) and noise `eps`
     /// `[B * N, T_a, 2]`.
     pub fn loss(&self, p: &Prepared, levels: &[u8], eps: &Tensor) -> Result<Losses> {
+        self.loss_normalised(p, levels, eps, p.normalisers()?)
+    }
+
+    /// [`Mdg::loss`] with the sums divided by `norm` (valid (agent, step)
+    /// pairs and valid agents) instead of this batch's own counts: the loss
+    /// of one shard of a larger batch, so that the shards' losses add up
+    /// to the whole batch's.
+    pub fn loss_normalised(
+        &self,
+        p: &Prepared,
+        levels: &[u8],
+        eps: &Tensor,
+        norm: Normalisers,
+    ) -> Result<Losses> {
         let c = &self.config;
         let (b, n, ta, m) = (p.scenes, c.agents, c.action_steps(), c.modes);
         let dev = p.state.device();
@@ -150,7 +240,7 @@ impl Mdg {
         let dynamics = self.denoiser.dynamics();
         let s_hat = dynamics.rollout(&p.state, &x_hat.reshape((b * n, ta, 2))?)?;
         let s = dynamics.rollout(&p.state, &p.target)?;
-        let count = p.valid.sum_all()?.to_scalar::<f32>()?.max(1.0) as f64;
+        let count = norm.steps;
         // Headings compared through their sine and cosine would be gentler;
         // the simulator's headings are wrapped the same way on both sides.
         let ld = ((&s_hat - &s)?.sqr()?.broadcast_mul(&p.valid)?.sum_all()? / count)?;
@@ -170,7 +260,7 @@ impl Mdg {
             .sum(D::Minus1)?; // [B*N, M]
         let best = per_mode.argmin_keepdim(1)?; // [B*N, 1]
         let agent_valid = p.valid.sum(1)?.squeeze(1)?.gt(0.0)?.to_dtype(DType::F32)?; // [B*N]
-        let agents = agent_valid.sum_all()?.to_scalar::<f32>()?.max(1.0) as f64;
+        let agents = norm.agents;
         let reg = (per_mode
             .gather(&best, 1)?
             .squeeze(1)?

@@ -6,6 +6,15 @@
 
 use pyo3::prelude::*;
 
+/// mimalloc for every Rust allocation of the extension: training and
+/// sampling allocate and free a fresh buffer per tensor operation, and
+/// glibc's allocator returns large ones to the kernel each time, so a
+/// quarter of a training step went to page faults. Its settings come from
+/// the environment that `mdgsim/__init__.py` prepares before loading the
+/// extension (`MIMALLOC_PURGE_DELAY`, `MIMALLOC_RESERVE_OS_MEMORY`).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod config;
 mod env;
 mod errors;
