@@ -197,6 +197,17 @@ def _overrides(pairs: Sequence[str]) -> str | None:
     return json.dumps(out) if out else None
 
 
+def _ema_decay(text: str) -> float:
+    """An EMA decay in [0, 1) (0: no average)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}") from None
+    if not 0.0 <= v < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}")
+    return v
+
+
 def _train(args: argparse.Namespace) -> int:
     out = _writable_dir(args.out, "--out")
     resume = None
@@ -239,6 +250,7 @@ def _train(args: argparse.Namespace) -> int:
         eval_every=args.eval_every,
         eval_scenes=args.eval_scenes,
         eval_samples=args.eval_samples,
+        ema_decay=args.ema,
         **data,
     )
     if not args.quiet:
@@ -304,6 +316,18 @@ def _eval_openloop(args: argparse.Namespace) -> int:
             f"{s['sade']:.3f} | {s['min_sade']:.3f} | {s['samples']} | {s['scenes']} | {s['seconds_per_scene']:.3f} |"
         )
     print("\n".join(table))
+    # Where the errors are: the SDC, turning agents, agents far from the SDC.
+    classes = [c["class"] for c in scores[0]["classes"]] if scores else []
+    names = {"sdc": "SDC", "turning": "turning", "far": "far (> 80 m)", "other": "other"}
+    head = " | ".join(f"{names[c]} ADE (m) | {names[c]} OR (%)" for c in classes)
+    per_class = [f"\n| method | {head} |", "|---|" + "---:|" * (2 * len(classes))]
+    for s in scores:
+        cells = " | ".join(f"{c['ade']:.3f} | {100 * c['offroad_rate']:.2f}" for c in s["classes"])
+        per_class.append(f"| {s['method']} | {cells} |")
+    if scores:
+        counts = ", ".join(f"{names[c['class']]} {c['agents']}" for c in scores[0]["classes"])
+        per_class.append(f"\nagents per class: {counts}")
+        print("\n".join(per_class))
     if args.json:
         Path(args.json).write_text(json.dumps(scores, indent=2) + "\n")
     return 0
@@ -363,6 +387,9 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--eval-scenes", type=_bounded(1, 10_000), default=24,
                     help="held-out built-in scenes of each evaluation (seeds from 1,000,000; default 24)")
     tr.add_argument("--eval-samples", type=_bounded(1, 64), default=2, help="samples per scene of each evaluation")
+    tr.add_argument("--ema", type=_ema_decay, default=0.999, metavar="DECAY",
+                    help="keep a moving average of the weights with this decay per step beside each checkpoint, "
+                    "model.ema.safetensors, scored by the learning curve (default 0.999; 0: none)")
     tr.add_argument("--max-minutes", type=_positive_float, default=None, help="stop with a checkpoint after this long")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config setting, e.g. --set learning_rate=1e-3 (repeatable)")

@@ -87,6 +87,90 @@ pub struct Scores {
     pub agents: usize,
     /// Mean wall time of one scene's predictions (s).
     pub seconds_per_scene: f64,
+    /// Displacement and off-road rate per class of agent ([`AgentClass`]).
+    pub classes: Vec<ClassScores>,
+}
+
+/// Classes of scored agents, where errors concentrate: the SDC (the agent
+/// a planner controls), agents that turn (their logged heading changes by
+/// more than [`TURNING_RAD`] over the horizon) and agents far from the
+/// SDC (more than [`FAR_M`] at the current step); the last two exclude the
+/// SDC and may overlap.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentClass {
+    /// The self-driving car.
+    Sdc,
+    /// Other agents whose logged heading turns by more than [`TURNING_RAD`].
+    Turning,
+    /// Other agents more than [`FAR_M`] from the SDC now.
+    Far,
+    /// Every other agent: not the SDC, not turning, not far.
+    Other,
+}
+
+/// Heading change over the logged horizon that makes an agent
+/// [`AgentClass::Turning`] (rad).
+pub const TURNING_RAD: f32 = 0.5;
+
+/// Distance from the SDC that makes an agent [`AgentClass::Far`] (m).
+pub const FAR_M: f32 = 80.0;
+
+/// Scores of one [`AgentClass`] of one method.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ClassScores {
+    /// The class.
+    pub class: AgentClass,
+    /// Agents of the class scored (over all scenes).
+    pub agents: usize,
+    /// Mean ADE of an agent of the class over agents and samples (m).
+    pub ade: f64,
+    /// Off-road rate of (agent, sample) pairs of the class (0..1), over
+    /// the vehicles and cyclists on the road now, as for the whole table.
+    pub offroad_rate: f64,
+}
+
+const CLASSES: [AgentClass; 4] = [
+    AgentClass::Sdc,
+    AgentClass::Turning,
+    AgentClass::Far,
+    AgentClass::Other,
+];
+
+/// Running sums of one class.
+#[derive(Clone, Copy, Default)]
+struct ClassTally {
+    agents: usize,
+    ade: f64,
+    ade_count: usize,
+    offroad: usize,
+    road_samples: usize,
+}
+
+/// The classes of each row agent (several for a far agent that turns).
+fn classes_of(scenario: &Scenario, now: &[TrackState], rows: &[usize], t0: usize) -> Vec<[bool; 4]> {
+    let sdc = scenario.sdc_track_index;
+    let sdc_pos = sdc.and_then(|i| scenario.tracks[i].states.get(t0)).filter(|s| s.valid);
+    rows.iter()
+        .zip(now)
+        .map(|(&i, s)| {
+            if Some(i) == sdc {
+                return [true, false, false, false];
+            }
+            let st = &scenario.tracks[i].states;
+            let turn = st
+                .iter()
+                .skip(t0 + 1)
+                .filter(|g| g.valid)
+                .last()
+                .is_some_and(|g| {
+                    let d = (g.heading - s.heading).rem_euclid(std::f32::consts::TAU);
+                    d.min(std::f32::consts::TAU - d) > TURNING_RAD
+                });
+            let far = sdc_pos.is_some_and(|p| (s.x - p.x).hypot(s.y - p.y) > FAR_M);
+            [false, turn, far, !turn && !far]
+        })
+        .collect()
 }
 
 /// Settings of [`open_loop`].
@@ -131,6 +215,7 @@ struct Tally {
     agents: usize,
     seconds: f64,
     samples: usize,
+    classes: [ClassTally; 4],
 }
 
 /// Scores `methods` on `opts.scenes` scenes of `source`; `model` sets the
@@ -205,6 +290,20 @@ pub fn open_loop(
                 scenes: t.scenes,
                 agents: t.agents,
                 seconds_per_scene: per_scene(t.seconds),
+                classes: CLASSES
+                    .iter()
+                    .zip(&t.classes)
+                    .map(|(&class, c)| ClassScores {
+                        class,
+                        agents: c.agents,
+                        ade: if c.ade_count == 0 {
+                            0.0
+                        } else {
+                            c.ade / c.ade_count as f64
+                        },
+                        offroad_rate: ratio(c.offroad, c.road_samples),
+                    })
+                    .collect(),
             }
         })
         .collect())
@@ -325,6 +424,12 @@ fn score(
         &mut flags,
     );
     let on_road_now: Vec<bool> = flags.iter().map(|&(off, valid)| valid && !off).collect();
+    let classes = classes_of(scenario, &now, rows, t0);
+    for member in &classes {
+        for (c, &m) in member.iter().enumerate() {
+            tally.classes[c].agents += usize::from(m);
+        }
+    }
     let mut scene_ades = Vec::with_capacity(futures.len());
     for future in futures {
         let horizon = future.first().map_or(0, |f| f.len());
@@ -367,6 +472,12 @@ fn score(
         tally.agent_samples += scored;
         tally.offroad += offroad.iter().filter(|&&c| c).count();
         tally.road_samples += offroad_valid.iter().filter(|&&c| c).count();
+        for (r, member) in classes.iter().enumerate() {
+            for (c, _) in member.iter().enumerate().filter(|(_, m)| **m) {
+                tally.classes[c].offroad += usize::from(offroad[r]);
+                tally.classes[c].road_samples += usize::from(offroad_valid[r]);
+            }
+        }
         // Scene ADE against the log.
         let (mut sum, mut agents) = (0.0f64, 0usize);
         for (r, &i) in rows.iter().enumerate() {
@@ -382,6 +493,10 @@ fn score(
             if m > 0 {
                 sum += d / m as f64;
                 agents += 1;
+                for (c, _) in classes[r].iter().enumerate().filter(|(_, m)| **m) {
+                    tally.classes[c].ade += d / m as f64;
+                    tally.classes[c].ade_count += 1;
+                }
             }
         }
         scene_ades.push(if agents == 0 {

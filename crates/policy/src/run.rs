@@ -7,10 +7,14 @@
 //! - `losses.csv`: `step,total,denoise,predict,grad_norm,lr,samples_per_s,elapsed_s`
 //!   (`predict` is `L_p` before the weight lambda);
 //! - `loss.png`: the curve of `losses.csv` ([`crate::plot`]);
+//! - `model.ema.safetensors` (with `ema_decay > 0`, the default): the
+//!   moving average of the weights ([`crate::ema`]), a checkpoint of its
+//!   own: the one to evaluate and ship;
 //! - `eval.csv` (with `eval_every > 0`): the learning curve,
 //!   `step,collision_rate,offroad_rate,sade,min_sade,seconds`, the
 //!   one-step open-loop scores ([`crate::eval`]) of the model at that step
-//!   on a fixed set of held-out built-in scenes.
+//!   (its averaged weights when the average is on) on a fixed set of
+//!   held-out built-in scenes.
 //!
 //! Batch `k` holds scenes `k * batch_size ..`, so a run resumed from a
 //! checkpoint sees the scenes, masks and noise an uninterrupted run would.
@@ -64,6 +68,10 @@ pub struct TrainOptions {
     pub eval_samples: usize,
     /// Seed of the first held-out scene (far from the training seeds).
     pub eval_first_seed: u64,
+    /// Decay of the exponential moving average of the weights kept beside
+    /// every checkpoint ([`crate::ema`]) and scored by the learning curve;
+    /// 0 keeps none.
+    pub ema_decay: f64,
 }
 
 impl Default for TrainOptions {
@@ -82,6 +90,7 @@ impl Default for TrainOptions {
             eval_scenes: 24,
             eval_samples: 2,
             eval_first_seed: 1_000_000,
+            ema_decay: 0.999,
         }
     }
 }
@@ -117,6 +126,9 @@ fn learning_curve_row(model: &Mdg, step: usize, opts: &TrainOptions) -> Result<S
         start.elapsed().as_secs_f64()
     ))
 }
+
+/// Batches built ahead of the training step.
+const PREFETCH_BATCHES: usize = 2;
 
 /// Reads the rows of an `eval.csv` written by [`train`]: `(step, line)`.
 pub fn read_learning_curve(path: &Path) -> Result<Vec<(usize, String)>> {
@@ -224,6 +236,12 @@ pub fn train(
             "eval_scenes and eval_samples must be positive when eval_every is".into(),
         ));
     }
+    if !(0.0..1.0).contains(&opts.ema_decay) {
+        return Err(Error::Config(format!(
+            "ema_decay must be in [0, 1) (0: no average), got {}",
+            opts.ema_decay
+        )));
+    }
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| Error::io(&opts.out_dir, e))?;
     let dev = Device::Cpu;
     let vars = VarMap::new();
@@ -236,6 +254,11 @@ pub fn train(
     let mut rows: Vec<(LossPoint, String)> = Vec::new();
     if let Some(from) = &opts.resume {
         trainer.resume(from)?;
+    }
+    if opts.ema_decay > 0.0 {
+        trainer.enable_ema(opts.ema_decay, opts.resume.as_deref())?;
+    }
+    if opts.resume.is_some() {
         if csv_path.exists() {
             rows = read_losses(&csv_path)?;
             rows.retain(|(p, _)| p.step <= trainer.step);
@@ -276,7 +299,7 @@ pub fn train(
         if let Some(f) = eval_csv.as_mut()
             && *last != Some(trainer.step)
         {
-            let row = learning_curve_row(&trainer.model, trainer.step, opts)?;
+            let row = learning_curve_row(trainer.eval_model(), trainer.step, opts)?;
             writeln!(f, "{row}").map_err(|e| Error::io(&eval_path, e))?;
             *last = Some(trainer.step);
         }
@@ -292,64 +315,81 @@ pub fn train(
         }
         Ok(())
     };
-    while trainer.step < opts.steps {
-        let k = trainer.step as u64 * opts.batch_size as u64;
-        let scenes = source.batch(k, opts.batch_size, c)?;
-        let lr = learning_rate(c, trainer.step);
-        let (losses, grad_norm) = trainer.step(&scenes, &dev)?;
-        let elapsed = start.elapsed().as_secs_f64();
-        let progress = Progress {
-            step: trainer.step,
-            steps: opts.steps,
-            total: losses.denoise + c.prediction_weight * losses.predict,
-            denoise: losses.denoise,
-            predict: losses.predict,
-            grad_norm,
-            lr,
-            samples_per_s: ((trainer.step - first_step) * opts.batch_size) as f64
-                / elapsed.max(1e-9),
-            elapsed_s: elapsed,
-        };
-        if !progress.total.is_finite() {
-            return Err(Error::Config(format!(
-                "the loss became {} at step {} (lower the learning rate); the last checkpoint is {}",
-                progress.total,
-                trainer.step,
-                ckpt.display()
-            )));
-        }
-        writeln!(
-            csv,
-            "{},{},{},{},{},{:e},{:.3},{:.1}",
-            progress.step,
-            progress.total,
-            progress.denoise,
-            progress.predict,
-            progress.grad_norm,
-            progress.lr,
-            progress.samples_per_s,
-            progress.elapsed_s
-        )
-        .map_err(|e| Error::io(&csv_path, e))?;
-        points.push(LossPoint {
-            step: progress.step,
-            total: progress.total,
-            denoise: progress.denoise,
-            predict: progress.predict,
+    let (first, last, batch_size) = (trainer.step, opts.steps, opts.batch_size);
+    std::thread::scope(|scope| -> Result<()> {
+        // The next batches are built on a thread of their own while the
+        // model trains on this one (in order: a pure function of the step).
+        let (tx, batches) = std::sync::mpsc::sync_channel(PREFETCH_BATCHES);
+        scope.spawn(move || {
+            for step in first..last {
+                let batch = source.batch(step as u64 * batch_size as u64, batch_size, c);
+                let failed = batch.is_err();
+                if tx.send(batch).is_err() || failed {
+                    return;
+                }
+            }
         });
-        let go_on = on_step(&progress);
-        let out_of_time = opts.max_seconds.is_some_and(|m| elapsed >= m);
-        if !go_on || out_of_time {
-            stopped_early = trainer.step < opts.steps;
-            break;
+        while trainer.step < opts.steps {
+            let scenes = batches
+                .recv()
+                .map_err(|_| Error::Config("the batch builder stopped".into()))??;
+            let lr = learning_rate(c, trainer.step);
+            let (losses, grad_norm) = trainer.step(&scenes, &dev)?;
+            let elapsed = start.elapsed().as_secs_f64();
+            let progress = Progress {
+                step: trainer.step,
+                steps: opts.steps,
+                total: losses.denoise + c.prediction_weight * losses.predict,
+                denoise: losses.denoise,
+                predict: losses.predict,
+                grad_norm,
+                lr,
+                samples_per_s: ((trainer.step - first_step) * opts.batch_size) as f64
+                    / elapsed.max(1e-9),
+                elapsed_s: elapsed,
+            };
+            if !progress.total.is_finite() {
+                return Err(Error::Config(format!(
+                    "the loss became {} at step {} (lower the learning rate); the last checkpoint is {}",
+                    progress.total,
+                    trainer.step,
+                    ckpt.display()
+                )));
+            }
+            writeln!(
+                csv,
+                "{},{},{},{},{},{:e},{:.3},{:.1}",
+                progress.step,
+                progress.total,
+                progress.denoise,
+                progress.predict,
+                progress.grad_norm,
+                progress.lr,
+                progress.samples_per_s,
+                progress.elapsed_s
+            )
+            .map_err(|e| Error::io(&csv_path, e))?;
+            points.push(LossPoint {
+                step: progress.step,
+                total: progress.total,
+                denoise: progress.denoise,
+                predict: progress.predict,
+            });
+            let go_on = on_step(&progress);
+            let out_of_time = opts.max_seconds.is_some_and(|m| elapsed >= m);
+            if !go_on || out_of_time {
+                stopped_early = trainer.step < opts.steps;
+                break;
+            }
+            if trainer.step.is_multiple_of(opts.checkpoint_every) {
+                save(&trainer, &points)?;
+            }
+            if opts.eval_every > 0 && trainer.step.is_multiple_of(opts.eval_every) {
+                evaluate(&trainer, &mut last_eval)?;
+            }
         }
-        if trainer.step.is_multiple_of(opts.checkpoint_every) {
-            save(&trainer, &points)?;
-        }
-        if opts.eval_every > 0 && trainer.step.is_multiple_of(opts.eval_every) {
-            evaluate(&trainer, &mut last_eval)?;
-        }
-    }
+        Ok(())
+    })?;
     save(&trainer, &points)?;
     if opts.eval_every > 0 {
         evaluate(&trainer, &mut last_eval)?;

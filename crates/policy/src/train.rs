@@ -5,17 +5,30 @@
 
 use std::path::Path;
 
+use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
 use candle_nn::VarMap;
 use mdgsim_env::builtin::rng::Rng;
 
 use crate::checkpoint::{self, Metadata};
 use crate::config::MdgConfig;
+use crate::ema::Ema;
 use crate::error::Result;
 use crate::masks::training_masks;
-use crate::model::{Losses, Mdg};
+use crate::model::{Losses, Mdg, Normalisers, Prepared};
 use crate::optimizer::AdamW;
 use crate::scene::SceneTensors;
+
+/// Shards of a training batch (see [`Trainer::step`]): fixed, so that a
+/// step does not depend on the machine's number of cores.
+pub const SHARDS: usize = 2;
+
+/// Sizes of the shards of a batch of `batch` scenes: [`SHARDS`] nearly
+/// equal runs of consecutive scenes (fewer for a smaller batch).
+pub fn shard_sizes(batch: usize) -> Vec<usize> {
+    let k = SHARDS.min(batch).max(1);
+    (0..k).map(|i| batch / k + usize::from(i < batch % k)).collect()
+}
 
 /// The learning rate at optimiser step `step`: linear warm-up over
 /// `warmup_steps`, then times `lr_decay` every `lr_decay_every` steps.
@@ -81,6 +94,8 @@ pub struct Trainer {
     pub step: usize,
     /// Seed of the run.
     pub seed: u64,
+    /// The average of the weights, when on ([`Trainer::enable_ema`]).
+    pub ema: Option<Ema>,
 }
 
 /// `<file>.optim` (the optimiser's moments beside a checkpoint).
@@ -102,7 +117,25 @@ impl Trainer {
             opt,
             step: 0,
             seed,
+            ema: None,
         })
+    }
+
+    /// Keeps an exponential moving average of the weights with `decay`
+    /// from now on: the one saved beside `resumed_from` when there is one,
+    /// else starting at the current weights.
+    pub fn enable_ema(&mut self, decay: f64, resumed_from: Option<&Path>) -> Result<()> {
+        let ema = Ema::new(&self.model, &self.vars, decay)?;
+        if let Some(file) = resumed_from {
+            ema.load_beside(file)?;
+        }
+        self.ema = Some(ema);
+        Ok(())
+    }
+
+    /// The model to evaluate: on the averaged weights when the average is on.
+    pub fn eval_model(&self) -> &Mdg {
+        self.ema.as_ref().map_or(&self.model, |e| &e.model)
     }
 
     /// Writes the weights to `file`, the metadata (config, step, seed,
@@ -117,6 +150,9 @@ impl Trainer {
             checksum: None,
         };
         checkpoint::save(&self.vars, &meta, file)?;
+        if let Some(ema) = &self.ema {
+            ema.save(file, &meta)?;
+        }
         self.opt.save(&optimiser_path(file))
     }
 
@@ -144,30 +180,68 @@ impl Trainer {
 
     /// One optimiser step on `scenes`; returns the losses before the step
     /// and the gradient norm before clipping.
+    ///
+    /// The batch is cut into [`SHARDS`] shards of consecutive scenes whose
+    /// forward and backward passes run on threads of their own (a step is
+    /// hundreds of small operations, most on one thread, so two shards keep
+    /// both cores of a laptop busy); the shards' losses are normalised by
+    /// the whole batch's counts and their gradients added in shard order,
+    /// so the step is the same on any number of cores.
     pub fn step(&mut self, scenes: &[SceneTensors], dev: &Device) -> Result<(Losses, f32)> {
         let c = self.model.config.clone();
-        let (rows, ta) = (scenes.len() * c.agents, c.action_steps());
-        let p = self.model.prepare(scenes, dev)?;
+        let (per_scene, ta) = (c.agents * c.action_steps(), c.action_steps());
         // One mask per scene (rates spread over the batch), rows stacked.
         let mut rng = Rng::new(self.seed, 0x7472_6169_0000_0000 ^ self.step as u64);
         let levels: Vec<u8> = training_masks(scenes.len(), c.agents, ta, c.levels as u8, &mut rng)
             .into_iter()
             .flat_map(|m| m.mask.levels)
             .collect();
-        let noise: Vec<f32> = (0..rows * ta * 2)
+        let noise: Vec<f32> = (0..scenes.len() * per_scene * 2)
             .map(|_| {
                 let (u, w) = (rng.unit().max(1e-7), rng.unit());
                 (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
             })
             .collect();
-        let eps = Tensor::from_vec(noise, (rows, ta, 2), dev)?;
-        // Dropout (where configured) only for this step's forward pass.
-        self.model.set_training(Some((self.seed, self.step as u64)));
-        let losses = self.model.loss(&p, &levels, &eps);
-        self.model.set_training(None);
-        let losses = losses?;
-        let mut grads = losses.total.backward()?;
-        // Clip the global gradient norm (variables in name order).
+        let sizes = shard_sizes(scenes.len());
+        let shards = self.model.prepare_shards(scenes, &sizes, dev)?;
+        let mut norm = Normalisers {
+            steps: 0.0,
+            agents: 0.0,
+        };
+        for p in &shards {
+            norm = norm.add(p.counts()?);
+        }
+        let norm = norm.clamped();
+        let (model, seed, step) = (&self.model, self.seed, self.step as u64);
+        let run = |k: usize, p: &Prepared| -> Result<(Losses, GradStore)> {
+            let first: usize = sizes[..k].iter().sum();
+            let (a, b) = (first * per_scene, (first + sizes[k]) * per_scene);
+            let rows = sizes[k] * c.agents;
+            let eps = Tensor::from_vec(noise[a * 2..b * 2].to_vec(), (rows, ta, 2), dev)?;
+            // Dropout (where configured) only for this shard's forward pass.
+            model.set_training(Some((seed, step ^ ((k as u64) << 56))));
+            let losses = model.loss_normalised(p, &levels[a..b], &eps, norm);
+            model.set_training(None);
+            let losses = losses?;
+            let grads = losses.total.backward()?;
+            Ok((losses, grads))
+        };
+        let results: Vec<Result<(Losses, GradStore)>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = shards
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, p)| scope.spawn(move || run(k, p)))
+                .collect();
+            let mut out = vec![run(0, &shards[0])];
+            out.extend(handles.into_iter().map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(crate::Error::Config("a training shard panicked".into())))
+            }));
+            out
+        });
+        let mut results = results.into_iter().collect::<Result<Vec<_>>>()?.into_iter();
+        let (mut losses, mut grads) = results.next().expect("at least one shard");
         let data = self
             .vars
             .data()
@@ -176,6 +250,21 @@ impl Trainer {
             .clone();
         let mut names: Vec<&String> = data.keys().collect();
         names.sort();
+        for (l, g) in results {
+            losses.total = (&losses.total + &l.total)?;
+            losses.denoise += l.denoise;
+            losses.predict += l.predict;
+            for n in &names {
+                let v = data[*n].as_tensor();
+                let sum = match (grads.get(v), g.get(v)) {
+                    (Some(a), Some(b)) => (a + b)?,
+                    (None, Some(b)) => b.clone(),
+                    _ => continue,
+                };
+                grads.insert(v, sum);
+            }
+        }
+        // Clip the global gradient norm (variables in name order).
         let mut sq = 0.0f64;
         for n in &names {
             if let Some(g) = grads.get(data[*n].as_tensor()) {
@@ -194,6 +283,9 @@ impl Trainer {
             }
         }
         self.opt.step(&grads, learning_rate(&c, self.step))?;
+        if let Some(ema) = &self.ema {
+            ema.update(&self.vars)?;
+        }
         self.step += 1;
         Ok((losses, norm as f32))
     }

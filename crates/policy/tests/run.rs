@@ -81,6 +81,14 @@ fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
         let d = common::max_abs_diff(x, y);
         assert_eq!(d, 0.0, "{name} differs after resuming");
     }
+    // The moving average of the weights too (on by default).
+    let ema = |c: &Path| tensors(&mdgsim_policy::ema::ema_path(c));
+    let (ea, eb) = (ema(&whole.checkpoint), ema(&done.checkpoint));
+    assert_eq!(ea.len(), ta.len());
+    for (name, x) in &ea {
+        assert_eq!(common::max_abs_diff(x, &eb[name]), 0.0, "EMA {name} differs after resuming");
+        assert!(common::max_abs_diff(x, &ta[name]) > 0.0 || name.contains("norm"), "EMA {name} equals the weights");
+    }
     // The CSV holds each step once, the same losses as the whole run.
     let rows_a = read_losses(&a.path().join("losses.csv")).unwrap();
     let rows_b = read_losses(&b.path().join("losses.csv")).unwrap();
@@ -186,6 +194,18 @@ fn open_loop_scores_are_consistent() {
         assert_eq!(s.sade, s.min_sade);
         assert!(s.sade > 0.0, "{s:?}");
     }
+    // Per class: one SDC per scene; the log is exact for every class; the
+    // classes cover every scored agent.
+    use mdgsim_policy::eval::AgentClass;
+    for s in &scores {
+        let count = |c: AgentClass| s.classes.iter().find(|x| x.class == c).unwrap().agents;
+        assert_eq!(count(AgentClass::Sdc), 3, "{s:?}");
+        let covered = count(AgentClass::Sdc) + count(AgentClass::Other);
+        assert!(covered <= s.agents && covered + count(AgentClass::Turning) + count(AgentClass::Far) >= s.agents);
+    }
+    assert!(log.classes.iter().all(|c| c.ade == 0.0 && c.offroad_rate == 0.0));
+    let cv = by("constant velocity");
+    assert!(cv.classes.iter().any(|c| c.ade > 0.0));
     // Stopping early scores the scenes done.
     let early = open_loop(&model, &methods[1..2], &mut src, &opts, |k| k < 2).unwrap();
     assert_eq!(early[0].scenes, 2);

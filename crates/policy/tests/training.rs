@@ -138,3 +138,74 @@ fn checkpoints_round_trip_and_refuse_tensors_that_do_not_fit() {
     let orig = m.sample(&p, &sched, 3).unwrap();
     assert_eq!(common::max_abs_diff(&again, &orig), 0.0);
 }
+
+#[test]
+fn the_moving_average_follows_the_weights_at_its_decay() {
+    let c = tiny();
+    let (vm, m) = fresh(&c);
+    let data = scenes(&c);
+    let mut t = Trainer::new(m, vm, 1).unwrap();
+    let snapshot = |vm: &VarMap| -> HashMap<String, Vec<f32>> {
+        vm.data()
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_tensor().flatten_all().unwrap().to_vec1().unwrap()))
+            .collect()
+    };
+    let w0 = snapshot(&t.vars);
+    t.enable_ema(0.9, None).unwrap();
+    t.step(&data, &Device::Cpu).unwrap();
+    let w1 = snapshot(&t.vars);
+    let ema = t.ema.as_ref().unwrap();
+    assert_eq!(ema.decay(), 0.9);
+    // The saved average is 0.9 w0 + 0.1 w1.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("m.safetensors");
+    t.save(&file, "").unwrap();
+    let saved = candle_core::safetensors::load(mdgsim_policy::ema::ema_path(&file), &Device::Cpu).unwrap();
+    let mut moved = 0;
+    for (name, a) in &w0 {
+        let b = &w1[name];
+        let e: Vec<f32> = saved[name].flatten_all().unwrap().to_vec1().unwrap();
+        for ((x, y), z) in a.iter().zip(b).zip(&e) {
+            assert!((0.9 * x + 0.1 * y - z).abs() <= 1e-6 * (1.0 + x.abs()), "{name}");
+        }
+        moved += usize::from(a != b);
+    }
+    assert!(moved > 10, "the step changed {moved} variables");
+    assert!(ema.model.config == c);
+    let meta = checkpoint::read_metadata(&mdgsim_policy::ema::ema_path(&file)).unwrap();
+    assert!(meta.notes.contains("EMA"), "{}", meta.notes);
+    // A decay outside (0, 1) is refused.
+    assert!(mdgsim_policy::ema::Ema::new(&t.model, &t.vars, 1.0).is_err());
+}
+
+#[test]
+fn a_training_step_does_not_depend_on_the_number_of_threads() {
+    let c = tiny();
+    let data = [scenes(&c), scenes(&c)].concat();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let (vm, m) = fresh(&c);
+            let mut t = Trainer::new(m, vm, 4).unwrap();
+            let mut out = Vec::new();
+            for _ in 0..2 {
+                let (l, norm) = t.step(&data, &Device::Cpu).unwrap();
+                out.push((l.denoise, l.predict, norm));
+            }
+            let mut names: Vec<String> = t.vars.data().lock().unwrap().keys().cloned().collect();
+            names.sort();
+            let w: Vec<Vec<f32>> = names
+                .iter()
+                .map(|n| t.vars.data().lock().unwrap()[n].as_tensor().flatten_all().unwrap().to_vec1().unwrap())
+                .collect();
+            (out, w)
+        })
+    };
+    assert_eq!(run(1), run(3));
+    assert_eq!(mdgsim_policy::train::shard_sizes(4), vec![2, 2]);
+    assert_eq!(mdgsim_policy::train::shard_sizes(3), vec![2, 1]);
+    assert_eq!(mdgsim_policy::train::shard_sizes(1), vec![1]);
+}

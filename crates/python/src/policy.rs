@@ -332,7 +332,7 @@ impl MdgPolicy {
 #[pyo3(signature = (out_dir, on_step, preset_name="cpu-small", steps=1000, batch_size=4, seed=0,
     checkpoint_every=200, resume=None, max_seconds=None, notes=String::new(),
     data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), overrides_json=None,
-    eval_every=0, eval_scenes=24, eval_samples=2, densities=Vec::new()))]
+    eval_every=0, eval_scenes=24, eval_samples=2, densities=Vec::new(), ema_decay=0.999))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -355,6 +355,7 @@ pub fn train<'py>(
     eval_scenes: usize,
     eval_samples: usize,
     densities: Vec<f32>,
+    ema_decay: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut config = preset(preset_name)?;
     if let Some(json) = overrides_json {
@@ -391,6 +392,7 @@ pub fn train<'py>(
         eval_every,
         eval_scenes,
         eval_samples,
+        ema_decay,
         ..TrainOptions::default()
     };
     let callback = on_step.unbind();
