@@ -1,20 +1,21 @@
-//! The loss curve of a training run as a PNG: losses against optimiser
-//! step on a log-scale y axis, raw values faint and a moving average
-//! drawn over them, with numbered ticks on both axes.
+//! The curves of a training run as PNGs, drawn with `plotters` (text in
+//! DejaVu Sans, compiled in, so a plot needs no system font):
 //!
-//! Colours: total loss grey (raw) and black (smoothed), `L_d` blue,
-//! `L_p` orange (both smoothed).
+//! - [`write_loss_curve`], `loss.png`: losses against optimiser step on a
+//!   log-scale y axis, the raw total faint and moving averages over it
+//!   (total black, `L_d` blue, `L_p` orange);
+//! - [`write_learning_curve`], `eval.png`: the held-out open-loop scores
+//!   against step, CR and OR (%) above, SADE and minSADE (m) below.
 
 use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
 
 use crate::error::{Error, Result};
 
-const W: usize = 800;
-const H: usize = 480;
-const LEFT: usize = 70;
-const RIGHT: usize = 20;
-const TOP: usize = 20;
-const BOTTOM: usize = 40;
+const SIZE: (u32, u32) = (900, 540);
 
 /// One row of the loss log.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,73 +30,32 @@ pub struct LossPoint {
     pub predict: f32,
 }
 
-struct Image {
-    rgb: Vec<u8>,
+/// One row of the learning curve (`eval.csv`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalPoint {
+    /// Optimiser step.
+    pub step: usize,
+    /// Collision rate (0..1).
+    pub collision_rate: f64,
+    /// Off-road rate (0..1).
+    pub offroad_rate: f64,
+    /// SADE (m).
+    pub sade: f64,
+    /// minSADE (m).
+    pub min_sade: f64,
 }
 
-impl Image {
-    fn new() -> Self {
-        Self {
-            rgb: vec![255; W * H * 3],
-        }
-    }
-
-    fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {
-        if x >= 0 && y >= 0 && (x as usize) < W && (y as usize) < H {
-            let i = (y as usize * W + x as usize) * 3;
-            self.rgb[i..i + 3].copy_from_slice(&c);
-        }
-    }
-
-    fn line(&mut self, a: (f64, f64), b: (f64, f64), c: [u8; 3]) {
-        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
-        for k in 0..=n {
-            let t = k as f64 / n as f64;
-            let x = a.0 + (b.0 - a.0) * t;
-            let y = a.1 + (b.1 - a.1) * t;
-            self.put(x.round() as i64, y.round() as i64, c);
-        }
-    }
-
-    /// Text in a 3x5 pixel font scaled by 2; `anchor_right` ends it at `x`.
-    fn text(&mut self, s: &str, x: i64, y: i64, anchor_right: bool) {
-        let width = s.chars().count() as i64 * 8;
-        let mut cx = if anchor_right { x - width } else { x };
-        for ch in s.chars() {
-            let rows = glyph(ch);
-            for (r, bits) in rows.iter().enumerate() {
-                for col in 0..3 {
-                    if bits & (0b100 >> col) != 0 {
-                        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                            self.put(cx + col * 2 + dx, y + r as i64 * 2 + dy, [0, 0, 0]);
-                        }
-                    }
-                }
-            }
-            cx += 8;
-        }
-    }
+/// Registers the compiled-in font as plotters' "sans-serif" (once).
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType font; registration only parses them.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
 }
 
-/// Rows of a 3-pixel-wide glyph, top first (bit 2 is the left column).
-fn glyph(c: char) -> [u8; 5] {
-    match c {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '.' => [0, 0, 0, 0, 2],
-        '-' => [0, 0, 7, 0, 0],
-        'e' => [0, 7, 7, 4, 7],
-        'k' => [4, 5, 6, 5, 5],
-        _ => [0, 0, 0, 0, 0],
-    }
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Config(format!("drawing {}: {e}", path.display()))
 }
 
 /// Trailing moving average over `window` points.
@@ -112,17 +72,30 @@ fn smooth(v: &[f64], window: usize) -> Vec<f64> {
     out
 }
 
-fn label(v: f64) -> String {
-    if (0.01..10_000.0).contains(&v) {
-        let s = format!("{v:.3}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        s.to_string()
-    } else {
-        format!("{v:.0e}")
+/// Draws into an RGB buffer of [`SIZE`] and writes it as a PNG.
+fn render(path: &Path, draw: impl FnOnce(DrawingArea<BitMapBackend, plotters::coord::Shift>) -> std::result::Result<(), String>) -> Result<()> {
+    register_font();
+    let (w, h) = SIZE;
+    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+        draw(root.clone()).map_err(|e| plot_error(path, e))?;
+        root.present().map_err(|e| plot_error(path, e))?;
     }
+    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(|e| plot_error(path, e))?;
+    writer
+        .write_image_data(&rgb)
+        .map_err(|e| plot_error(path, e))?;
+    writer.finish().map_err(|e| plot_error(path, e))?;
+    Ok(())
 }
 
-/// Draws `points` (at least two, losses positive) to `path` as a PNG.
+/// Writes `loss.png` of `points` (at least two).
 pub fn write_loss_curve(path: &Path, points: &[LossPoint]) -> Result<()> {
     if points.len() < 2 {
         return Err(Error::Config(format!(
@@ -130,98 +103,171 @@ pub fn write_loss_curve(path: &Path, points: &[LossPoint]) -> Result<()> {
             points.len()
         )));
     }
-    let series = |f: &dyn Fn(&LossPoint) -> f32| -> Vec<f64> {
-        points
-            .iter()
-            .map(|p| (f(p) as f64).max(1e-6).log10())
-            .collect()
+    let col = |f: fn(&LossPoint) -> f32| -> Vec<f64> {
+        points.iter().map(|p| (f(p) as f64).max(1e-6)).collect()
     };
-    let total = series(&|p| p.total);
-    let den = series(&|p| p.denoise);
-    let pred = series(&|p| p.predict);
-    let window = (points.len() / 50).max(1);
-    let lo = total
-        .iter()
-        .chain(&den)
-        .chain(&pred)
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .floor();
-    let hi = total
-        .iter()
-        .copied()
-        .fold(f64::NEG_INFINITY, f64::max)
-        .ceil();
-    let hi = if hi <= lo { lo + 1.0 } else { hi };
-    let (s0, s1) = (points[0].step as f64, points[points.len() - 1].step as f64);
-    let s1 = if s1 <= s0 { s0 + 1.0 } else { s1 };
-    let px = |s: f64| LEFT as f64 + (s - s0) / (s1 - s0) * (W - LEFT - RIGHT) as f64;
-    let py = |v: f64| TOP as f64 + (hi - v) / (hi - lo) * (H - TOP - BOTTOM) as f64;
-    let mut img = Image::new();
-    // Grid and ticks: decades and 2x, 5x on y; about 8 steps on x.
-    let mut decade = lo;
-    while decade <= hi + 1e-9 {
-        for m in [1.0f64, 2.0, 5.0] {
-            let v = decade + m.log10();
-            if v > hi + 1e-9 {
-                break;
-            }
-            let y = py(v);
-            img.line((LEFT as f64, y), ((W - RIGHT) as f64, y), [225, 225, 225]);
-            img.text(&label(10f64.powf(v)), LEFT as i64 - 6, y as i64 - 5, true);
-        }
-        decade += 1.0;
-    }
-    let raw = (s1 - s0) / 8.0;
-    let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|&s| s >= raw)
-        .unwrap_or(10.0 * mag);
-    let mut s = (s0 / step).ceil() * step;
-    while s <= s1 + 1e-9 {
-        let x = px(s);
-        img.line((x, TOP as f64), (x, (H - BOTTOM) as f64), [225, 225, 225]);
-        let text = if s >= 10_000.0 && (s / 1000.0).fract() == 0.0 {
-            format!("{}k", (s / 1000.0) as u64)
-        } else {
-            format!("{}", s as u64)
-        };
-        img.text(
-            &text,
-            x as i64 - 4 * text.len() as i64,
-            (H - BOTTOM) as i64 + 8,
-            false,
-        );
-        s += step;
-    }
-    // Axes.
-    let (x0, y0) = (LEFT as f64, (H - BOTTOM) as f64);
-    img.line((x0, TOP as f64), (x0, y0), [0, 0, 0]);
-    img.line((x0, y0), ((W - RIGHT) as f64, y0), [0, 0, 0]);
+    let (total, den, pred) = (col(|p| p.total), col(|p| p.denoise), col(|p| p.predict));
     let steps: Vec<f64> = points.iter().map(|p| p.step as f64).collect();
-    let mut draw = |v: &[f64], c: [u8; 3]| {
-        for k in 1..v.len() {
-            img.line(
-                (px(steps[k - 1]), py(v[k - 1])),
-                (px(steps[k]), py(v[k])),
-                c,
-            );
+    let window = (points.len() / 50).max(1);
+    let finite = total.iter().chain(&den).chain(&pred).filter(|v| v.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, 0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) = (lo * 0.8, hi * 1.25);
+    let (x0, x1) = (steps[0], steps[steps.len() - 1].max(steps[0] + 1.0));
+    render(path, |root| {
+        let mut chart = ChartBuilder::on(&root)
+            .caption("training loss", ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, (lo..hi).log_scale())
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("optimiser step")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_desc("loss (log scale)")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let series = |v: &[f64]| -> Vec<(f64, f64)> { steps.iter().copied().zip(v.iter().copied()).collect() };
+        chart
+            .draw_series(LineSeries::new(series(&total), RGBColor(200, 200, 200)))
+            .map_err(|e| e.to_string())?;
+        for (v, colour, name) in [
+            (&den, RGBColor(31, 119, 180), "L_d (moving average)"),
+            (&pred, RGBColor(255, 127, 14), "L_p (moving average)"),
+            (&total, BLACK, "L_d + lambda L_p (moving average)"),
+        ] {
+            chart
+                .draw_series(LineSeries::new(series(&smooth(v, window)), colour.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
         }
-    };
-    draw(&total, [200, 200, 200]);
-    draw(&smooth(&den, window), [31, 119, 180]);
-    draw(&smooth(&pred, window), [255, 127, 14]);
-    draw(&smooth(&total, window), [0, 0, 0]);
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), W as u32, H as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().map_err(|e| Error::io(path, e))?;
-    writer
-        .write_image_data(&img.rgb)
-        .map_err(|e| Error::io(path, e))?;
-    writer.finish().map_err(|e| Error::io(path, e))?;
-    Ok(())
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Writes `eval.png` of the learning curve `points` (at least one).
+pub fn write_learning_curve(path: &Path, points: &[EvalPoint]) -> Result<()> {
+    if points.is_empty() {
+        return Err(Error::Config("a learning curve needs at least one point".into()));
+    }
+    let x0 = points[0].step as f64;
+    let x1 = (points[points.len() - 1].step as f64).max(x0 + 1.0);
+    let pct_max = points
+        .iter()
+        .map(|p| 100.0 * p.collision_rate.max(p.offroad_rate))
+        .fold(1.0f64, f64::max)
+        * 1.1;
+    let m_max = points.iter().map(|p| p.sade.max(p.min_sade)).fold(0.1f64, f64::max) * 1.1;
+    render(path, |root| {
+        let (top, bottom) = root.split_vertically(SIZE.1 / 2);
+        let panels: [(&DrawingArea<_, _>, &str, f64, [(&str, RGBColor, fn(&EvalPoint) -> f64); 2]); 2] = [
+            (
+                &top,
+                "held-out one-step CR and OR (%)",
+                pct_max,
+                [
+                    ("CR", RGBColor(214, 39, 40), |p| 100.0 * p.collision_rate),
+                    ("OR", RGBColor(44, 160, 44), |p| 100.0 * p.offroad_rate),
+                ],
+            ),
+            (
+                &bottom,
+                "held-out SADE and minSADE (m)",
+                m_max,
+                [
+                    ("SADE", RGBColor(148, 103, 189), |p| p.sade),
+                    ("minSADE", RGBColor(31, 119, 180), |p| p.min_sade),
+                ],
+            ),
+        ];
+        for (area, title, y_max, series) in panels {
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(34)
+                .y_label_area_size(54)
+                .build_cartesian_2d(x0..x1, 0f64..y_max)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("optimiser step")
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (name, colour, f) in series {
+                let line: Vec<(f64, f64)> = points.iter().map(|p| (p.step as f64, f(p))).collect();
+                chart
+                    .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
+                    .map_err(|e| e.to_string())?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                chart
+                    .draw_series(line.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
+                    .map_err(|e| e.to_string())?;
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_curves_are_pngs_with_ink() {
+        let dir = tempfile::tempdir().unwrap();
+        let loss: Vec<LossPoint> = (1..=300)
+            .map(|s| LossPoint {
+                step: s,
+                total: 30.0 / (s as f32).sqrt(),
+                denoise: 20.0 / (s as f32).sqrt(),
+                predict: 2.0,
+            })
+            .collect();
+        let a = dir.path().join("loss.png");
+        write_loss_curve(&a, &loss).unwrap();
+        let evals: Vec<EvalPoint> = (1..=5)
+            .map(|k| EvalPoint {
+                step: 250 * k,
+                collision_rate: 0.2 / k as f64,
+                offroad_rate: 0.3 / k as f64,
+                sade: 3.0 - 0.2 * k as f64,
+                min_sade: 2.8 - 0.2 * k as f64,
+            })
+            .collect();
+        let b = dir.path().join("eval.png");
+        write_learning_curve(&b, &evals).unwrap();
+        for f in [a, b] {
+            let bytes = std::fs::read(&f).unwrap();
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+            let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+            let mut reader = dec.read_info().unwrap();
+            let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+            reader.next_frame(&mut buf).unwrap();
+            let dark = buf.chunks(3).filter(|p| p.iter().all(|&c| c < 80)).count();
+            assert!(dark > 2000, "{}: {dark} dark pixels (axes, labels, curves)", f.display());
+        }
+        assert!(write_loss_curve(&dir.path().join("x.png"), &loss[..1]).is_err());
+        assert!(write_learning_curve(&dir.path().join("y.png"), &[]).is_err());
+    }
 }

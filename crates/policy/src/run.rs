@@ -14,7 +14,7 @@
 //!   `step,collision_rate,offroad_rate,sade,min_sade,seconds`, the
 //!   one-step open-loop scores ([`crate::eval`]) of the model at that step
 //!   (its averaged weights when the average is on) on a fixed set of
-//!   held-out built-in scenes.
+//!   held-out built-in scenes, and its plot `eval.png`.
 //!
 //! Batch `k` holds scenes `k * batch_size ..`, so a run resumed from a
 //! checkpoint sees the scenes, masks and noise an uninterrupted run would.
@@ -31,7 +31,7 @@ use crate::data::{BuiltinScenes, SceneSource};
 use crate::error::{Error, Result};
 use crate::eval::{EvalOptions, Method, open_loop};
 use crate::model::Mdg;
-use crate::plot::{LossPoint, write_loss_curve};
+use crate::plot::{EvalPoint, LossPoint, write_learning_curve, write_loss_curve};
 use crate::schedule::Schedule;
 use crate::train::{Trainer, learning_rate};
 
@@ -125,6 +125,19 @@ fn learning_curve_row(model: &Mdg, step: usize, opts: &TrainOptions) -> Result<S
         s.min_sade,
         start.elapsed().as_secs_f64()
     ))
+}
+
+/// A row of `eval.csv` as a point of the learning curve.
+fn eval_point(line: &str) -> Option<EvalPoint> {
+    let v: Vec<&str> = line.split(',').collect();
+    let f = |k: usize| v.get(k).and_then(|s| s.parse::<f64>().ok());
+    Some(EvalPoint {
+        step: v.first()?.parse().ok()?,
+        collision_rate: f(1)?,
+        offroad_rate: f(2)?,
+        sade: f(3)?,
+        min_sade: f(4)?,
+    })
 }
 
 /// Batches built ahead of the training step.
@@ -301,6 +314,12 @@ pub fn train(
         {
             let row = learning_curve_row(trainer.eval_model(), trainer.step, opts)?;
             writeln!(f, "{row}").map_err(|e| Error::io(&eval_path, e))?;
+            f.flush().map_err(|e| Error::io(&eval_path, e))?;
+            let points: Vec<EvalPoint> = read_learning_curve(&eval_path)?
+                .iter()
+                .filter_map(|(_, line)| eval_point(line))
+                .collect();
+            write_learning_curve(&opts.out_dir.join("eval.png"), &points)?;
             *last = Some(trainer.step);
         }
         Ok(())

@@ -301,6 +301,9 @@ fn the_learning_curve_is_written_and_kept_across_a_resume() {
         ..opts.clone()
     };
     train(&resumed, &mut builtin(), |_| true).unwrap();
+    // Its plot beside the loss curve.
+    let png = std::fs::read(dir.path().join("eval.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let rows = mdgsim_policy::run::read_learning_curve(&path).unwrap();
     assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![2, 3, 4]);
     for (_, line) in &rows {
