@@ -137,3 +137,16 @@ pub fn load(vars: &VarMap, file: &Path) -> Result<()> {
     }
     Ok(())
 }
+
+/// A model built from `file`'s metadata, with its weights loaded, and the
+/// metadata.
+pub fn load_model(file: &Path) -> Result<(crate::Mdg, Metadata)> {
+    let meta = read_metadata(file)?;
+    let vars = VarMap::new();
+    let model = crate::Mdg::new(
+        &meta.config,
+        candle_nn::VarBuilder::from_varmap(&vars, candle_core::DType::F32, &Device::Cpu),
+    )?;
+    load(&vars, file)?;
+    Ok((model, meta))
+}

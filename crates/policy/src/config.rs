@@ -83,6 +83,44 @@ pub enum MapAround {
 }
 
 impl MdgConfig {
+    /// A preset by name: `"cpu-small"` (or `"cpu_small"`) or `"paper"`.
+    pub fn preset(name: &str) -> crate::Result<Self> {
+        match name {
+            "cpu-small" | "cpu_small" => Ok(Self::cpu_small()),
+            "paper" => Ok(Self::paper()),
+            other => Err(crate::Error::Config(format!(
+                "unknown preset {other:?}: expected \"cpu-small\" or \"paper\""
+            ))),
+        }
+    }
+
+    /// These settings with `overrides`, a JSON object of settings (for
+    /// example `{"learning_rate": 1e-3}`), applied; a key that is not a
+    /// setting is refused. The result is validated.
+    pub fn with_overrides(&self, overrides: &str) -> crate::Result<Self> {
+        let bad = |m: String| crate::Error::Config(format!("config overrides: {m}"));
+        let mut value = serde_json::to_value(self).map_err(|e| bad(e.to_string()))?;
+        let over: serde_json::Value =
+            serde_json::from_str(overrides).map_err(|e| bad(e.to_string()))?;
+        let obj = value
+            .as_object_mut()
+            .expect("a struct serialises to an object");
+        let Some(over) = over.as_object() else {
+            return Err(crate::Error::Config(
+                "config overrides must be a JSON object".into(),
+            ));
+        };
+        for (k, v) in over {
+            if !obj.contains_key(k) {
+                return Err(crate::Error::Config(format!("unknown config setting {k:?}")));
+            }
+            obj.insert(k.clone(), v.clone());
+        }
+        let config: Self = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
     /// The paper's size: D = 256, 6 encoder layers, 2 blocks of 3 denoiser
     /// layers, 8 heads, about 10 M parameters.
     pub fn paper() -> Self {

@@ -207,6 +207,28 @@ pub enum SceneSource {
 }
 
 impl SceneSource {
+    /// Built-in scenes of the named `families` (all three when empty) from
+    /// `first_seed`, cycling `densities` over the seeds (1 when empty).
+    pub fn builtin(families: &[String], first_seed: u64, densities: Vec<f32>) -> Result<Self> {
+        let families = if families.is_empty() {
+            Family::ALL.to_vec()
+        } else {
+            families
+                .iter()
+                .map(|f| Family::from_name(f))
+                .collect::<std::result::Result<_, _>>()?
+        };
+        Ok(Self::Builtin(BuiltinScenes {
+            families,
+            first_seed,
+            densities: if densities.is_empty() {
+                vec![1.0]
+            } else {
+                densities
+            },
+        }))
+    }
+
     /// The scenario of scene `k`. Files are read in order: `k` must not be
     /// behind the stream's position (scenes skipped to reach it are not decoded).
     pub fn scenario(&mut self, k: u64) -> Result<Arc<Scenario>> {

@@ -55,6 +55,7 @@ pub mod noise;
 pub mod optimizer;
 pub mod plot;
 pub mod run;
+pub mod sampling;
 pub mod scene;
 pub mod schedule;
 pub mod train;

@@ -1,5 +1,6 @@
 //! The whole model: encoder, denoiser and the auxiliary multi-modal
-//! predictor; the training loss and sampling along a mask schedule.
+//! predictor, and the training loss (sampling along a mask schedule is
+//! [`crate::sampling`]).
 //!
 //! Loss: `L = L_d + lambda L_p`. `L_d` is the mean over valid (agent, step)
 //! of `|s_hat - s|^2`, the states of the denoised and the target actions
@@ -11,7 +12,6 @@
 
 use candle_core::{D, DType, Device, Tensor};
 use candle_nn::VarBuilder;
-use mdgsim_env::builtin::rng::Rng;
 
 use crate::config::MdgConfig;
 use crate::denoiser::{Denoiser, DenoiserContext};
@@ -20,7 +20,6 @@ use crate::error::{Error, Result};
 use crate::layers::Mlp;
 use crate::noise::NoiseSchedule;
 use crate::scene::SceneTensors;
-use crate::schedule::Schedule;
 
 /// MDG: encoder, denoiser, predictor.
 #[derive(Clone, Debug)]
@@ -28,9 +27,9 @@ pub struct Mdg {
     /// The settings.
     pub config: MdgConfig,
     encoder: SceneEncoder,
-    denoiser: Denoiser,
+    pub(crate) denoiser: Denoiser,
     predictor: Mlp,
-    noise: NoiseSchedule,
+    pub(crate) noise: NoiseSchedule,
 }
 
 /// The tensors of one scene batch that every forward pass needs.
@@ -38,12 +37,12 @@ pub struct Mdg {
 pub struct Prepared {
     batch: SceneBatch,
     /// `[B * N, 4]`.
-    state: Tensor,
+    pub(crate) state: Tensor,
     /// Normalised target actions `[B * N, T_a, 2]`.
     target: Tensor,
     /// `[B * N, T_a, 1]` 0 / 1.
     valid: Tensor,
-    scenes: usize,
+    pub(crate) scenes: usize,
 }
 
 /// What the loss sums are divided by: the counts of valid (agent, step)
@@ -201,7 +200,7 @@ impl Mdg {
             .collect()
     }
 
-    fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
+    pub(crate) fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
         let (tokens, rel) = self.encoder.forward(&p.batch)?;
         DenoiserContext::new(&tokens, &rel, &p.batch.attend, &p.state, &self.config)
     }
@@ -284,31 +283,6 @@ impl Mdg {
         })
     }
 
-    /// Samples the agents' future actions along `schedule` (masks of
-    /// `N x T_a`, the same for every scene of the batch): from noise under
-    /// the fully noised mask, each step predicts clean actions and re-noises
-    /// them to the next mask. Returns normalised actions `[B, N, T_a, 2]`,
-    /// deterministic for `seed`.
-    pub fn sample(&self, p: &Prepared, schedule: &Schedule, seed: u64) -> Result<Tensor> {
-        let ctx = self.context(p)?;
-        self.sample_in(p, &ctx, schedule, seed)
-    }
-
-    /// One sample per seed of `seeds`, sharing one pass of the encoder:
-    /// `[S][B, N, T_a, 2]`, each equal to [`Mdg::sample`] with that seed.
-    pub fn sample_many(
-        &self,
-        p: &Prepared,
-        schedule: &Schedule,
-        seeds: &[u64],
-    ) -> Result<Vec<Tensor>> {
-        let ctx = self.context(p)?;
-        seeds
-            .iter()
-            .map(|&s| self.sample_in(p, &ctx, schedule, s))
-            .collect()
-    }
-
     /// Rolls normalised actions `[B, N, T_a, 2]` out from the prepared
     /// scenes' current states: `[B, N, T_a * chunk, 4]` (x, y, heading,
     /// speed in the scenario frame after every simulator step).
@@ -319,57 +293,6 @@ impl Mdg {
             .dynamics()
             .rollout_every_step(&p.state, &actions.reshape((b * n, ta, 2))?)?;
         Ok(s.reshape((b, n, ta * self.config.chunk, 4))?)
-    }
-
-    fn sample_in(
-        &self,
-        p: &Prepared,
-        ctx: &DenoiserContext,
-        schedule: &Schedule,
-        seed: u64,
-    ) -> Result<Tensor> {
-        let c = &self.config;
-        let (b, n, ta) = (p.scenes, c.agents, c.action_steps());
-        let masks = schedule.masks();
-        if masks[0].agents != n || masks[0].steps != ta {
-            return Err(Error::Shape {
-                what: "schedule masks".into(),
-                expected: format!("{n} x {ta}"),
-                got: format!("{} x {}", masks[0].agents, masks[0].steps),
-            });
-        }
-        let dev = p.state.device();
-        let mut rng = Rng::new(seed, 0x004d_4447);
-        let mut normal = |len: usize| -> Result<Tensor> {
-            // Box-Muller from the seeded generator (candle's randn is not seedable on the CPU).
-            let v: Vec<f32> = (0..len)
-                .map(|_| {
-                    let (u, w) = (rng.unit().max(1e-7), rng.unit());
-                    (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
-                })
-                .collect();
-            Ok(Tensor::from_vec(v, (b * n, ta, 2), dev)?)
-        };
-        let levels_of = |k: usize| -> Vec<u8> {
-            (0..b)
-                .flat_map(|_| masks[k].levels.iter().copied())
-                .collect()
-        };
-        let mut z = normal(b * n * ta * 2)?;
-        for k in 0..masks.len() - 1 {
-            let lv = Tensor::from_vec(
-                levels_of(k).into_iter().map(u32::from).collect::<Vec<_>>(),
-                (b, n, ta),
-                dev,
-            )?;
-            let x_hat = self
-                .denoiser
-                .forward(&z.reshape((b, n, ta, 2))?, &lv, ctx)?;
-            let x_hat = x_hat.reshape((b * n, ta, 2))?;
-            let eps = normal(b * n * ta * 2)?;
-            z = self.noise.renoise(&x_hat, &levels_of(k + 1), &eps)?;
-        }
-        Ok(z.reshape((b, n, ta, 2))?)
     }
 }
 

@@ -6,16 +6,14 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use candle_core::{DType, Device};
-use candle_nn::{VarBuilder, VarMap};
-use mdgsim_env::builtin::Family;
 use mdgsim_env::sim::{SimConfig, Simulator};
 use mdgsim_policy::checkpoint::{self, Metadata};
-use mdgsim_policy::data::{BuiltinScenes, FileScenes, SceneSource};
+use mdgsim_policy::data::{FileScenes, SceneSource};
 use mdgsim_policy::eval::{self, EvalOptions, Method};
 use mdgsim_policy::run::{self, TrainOptions};
 use mdgsim_policy::scene::SceneBuilder;
-use mdgsim_policy::{Error, Mask, Mdg, MdgConfig, Schedule};
+use mdgsim_policy::sampling::{SampleOptions, Trajectories, named_schedule, rows_in_order, trajectories};
+use mdgsim_policy::{Error, Mdg, MdgConfig};
 use numpy::ndarray::{Array1, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray4, PyReadonlyArray3};
 use pyo3::prelude::*;
@@ -58,17 +56,6 @@ fn config_error(message: String) -> PyErr {
     raise("ConfigError", message, &[])
 }
 
-/// A preset by name: "cpu-small" or "paper".
-fn preset(name: &str) -> PyResult<MdgConfig> {
-    match name {
-        "cpu-small" | "cpu_small" => Ok(MdgConfig::cpu_small()),
-        "paper" => Ok(MdgConfig::paper()),
-        other => Err(config_error(format!(
-            "unknown preset {other:?}: expected \"cpu-small\" or \"paper\""
-        ))),
-    }
-}
-
 /// A scene source from `("builtin", families, first_seed)` or `("files", paths)`.
 fn source(
     kind: &str,
@@ -78,25 +65,7 @@ fn source(
     densities: Vec<f32>,
 ) -> PyResult<SceneSource> {
     match kind {
-        "builtin" => {
-            let families = if families.is_empty() {
-                Family::ALL.to_vec()
-            } else {
-                families
-                    .iter()
-                    .map(|f| Family::from_name(f).map_err(to_py))
-                    .collect::<PyResult<_>>()?
-            };
-            Ok(SceneSource::Builtin(BuiltinScenes {
-                families,
-                first_seed,
-                densities: if densities.is_empty() {
-                    vec![1.0]
-                } else {
-                    densities
-                },
-            }))
-        }
+        "builtin" => SceneSource::builtin(&families, first_seed, densities).map_err(policy_err),
         "files" => Ok(SceneSource::Files(
             FileScenes::new(paths).map_err(policy_err)?,
         )),
@@ -124,58 +93,6 @@ where
     })
 }
 
-/// Loads a checkpoint and its metadata.
-fn load_model(path: &std::path::Path) -> mdgsim_policy::Result<(Mdg, Metadata)> {
-    let meta = checkpoint::read_metadata(path)?;
-    let vars = VarMap::new();
-    let model = Mdg::new(
-        &meta.config,
-        VarBuilder::from_varmap(&vars, DType::F32, &Device::Cpu),
-    )?;
-    checkpoint::load(&vars, path)?;
-    Ok((model, meta))
-}
-
-/// A schedule by name for `model`: "one_step", "time" or "agents" with
-/// `steps` denoising steps (agents fixed in row order, or in `order`), or
-/// the user's masks `[L + 1, N, T_a]`.
-fn schedule(
-    c: &MdgConfig,
-    name: &str,
-    steps: usize,
-    order: Option<Vec<usize>>,
-    masks: Option<Vec<Vec<u8>>>,
-) -> mdgsim_policy::Result<Schedule> {
-    let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
-    match name {
-        "one_step" => Ok(Schedule::one_step(n, ta, k)),
-        "time" => Schedule::along_time(n, ta, k, steps),
-        "agents" => {
-            let order = order.unwrap_or_else(|| (0..n).collect());
-            Schedule::along_agents(&order, ta, k, steps)
-        }
-        "custom" => {
-            let masks = masks.ok_or_else(|| {
-                Error::Config("schedule \"custom\" needs masks [L + 1, N, T_a]".into())
-            })?;
-            Schedule::custom(
-                masks
-                    .into_iter()
-                    .map(|levels| Mask {
-                        agents: n,
-                        steps: ta,
-                        levels,
-                    })
-                    .collect(),
-                k,
-            )
-        }
-        other => Err(Error::Config(format!(
-            "unknown schedule {other:?}: expected \"one_step\", \"time\", \"agents\" or \"custom\""
-        ))),
-    }
-}
-
 /// MDG loaded from a checkpoint.
 #[pyclass(module = "mdgsim._core", frozen)]
 pub struct MdgPolicy {
@@ -190,7 +107,7 @@ impl MdgPolicy {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         let p = path.clone();
-        let (model, meta) = py.detach(move || load_model(&p)).map_err(policy_err)?;
+        let (model, meta) = py.detach(move || checkpoint::load_model(&p)).map_err(policy_err)?;
         Ok(Self {
             model: Arc::new(model),
             meta,
@@ -257,66 +174,26 @@ impl MdgPolicy {
         let (tensors, scenario) = tensors;
         let rows: Vec<usize> = tensors.agents.iter().flatten().copied().collect();
         let ids: Vec<i64> = rows.iter().map(|&i| scenario.tracks[i].id).collect();
-        let order = match order {
-            None => None,
-            Some(want) => {
-                let mut o = Vec::with_capacity(c.agents);
-                for id in &want {
-                    let row = ids.iter().position(|x| x == id).ok_or_else(|| {
-                        config_error(format!(
-                            "order names track {id}, which is not among the scene's agent rows {ids:?}"
-                        ))
-                    })?;
-                    if o.contains(&row) {
-                        return Err(config_error(format!("order names track {id} twice")));
-                    }
-                    o.push(row);
-                }
-                // Rows not named (and padding) follow in row order.
-                let rest: Vec<usize> = (0..c.agents).filter(|r| !o.contains(r)).collect();
-                o.extend(rest);
-                Some(o)
-            }
-        };
+        let order = order
+            .map(|want| rows_in_order(&ids, &want, c.agents))
+            .transpose()
+            .map_err(policy_err)?;
         let masks = masks.map(|m| {
-            let a = m.as_array();
-            a.outer_iter()
+            m.as_array()
+                .outer_iter()
                 .map(|x| x.iter().copied().collect::<Vec<u8>>())
                 .collect::<Vec<_>>()
         });
-        if let Some(m) = &masks
-            && m.iter().any(|x| x.len() != c.agents * c.action_steps())
-        {
-            return Err(config_error(format!(
-                "masks must have shape [L + 1, {}, {}]",
-                c.agents,
-                c.action_steps()
-            )));
-        }
         let model = self.model.clone();
         let schedule_name = schedule.to_string();
-        let n = rows.len();
-        let (flat, t) = py
-            .detach(move || -> mdgsim_policy::Result<(Vec<f32>, usize)> {
-                let c = &model.config;
-                let sched = self::schedule(c, &schedule_name, steps, order, masks)?;
-                let p = model.prepare(std::slice::from_ref(&tensors), &Device::Cpu)?;
-                let seeds: Vec<u64> = (0..num_samples as u64)
-                    .map(|s| seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ s)
-                    .collect();
-                let t = c.horizon;
-                let mut flat = Vec::with_capacity(num_samples * n * t * 3);
-                for actions in model.sample_many(&p, &sched, &seeds)? {
-                    let states = model.rollout(&p, &actions)?.squeeze(0)?.to_vec3::<f32>()?;
-                    for row in states.into_iter().take(n) {
-                        for s in row {
-                            flat.extend_from_slice(&s[..3]);
-                        }
-                    }
-                }
-                Ok((flat, t))
+        let out = py
+            .detach(move || -> mdgsim_policy::Result<Trajectories> {
+                let sched = named_schedule(&model.config, &schedule_name, steps, order, masks)?;
+                trajectories(&model, &tensors, &SampleOptions::new(sched, num_samples, seed)?)
             })
             .map_err(policy_err)?;
+        let (num_samples, n, t) = (out.samples, out.rows, out.steps);
+        let flat = out.values;
         let traj =
             Array4::from_shape_vec((num_samples, n, t, 3), flat).expect("S x N x T x 3 values");
         Ok((
@@ -357,26 +234,9 @@ pub fn train<'py>(
     densities: Vec<f32>,
     ema_decay: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mut config = preset(preset_name)?;
+    let mut config = MdgConfig::preset(preset_name).map_err(policy_err)?;
     if let Some(json) = overrides_json {
-        // Settings over the preset, e.g. {"learning_rate": 1e-3}.
-        let mut value = serde_json::to_value(&config).map_err(|e| config_error(e.to_string()))?;
-        let over: serde_json::Value = serde_json::from_str(&json)
-            .map_err(|e| config_error(format!("config overrides: {e}")))?;
-        let obj = value
-            .as_object_mut()
-            .expect("a struct serialises to an object");
-        for (k, v) in over
-            .as_object()
-            .ok_or_else(|| config_error("config overrides must be a JSON object".into()))?
-        {
-            if !obj.contains_key(k) {
-                return Err(config_error(format!("unknown config setting {k:?}")));
-            }
-            obj.insert(k.clone(), v.clone());
-        }
-        config = serde_json::from_value(value)
-            .map_err(|e| config_error(format!("config overrides: {e}")))?;
+        config = config.with_overrides(&json).map_err(policy_err)?;
     }
     let mut src = source(data, families, first_seed, paths, densities)?;
     let opts = TrainOptions {
@@ -456,10 +316,10 @@ pub fn eval_openloop(
     paths: Vec<PathBuf>,
     densities: Vec<f32>,
 ) -> PyResult<String> {
-    let (model, _) = py.detach(|| load_model(&checkpoint)).map_err(policy_err)?;
+    let (model, _) = py.detach(|| checkpoint::load_model(&checkpoint)).map_err(policy_err)?;
     let mut methods = Vec::new();
     for (label, name, steps) in schedules {
-        let s = schedule(&model.config, &name, steps, None, None).map_err(policy_err)?;
+        let s = named_schedule(&model.config, &name, steps, None, None).map_err(policy_err)?;
         methods.push(Method::Mdg {
             name: label,
             schedule: s,
