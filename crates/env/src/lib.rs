@@ -23,6 +23,7 @@ pub mod error;
 pub mod geometry;
 pub mod idm;
 pub mod io;
+pub mod lanes;
 pub mod metrics;
 pub mod render;
 pub mod rl;

@@ -226,7 +226,7 @@ fn per_agent_parameters_override_the_default() {
 #[test]
 fn lane_context_agrees_with_the_separate_queries() {
     use mdgsim_env::builtin::{Family, generate};
-    use mdgsim_env::idm::LaneIndex;
+    use mdgsim_env::lanes::LaneIndex;
     for fam in Family::ALL {
         let s = generate(fam, 3);
         let lanes = LaneIndex::new(&s.map);

@@ -112,7 +112,9 @@ impl MdgConfig {
         };
         for (k, v) in over {
             if !obj.contains_key(k) {
-                return Err(crate::Error::Config(format!("unknown config setting {k:?}")));
+                return Err(crate::Error::Config(format!(
+                    "unknown config setting {k:?}"
+                )));
             }
             obj.insert(k.clone(), v.clone());
         }

@@ -85,8 +85,8 @@ impl Ema {
                     "the EMA has no variable {name:?} (built for another model)"
                 )));
             };
-            let next = ((s.as_tensor() * self.decay)? + (var.as_tensor() * (1.0 - self.decay))?)?
-                .detach();
+            let next =
+                ((s.as_tensor() * self.decay)? + (var.as_tensor() * (1.0 - self.decay))?)?.detach();
             s.set(&next)?;
         }
         Ok(())

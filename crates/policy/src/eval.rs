@@ -148,9 +148,16 @@ struct ClassTally {
 }
 
 /// The classes of each row agent (several for a far agent that turns).
-fn classes_of(scenario: &Scenario, now: &[TrackState], rows: &[usize], t0: usize) -> Vec<[bool; 4]> {
+fn classes_of(
+    scenario: &Scenario,
+    now: &[TrackState],
+    rows: &[usize],
+    t0: usize,
+) -> Vec<[bool; 4]> {
     let sdc = scenario.sdc_track_index;
-    let sdc_pos = sdc.and_then(|i| scenario.tracks[i].states.get(t0)).filter(|s| s.valid);
+    let sdc_pos = sdc
+        .and_then(|i| scenario.tracks[i].states.get(t0))
+        .filter(|s| s.valid);
     rows.iter()
         .zip(now)
         .map(|(&i, s)| {
@@ -158,15 +165,10 @@ fn classes_of(scenario: &Scenario, now: &[TrackState], rows: &[usize], t0: usize
                 return [true, false, false, false];
             }
             let st = &scenario.tracks[i].states;
-            let turn = st
-                .iter()
-                .skip(t0 + 1)
-                .filter(|g| g.valid)
-                .last()
-                .is_some_and(|g| {
-                    let d = (g.heading - s.heading).rem_euclid(std::f32::consts::TAU);
-                    d.min(std::f32::consts::TAU - d) > TURNING_RAD
-                });
+            let turn = st.iter().skip(t0 + 1).rfind(|g| g.valid).is_some_and(|g| {
+                let d = (g.heading - s.heading).rem_euclid(std::f32::consts::TAU);
+                d.min(std::f32::consts::TAU - d) > TURNING_RAD
+            });
             let far = sdc_pos.is_some_and(|p| (s.x - p.x).hypot(s.y - p.y) > FAR_M);
             [false, turn, far, !turn && !far]
         })

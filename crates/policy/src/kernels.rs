@@ -41,7 +41,9 @@ fn slice<'a>(s: &'a CpuStorage, l: &Layout, op: &str) -> candle_core::Result<&'a
 fn last_dim(l: &Layout, op: &str) -> candle_core::Result<usize> {
     match l.dims().last() {
         Some(&d) if d > 0 => Ok(d),
-        _ => candle_core::bail!("{op}: input of rank >= 1 with a non-empty last dimension expected"),
+        _ => {
+            candle_core::bail!("{op}: input of rank >= 1 with a non-empty last dimension expected")
+        }
     }
 }
 
@@ -459,16 +461,27 @@ mod tests {
         reference: impl Fn(&[Tensor]) -> Tensor,
         tol: f32,
     ) {
-        let vars: Vec<Var> = inputs.iter().map(|t| Var::from_tensor(t).unwrap()).collect();
+        let vars: Vec<Var> = inputs
+            .iter()
+            .map(|t| Var::from_tensor(t).unwrap())
+            .collect();
         let ts: Vec<Tensor> = vars.iter().map(|v| v.as_tensor().clone()).collect();
         let (a, b) = (ours(&ts), reference(&ts));
-        assert!(max_diff(&a, &b) < tol, "values differ by {}", max_diff(&a, &b));
+        assert!(
+            max_diff(&a, &b) < tol,
+            "values differ by {}",
+            max_diff(&a, &b)
+        );
         let w = randn(a.dims(), 99);
         let ga = (&a * &w).unwrap().sum_all().unwrap().backward().unwrap();
         let gb = (&b * &w).unwrap().sum_all().unwrap().backward().unwrap();
         for (k, t) in ts.iter().enumerate() {
             let (x, y) = (ga.get(t).unwrap(), gb.get(t).unwrap());
-            assert!(max_diff(x, y) < tol, "gradient {k} differs by {}", max_diff(x, y));
+            assert!(
+                max_diff(x, y) < tol,
+                "gradient {k} differs by {}",
+                max_diff(x, y)
+            );
         }
     }
 
@@ -522,9 +535,21 @@ mod tests {
     #[test]
     fn row_reductions_do_not_depend_on_the_thread_count() {
         let x = randn(&[2000, 8], 9);
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let a = one.install(|| x.apply_op1_no_bwd(&RowSum).unwrap().to_vec1::<f32>().unwrap());
-        let b = x.apply_op1_no_bwd(&RowSum).unwrap().to_vec1::<f32>().unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let a = one.install(|| {
+            x.apply_op1_no_bwd(&RowSum)
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        });
+        let b = x
+            .apply_op1_no_bwd(&RowSum)
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         assert_eq!(a, b);
     }
 }

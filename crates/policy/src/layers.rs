@@ -57,7 +57,8 @@ pub struct Dropout {
     rng: std::sync::Arc<std::sync::Mutex<DropoutStreams>>,
 }
 
-type DropoutStreams = std::collections::HashMap<std::thread::ThreadId, mdgsim_env::builtin::rng::Rng>;
+type DropoutStreams =
+    std::collections::HashMap<std::thread::ThreadId, mdgsim_env::builtin::rng::Rng>;
 
 impl Dropout {
     /// Dropout of probability `p` in `[0, 1)`, off until [`Dropout::begin`].
@@ -72,13 +73,10 @@ impl Dropout {
     /// by `(seed, stream)`.
     pub fn begin(&self, seed: u64, stream: u64) {
         if self.p > 0.0 {
-            self.rng
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .insert(
-                    std::thread::current().id(),
-                    mdgsim_env::builtin::rng::Rng::new(seed, stream),
-                );
+            self.rng.lock().unwrap_or_else(|e| e.into_inner()).insert(
+                std::thread::current().id(),
+                mdgsim_env::builtin::rng::Rng::new(seed, stream),
+            );
         }
     }
 

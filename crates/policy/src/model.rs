@@ -57,7 +57,7 @@ pub struct Normalisers {
 
 impl Normalisers {
     /// The counts of two batches together.
-    pub fn add(self, other: Self) -> Self {
+    pub fn plus(self, other: Self) -> Self {
         Self {
             steps: self.steps + other.steps,
             agents: self.agents + other.agents,

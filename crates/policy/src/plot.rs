@@ -45,12 +45,25 @@ pub struct EvalPoint {
     pub min_sade: f64,
 }
 
+/// One panel of the learning curve: its area, title, top of the y axis and
+/// two series (name, colour, value of a point).
+type Panel<'a, 'b> = (
+    &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    &'static str,
+    f64,
+    [(&'static str, RGBColor, fn(&EvalPoint) -> f64); 2],
+);
+
 /// Registers the compiled-in font as plotters' "sans-serif" (once).
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The bytes are a valid TrueType font; registration only parses them.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
     });
 }
 
@@ -73,7 +86,12 @@ fn smooth(v: &[f64], window: usize) -> Vec<f64> {
 }
 
 /// Draws into an RGB buffer of [`SIZE`] and writes it as a PNG.
-fn render(path: &Path, draw: impl FnOnce(DrawingArea<BitMapBackend, plotters::coord::Shift>) -> std::result::Result<(), String>) -> Result<()> {
+fn render(
+    path: &Path,
+    draw: impl FnOnce(
+        DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    ) -> std::result::Result<(), String>,
+) -> Result<()> {
     register_font();
     let (w, h) = SIZE;
     let mut rgb = vec![255u8; (w * h * 3) as usize];
@@ -109,7 +127,11 @@ pub fn write_loss_curve(path: &Path, points: &[LossPoint]) -> Result<()> {
     let (total, den, pred) = (col(|p| p.total), col(|p| p.denoise), col(|p| p.predict));
     let steps: Vec<f64> = points.iter().map(|p| p.step as f64).collect();
     let window = (points.len() / 50).max(1);
-    let finite = total.iter().chain(&den).chain(&pred).filter(|v| v.is_finite());
+    let finite = total
+        .iter()
+        .chain(&den)
+        .chain(&pred)
+        .filter(|v| v.is_finite());
     let (lo, hi) = finite.fold((f64::INFINITY, 0f64), |(a, b), &v| (a.min(v), b.max(v)));
     let (lo, hi) = (lo * 0.8, hi * 1.25);
     let (x0, x1) = (steps[0], steps[steps.len() - 1].max(steps[0] + 1.0));
@@ -129,7 +151,9 @@ pub fn write_loss_curve(path: &Path, points: &[LossPoint]) -> Result<()> {
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| e.to_string())?;
-        let series = |v: &[f64]| -> Vec<(f64, f64)> { steps.iter().copied().zip(v.iter().copied()).collect() };
+        let series = |v: &[f64]| -> Vec<(f64, f64)> {
+            steps.iter().copied().zip(v.iter().copied()).collect()
+        };
         chart
             .draw_series(LineSeries::new(series(&total), RGBColor(200, 200, 200)))
             .map_err(|e| e.to_string())?;
@@ -139,10 +163,15 @@ pub fn write_loss_curve(path: &Path, points: &[LossPoint]) -> Result<()> {
             (&total, BLACK, "L_d + lambda L_p (moving average)"),
         ] {
             chart
-                .draw_series(LineSeries::new(series(&smooth(v, window)), colour.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    series(&smooth(v, window)),
+                    colour.stroke_width(2),
+                ))
                 .map_err(|e| e.to_string())?
                 .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -158,7 +187,9 @@ pub fn write_loss_curve(path: &Path, points: &[LossPoint]) -> Result<()> {
 /// Writes `eval.png` of the learning curve `points` (at least one).
 pub fn write_learning_curve(path: &Path, points: &[EvalPoint]) -> Result<()> {
     if points.is_empty() {
-        return Err(Error::Config("a learning curve needs at least one point".into()));
+        return Err(Error::Config(
+            "a learning curve needs at least one point".into(),
+        ));
     }
     let x0 = points[0].step as f64;
     let x1 = (points[points.len() - 1].step as f64).max(x0 + 1.0);
@@ -167,10 +198,14 @@ pub fn write_learning_curve(path: &Path, points: &[EvalPoint]) -> Result<()> {
         .map(|p| 100.0 * p.collision_rate.max(p.offroad_rate))
         .fold(1.0f64, f64::max)
         * 1.1;
-    let m_max = points.iter().map(|p| p.sade.max(p.min_sade)).fold(0.1f64, f64::max) * 1.1;
+    let m_max = points
+        .iter()
+        .map(|p| p.sade.max(p.min_sade))
+        .fold(0.1f64, f64::max)
+        * 1.1;
     render(path, |root| {
         let (top, bottom) = root.split_vertically(SIZE.1 / 2);
-        let panels: [(&DrawingArea<_, _>, &str, f64, [(&str, RGBColor, fn(&EvalPoint) -> f64); 2]); 2] = [
+        let panels: [Panel<'_, '_>; 2] = [
             (
                 &top,
                 "held-out one-step CR and OR (%)",
@@ -211,7 +246,9 @@ pub fn write_learning_curve(path: &Path, points: &[EvalPoint]) -> Result<()> {
                     .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
                     .map_err(|e| e.to_string())?
                     .label(name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                    });
                 chart
                     .draw_series(line.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
                     .map_err(|e| e.to_string())?;
@@ -265,7 +302,11 @@ mod tests {
             let mut buf = vec![0; reader.output_buffer_size().unwrap()];
             reader.next_frame(&mut buf).unwrap();
             let dark = buf.chunks(3).filter(|p| p.iter().all(|&c| c < 80)).count();
-            assert!(dark > 2000, "{}: {dark} dark pixels (axes, labels, curves)", f.display());
+            assert!(
+                dark > 2000,
+                "{}: {dark} dark pixels (axes, labels, curves)",
+                f.display()
+            );
         }
         assert!(write_loss_curve(&dir.path().join("x.png"), &loss[..1]).is_err());
         assert!(write_learning_curve(&dir.path().join("y.png"), &[]).is_err());

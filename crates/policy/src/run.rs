@@ -271,11 +271,9 @@ pub fn train(
     if opts.ema_decay > 0.0 {
         trainer.enable_ema(opts.ema_decay, opts.resume.as_deref())?;
     }
-    if opts.resume.is_some() {
-        if csv_path.exists() {
-            rows = read_losses(&csv_path)?;
-            rows.retain(|(p, _)| p.step <= trainer.step);
-        }
+    if opts.resume.is_some() && csv_path.exists() {
+        rows = read_losses(&csv_path)?;
+        rows.retain(|(p, _)| p.step <= trainer.step);
     }
     let mut csv = std::fs::File::create(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
     let mut lines = String::from(CSV_HEADER);

@@ -57,7 +57,11 @@ pub struct Trajectories {
 
 /// Samples the real agent rows of one scene: prepares it, samples every
 /// seed of `opts` sharing one pass of the encoder, rolls the actions out.
-pub fn trajectories(model: &Mdg, scene: &SceneTensors, opts: &SampleOptions) -> Result<Trajectories> {
+pub fn trajectories(
+    model: &Mdg,
+    scene: &SceneTensors,
+    opts: &SampleOptions,
+) -> Result<Trajectories> {
     let rows = scene.agents.iter().flatten().count();
     let p = model.prepare(std::slice::from_ref(scene), &Device::Cpu)?;
     let t = model.config.horizon;
@@ -94,7 +98,11 @@ pub fn rows_in_order(ids: &[i64], want: &[i64], agents: usize) -> Result<Vec<usi
         }
         order.push(row);
     }
-    order.extend((0..agents).filter(|r| !order.contains(r)).collect::<Vec<_>>());
+    order.extend(
+        (0..agents)
+            .filter(|r| !order.contains(r))
+            .collect::<Vec<_>>(),
+    );
     Ok(order)
 }
 
@@ -121,7 +129,9 @@ pub fn named_schedule(
                 Error::Config("schedule \"custom\" needs masks [L + 1, N, T_a]".into())
             })?;
             if masks.iter().any(|m| m.len() != n * ta) {
-                return Err(Error::Config(format!("masks must have shape [L + 1, {n}, {ta}]")));
+                return Err(Error::Config(format!(
+                    "masks must have shape [L + 1, {n}, {ta}]"
+                )));
             }
             Schedule::custom(
                 masks

@@ -23,7 +23,7 @@
 
 use mdgsim_env::dynamics::{DynamicsModel, signed_speed};
 use mdgsim_env::geometry::wrap_angle;
-use mdgsim_env::idm::Route;
+use mdgsim_env::lanes::Route;
 use mdgsim_env::rl::{ChunkKind, MapChunks, ObsConfig};
 use mdgsim_env::scenario::{ObjectType, Scenario, SignalState, TrackState};
 use mdgsim_env::sim::Simulator;

@@ -27,7 +27,9 @@ pub const SHARDS: usize = 2;
 /// equal runs of consecutive scenes (fewer for a smaller batch).
 pub fn shard_sizes(batch: usize) -> Vec<usize> {
     let k = SHARDS.min(batch).max(1);
-    (0..k).map(|i| batch / k + usize::from(i < batch % k)).collect()
+    (0..k)
+        .map(|i| batch / k + usize::from(i < batch % k))
+        .collect()
 }
 
 /// The learning rate at optimiser step `step`: linear warm-up over
@@ -209,7 +211,7 @@ impl Trainer {
             agents: 0.0,
         };
         for p in &shards {
-            norm = norm.add(p.counts()?);
+            norm = norm.plus(p.counts()?);
         }
         let norm = norm.clamped();
         let (model, seed, step) = (&self.model, self.seed, self.step as u64);
@@ -235,8 +237,9 @@ impl Trainer {
                 .collect();
             let mut out = vec![run(0, &shards[0])];
             out.extend(handles.into_iter().map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(crate::Error::Config("a training shard panicked".into())))
+                h.join().unwrap_or_else(|_| {
+                    Err(crate::Error::Config("a training shard panicked".into()))
+                })
             }));
             out
         });

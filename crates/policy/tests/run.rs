@@ -86,8 +86,15 @@ fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
     let (ea, eb) = (ema(&whole.checkpoint), ema(&done.checkpoint));
     assert_eq!(ea.len(), ta.len());
     for (name, x) in &ea {
-        assert_eq!(common::max_abs_diff(x, &eb[name]), 0.0, "EMA {name} differs after resuming");
-        assert!(common::max_abs_diff(x, &ta[name]) > 0.0 || name.contains("norm"), "EMA {name} equals the weights");
+        assert_eq!(
+            common::max_abs_diff(x, &eb[name]),
+            0.0,
+            "EMA {name} differs after resuming"
+        );
+        assert!(
+            common::max_abs_diff(x, &ta[name]) > 0.0 || name.contains("norm"),
+            "EMA {name} equals the weights"
+        );
     }
     // The CSV holds each step once, the same losses as the whole run.
     let rows_a = read_losses(&a.path().join("losses.csv")).unwrap();
@@ -201,9 +208,16 @@ fn open_loop_scores_are_consistent() {
         let count = |c: AgentClass| s.classes.iter().find(|x| x.class == c).unwrap().agents;
         assert_eq!(count(AgentClass::Sdc), 3, "{s:?}");
         let covered = count(AgentClass::Sdc) + count(AgentClass::Other);
-        assert!(covered <= s.agents && covered + count(AgentClass::Turning) + count(AgentClass::Far) >= s.agents);
+        assert!(
+            covered <= s.agents
+                && covered + count(AgentClass::Turning) + count(AgentClass::Far) >= s.agents
+        );
     }
-    assert!(log.classes.iter().all(|c| c.ade == 0.0 && c.offroad_rate == 0.0));
+    assert!(
+        log.classes
+            .iter()
+            .all(|c| c.ade == 0.0 && c.offroad_rate == 0.0)
+    );
     let cv = by("constant velocity");
     assert!(cv.classes.iter().any(|c| c.ade > 0.0));
     // Stopping early scores the scenes done.

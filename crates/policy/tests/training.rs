@@ -150,7 +150,12 @@ fn the_moving_average_follows_the_weights_at_its_decay() {
             .lock()
             .unwrap()
             .iter()
-            .map(|(k, v)| (k.clone(), v.as_tensor().flatten_all().unwrap().to_vec1().unwrap()))
+            .map(|(k, v)| {
+                (
+                    k.clone(),
+                    v.as_tensor().flatten_all().unwrap().to_vec1().unwrap(),
+                )
+            })
             .collect()
     };
     let w0 = snapshot(&t.vars);
@@ -163,13 +168,17 @@ fn the_moving_average_follows_the_weights_at_its_decay() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("m.safetensors");
     t.save(&file, "").unwrap();
-    let saved = candle_core::safetensors::load(mdgsim_policy::ema::ema_path(&file), &Device::Cpu).unwrap();
+    let saved =
+        candle_core::safetensors::load(mdgsim_policy::ema::ema_path(&file), &Device::Cpu).unwrap();
     let mut moved = 0;
     for (name, a) in &w0 {
         let b = &w1[name];
         let e: Vec<f32> = saved[name].flatten_all().unwrap().to_vec1().unwrap();
         for ((x, y), z) in a.iter().zip(b).zip(&e) {
-            assert!((0.9 * x + 0.1 * y - z).abs() <= 1e-6 * (1.0 + x.abs()), "{name}");
+            assert!(
+                (0.9 * x + 0.1 * y - z).abs() <= 1e-6 * (1.0 + x.abs()),
+                "{name}"
+            );
         }
         moved += usize::from(a != b);
     }
@@ -186,7 +195,10 @@ fn a_training_step_does_not_depend_on_the_number_of_threads() {
     let c = tiny();
     let data = [scenes(&c), scenes(&c)].concat();
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let (vm, m) = fresh(&c);
             let mut t = Trainer::new(m, vm, 4).unwrap();
@@ -199,7 +211,14 @@ fn a_training_step_does_not_depend_on_the_number_of_threads() {
             names.sort();
             let w: Vec<Vec<f32>> = names
                 .iter()
-                .map(|n| t.vars.data().lock().unwrap()[n].as_tensor().flatten_all().unwrap().to_vec1().unwrap())
+                .map(|n| {
+                    t.vars.data().lock().unwrap()[n]
+                        .as_tensor()
+                        .flatten_all()
+                        .unwrap()
+                        .to_vec1()
+                        .unwrap()
+                })
                 .collect();
             (out, w)
         })

@@ -11,8 +11,10 @@ use mdgsim_policy::checkpoint::{self, Metadata};
 use mdgsim_policy::data::{FileScenes, SceneSource};
 use mdgsim_policy::eval::{self, EvalOptions, Method};
 use mdgsim_policy::run::{self, TrainOptions};
+use mdgsim_policy::sampling::{
+    SampleOptions, Trajectories, named_schedule, rows_in_order, trajectories,
+};
 use mdgsim_policy::scene::SceneBuilder;
-use mdgsim_policy::sampling::{SampleOptions, Trajectories, named_schedule, rows_in_order, trajectories};
 use mdgsim_policy::{Error, Mdg, MdgConfig};
 use numpy::ndarray::{Array1, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray4, PyReadonlyArray3};
@@ -107,7 +109,9 @@ impl MdgPolicy {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         let p = path.clone();
-        let (model, meta) = py.detach(move || checkpoint::load_model(&p)).map_err(policy_err)?;
+        let (model, meta) = py
+            .detach(move || checkpoint::load_model(&p))
+            .map_err(policy_err)?;
         Ok(Self {
             model: Arc::new(model),
             meta,
@@ -189,7 +193,11 @@ impl MdgPolicy {
         let out = py
             .detach(move || -> mdgsim_policy::Result<Trajectories> {
                 let sched = named_schedule(&model.config, &schedule_name, steps, order, masks)?;
-                trajectories(&model, &tensors, &SampleOptions::new(sched, num_samples, seed)?)
+                trajectories(
+                    &model,
+                    &tensors,
+                    &SampleOptions::new(sched, num_samples, seed)?,
+                )
             })
             .map_err(policy_err)?;
         let (num_samples, n, t) = (out.samples, out.rows, out.steps);
@@ -316,7 +324,9 @@ pub fn eval_openloop(
     paths: Vec<PathBuf>,
     densities: Vec<f32>,
 ) -> PyResult<String> {
-    let (model, _) = py.detach(|| checkpoint::load_model(&checkpoint)).map_err(policy_err)?;
+    let (model, _) = py
+        .detach(|| checkpoint::load_model(&checkpoint))
+        .map_err(policy_err)?;
     let mut methods = Vec::new();
     for (label, name, steps) in schedules {
         let s = named_schedule(&model.config, &name, steps, None, None).map_err(policy_err)?;

@@ -12,7 +12,8 @@
 use super::rng::Rng;
 use crate::dynamics::DT;
 use crate::geometry::wrap_angle;
-use crate::idm::{IdmAgent, IdmParams, LaneIndex, ObstacleKind, Route, SignalRow, World};
+use crate::idm::{IdmAgent, IdmParams, ObstacleKind, SignalRow, World};
+use crate::lanes::{LaneIndex, Route};
 use crate::scenario::{
     DynamicMapState, ObjectType, Origin, RequiredPrediction, RoadMap, Scenario, SignalLaneState,
     SignalState, Track, TrackState,

@@ -3,9 +3,9 @@
 
 use super::leader::{Corridor, Obstacle, ObstacleKind};
 use super::model::{IdmParams, idm_acceleration};
-use super::route::{LaneIndex, Route};
 use crate::dynamics::{DT, signed_speed};
 use crate::geometry::{distance_to_polygon, point_in_polygon};
+use crate::lanes::{LaneIndex, Route};
 use crate::scenario::{ObjectType, SignalState, TrackState};
 use crate::spatial::PointGrid;
 

@@ -3,17 +3,29 @@
 //! - [`config`]: [`SimConfig`], agent [`Selector`]s, [`BackgroundMode`], [`Controller`].
 //! - [`select`]: resolving selectors to track indices.
 //! - [`policy`]: the [`Policy`] trait a learned model implements.
-//! - [`simulator`]: [`Simulator`] (reset / step, metrics per step).
+//! - [`simulator`]: [`Simulator`] (reset / step).
+//! - [`map_index`]: [`MapIndex`], the static indexes of a scenario's map.
+//! - `reference`: a driven agent's reference route (progress metrics).
+//! - [`step_metrics`]: the metrics of each step.
+//! - [`action_check`]: checks of the actions passed to a step.
+//! - [`plan_cache`]: [`PlanCache`], a policy's plan being applied.
 //! - [`batch`]: [`BatchSimulator`], many simulations stepped in parallel.
 
+pub mod action_check;
 pub mod batch;
 pub mod config;
+pub mod map_index;
+pub mod plan_cache;
 pub mod policy;
+mod reference;
 pub mod select;
 pub mod simulator;
+pub mod step_metrics;
 
 pub use batch::BatchSimulator;
 pub use config::{BackgroundMode, Controller, MetricSet, Selector, SimConfig};
+pub use map_index::MapIndex;
+pub use plan_cache::PlanCache;
 pub use policy::{Plan, Policy, SceneView};
 pub use select::select_agents;
-pub use simulator::{MapIndex, Simulator};
+pub use simulator::Simulator;

@@ -3,160 +3,67 @@
 use std::sync::Arc;
 
 use super::config::{BackgroundMode, Controller, SimConfig};
-use super::policy::{Plan, Policy, SceneView};
+use super::map_index::MapIndex;
+use super::plan_cache::PlanCache;
+use super::policy::{Policy, SceneView};
+use super::reference::Reference;
 use super::select::select_agents;
 use crate::dynamics::{Action, DT};
 use crate::error::{Error, Result};
-use crate::geometry::{Path, norm};
-use crate::idm::{IdmAgent, LaneIndex, Route, SignalRow, SignalTable, World};
-use crate::metrics::{
-    AgentSummary, OffroadState, StepMetrics, TtcBounds, classify, collision_flags, motion,
-    offroad_flags, time_to_collision,
-};
+use crate::geometry::Path;
+use crate::idm::{IdmAgent, SignalRow, SignalTable, World};
+use crate::lanes::Route;
+use crate::metrics::{AgentSummary, OffroadState, StepMetrics};
 use crate::scenario::{ObjectType, Scenario, TrackState};
-use crate::spatial::{EdgeIndex, PointGrid};
+use crate::spatial::PointGrid;
 
-/// Cell size of the road-edge grid (m).
-const EDGE_GRID_CELL_M: f32 = 4.0;
 /// Cell size of the per-step agent grid (m).
 const AGENT_GRID_CELL_M: f32 = 12.0;
-
-/// Static indexes of a scenario's map, built once and shared by every
-/// simulator of that scenario.
-#[derive(Debug, Default)]
-pub struct MapIndex {
-    /// Lane graph and centreline index.
-    pub lanes: LaneIndex,
-    /// Road-edge index for off-road checks.
-    pub edges: EdgeIndex,
-    /// Sorted lane indices controlled by stop signs.
-    pub stop_lanes: Vec<usize>,
-    /// Per logged step, signal states by lane index (sorted); empty past the log.
-    pub signals: Vec<Vec<SignalRow>>,
-    /// Crosswalk polygons.
-    pub crosswalks: Vec<Vec<[f32; 2]>>,
-}
-
-impl MapIndex {
-    /// Builds the indexes of `s`.
-    pub fn new(s: &Scenario) -> Self {
-        let lanes = LaneIndex::new(&s.map);
-        let mut stop_lanes: Vec<usize> = s
-            .map
-            .stop_signs
-            .iter()
-            .flat_map(|st| {
-                st.controlled_lanes
-                    .iter()
-                    .filter_map(|&id| lanes.lane_by_id(id))
-            })
-            .collect();
-        stop_lanes.sort_unstable();
-        stop_lanes.dedup();
-        let signals = s
-            .dynamic_map_states
-            .iter()
-            .map(|d| {
-                let mut v: Vec<_> = d
-                    .lane_states
-                    .iter()
-                    .filter_map(|l| {
-                        lanes
-                            .lane_by_id(l.lane_id)
-                            .map(|i| (i, l.state, [l.stop_point.x, l.stop_point.y]))
-                    })
-                    .collect();
-                v.sort_by_key(|e| e.0);
-                v.dedup_by_key(|e| e.0);
-                v
-            })
-            .collect();
-        Self {
-            crosswalks: s
-                .map
-                .crosswalks
-                .iter()
-                .map(|c| c.polygon.iter().map(|p| [p.x, p.y]).collect())
-                .collect(),
-            edges: EdgeIndex::new(&s.map, EDGE_GRID_CELL_M),
-            lanes,
-            stop_lanes,
-            signals,
-        }
-    }
-}
-
-/// A driven agent's reference route for the progress metric.
-#[derive(Clone, Debug)]
-struct Reference {
-    path: Path,
-    s0: f32,
-    /// Last arc length of the agent and its path segment 2 m before it.
-    last: (f32, usize),
-    /// Step the reference starts at.
-    t0: usize,
-    /// Arc length of the agent's logged position at each step from `t0`
-    /// (`None` where the log is invalid): fixed by the log, so computed once.
-    log_s: Vec<Option<f32>>,
-}
-
-impl Reference {
-    /// Projects near the previous arc length: from 2 m before to 2 m plus
-    /// three steps at `speed` (m/s) after it, more than the point moves in
-    /// one step of 0.1 s.
-    fn advance(path: &Path, last: &mut (f32, usize), x: f32, y: f32, speed: f32) -> f32 {
-        let lo = path.segment_near(last.0 - 2.0, last.1);
-        let hi = path.segment_near(last.0 + 2.0 + 3.0 * DT * speed, lo);
-        let s = path.project(x, y, Some((lo, hi))).s;
-        *last = (s, lo);
-        s
-    }
-}
 
 /// One running simulation of one scenario. Cloning copies the whole
 /// state (the scenario and map indexes are shared): the clone continues
 /// bitwise like the original.
 #[derive(Clone)]
 pub struct Simulator {
-    scenario: Arc<Scenario>,
-    map: Arc<MapIndex>,
-    config: SimConfig,
-    controllers: Vec<Controller>,
+    pub(super) scenario: Arc<Scenario>,
+    pub(super) map: Arc<MapIndex>,
+    pub(super) config: SimConfig,
+    pub(super) controllers: Vec<Controller>,
     /// Track indices the config's selectors chose, nearest the SDC first.
-    selected: Vec<usize>,
-    start: usize,
-    end: usize,
-    t: usize,
-    states: Vec<TrackState>,
-    history: Vec<Vec<TrackState>>,
-    idm: Vec<Option<IdmAgent>>,
-    spawned: Vec<bool>,
-    grid: PointGrid,
-    metrics: StepMetrics,
-    types: Vec<ObjectType>,
-    plan: Option<(Plan, Vec<usize>, usize)>,
-    scratch_off: Vec<(bool, bool)>,
-    offroad: OffroadState,
+    pub(super) selected: Vec<usize>,
+    pub(super) start: usize,
+    pub(super) end: usize,
+    pub(super) t: usize,
+    pub(super) states: Vec<TrackState>,
+    pub(super) history: Vec<Vec<TrackState>>,
+    pub(super) idm: Vec<Option<IdmAgent>>,
+    pub(super) spawned: Vec<bool>,
+    pub(super) grid: PointGrid,
+    pub(super) metrics: StepMetrics,
+    pub(super) types: Vec<ObjectType>,
+    pub(super) plan: Option<PlanCache>,
+    pub(super) scratch_off: Vec<(bool, bool)>,
+    pub(super) offroad: OffroadState,
     /// Routes built so far per agent, by start step (an agent can start
     /// several times per episode when it reappears in the log).
-    route_cache: Vec<Vec<(usize, Route)>>,
+    pub(super) route_cache: Vec<Vec<(usize, Route)>>,
     /// Reference routes built so far per agent, by start step (likewise).
-    reference_cache: Vec<Vec<(usize, Option<Reference>)>>,
+    pub(super) reference_cache: Vec<Vec<(usize, Option<Reference>)>>,
     /// Metrics after every step since the start, `[steps]`.
-    metrics_history: Vec<StepMetrics>,
+    pub(super) metrics_history: Vec<StepMetrics>,
     /// Buffers of earlier episodes, reused so that steady stepping does not
     /// allocate: metrics, state rows, and per-step scratch.
-    spare_metrics: Vec<StepMetrics>,
-    spare_rows: Vec<Vec<TrackState>>,
-    next: Vec<TrackState>,
-    waiting: Vec<u32>,
-    cleared_at: Vec<u32>,
+    pub(super) spare_metrics: Vec<StepMetrics>,
+    pub(super) spare_rows: Vec<Vec<TrackState>>,
+    pub(super) next: Vec<TrackState>,
+    pub(super) waiting: Vec<u32>,
+    pub(super) cleared_at: Vec<u32>,
     /// Per driven agent: its reference route, the arc length where it
     /// started, and the last arc lengths of the agent and of its log on it.
-    reference: Vec<Option<Reference>>,
-    pairs: Vec<(usize, usize)>,
+    pub(super) reference: Vec<Option<Reference>>,
+    pub(super) pairs: Vec<(usize, usize)>,
     /// Per track, its goal: the configured one, else its last logged position.
-    goal_xy: Vec<Option<[f32; 2]>>,
+    pub(super) goal_xy: Vec<Option<[f32; 2]>>,
 }
 
 impl Simulator {
@@ -467,69 +374,6 @@ impl Simulator {
             .unwrap_or_default()
     }
 
-    fn check_actions(&self, agents: &[usize], values: &[f32]) -> Result<()> {
-        let dim = self.config.dynamics.action_dim();
-        let id = |i: usize| self.scenario.tracks.get(i).map_or(i as i64, |t| t.id);
-        if values.len() != agents.len() * dim {
-            return Err(Error::InvalidAction {
-                agent: agents.first().map_or(-1, |&i| id(i)),
-                detail: format!(
-                    "expected {dim} values per agent for the {} model ({} for {} agents), got {}",
-                    self.config.dynamics.name(),
-                    agents.len() * dim,
-                    agents.len(),
-                    values.len()
-                ),
-            });
-        }
-        let mut seen = vec![false; self.states.len()];
-        for (k, &i) in agents.iter().enumerate() {
-            if i >= self.states.len() {
-                return Err(Error::InvalidAction {
-                    agent: i as i64,
-                    detail: format!("no agent has index {i} ({} tracks)", self.states.len()),
-                });
-            }
-            if self.controllers[i] != Controller::External {
-                return Err(Error::InvalidAction {
-                    agent: id(i),
-                    detail: format!(
-                        "the agent is driven by `{}`, not `external`",
-                        self.controllers[i].name()
-                    ),
-                });
-            }
-            if !self.states[i].valid {
-                return Err(Error::InvalidAction {
-                    agent: id(i),
-                    detail: "the agent is not live at this step".into(),
-                });
-            }
-            if std::mem::replace(&mut seen[i], true) {
-                return Err(Error::InvalidAction {
-                    agent: id(i),
-                    detail: "two actions for the same agent".into(),
-                });
-            }
-            let a = &values[k * dim..(k + 1) * dim];
-            if let Some(v) = a.iter().find(|v| !v.is_finite()) {
-                return Err(Error::InvalidAction {
-                    agent: id(i),
-                    detail: format!("non-finite value {v} in {a:?}"),
-                });
-            }
-        }
-        for i in self.live_agents(Controller::External) {
-            if !seen[i] {
-                return Err(Error::InvalidAction {
-                    agent: id(i),
-                    detail: "missing: every live external agent needs an action each step".into(),
-                });
-            }
-        }
-        Ok(())
-    }
-
     /// Steps to the end of the episode with no external actions (every
     /// agent driven by a built-in controller).
     pub fn run_to_end(&mut self) -> Result<()> {
@@ -697,12 +541,10 @@ impl Simulator {
                 live.len()
             )));
         };
-        let stale = match &self.plan {
-            Some((plan, agents, k)) => {
-                *agents != live || *k >= plan.actions.len() || *k >= policy.replan_interval().max(1)
-            }
-            None => true,
-        };
+        let stale = self
+            .plan
+            .as_ref()
+            .is_none_or(|c| c.is_stale(&live, policy.replan_interval()));
         if stale {
             let view = SceneView {
                 scenario: &self.scenario,
@@ -711,33 +553,9 @@ impl Simulator {
                 agents: &live,
                 dynamics: &self.config.dynamics,
             };
-            let plan = policy.plan(&view)?;
-            if plan.actions.is_empty() || plan.actions.iter().any(|a| a.len() != live.len()) {
-                return Err(Error::Policy(format!(
-                    "plan must hold at least one step of {} actions",
-                    live.len()
-                )));
-            }
-            if let Some(v) = plan
-                .actions
-                .iter()
-                .flatten()
-                .flatten()
-                .find(|v| !v.is_finite())
-            {
-                return Err(Error::Policy(format!(
-                    "plan holds a non-finite action value {v}"
-                )));
-            }
-            self.plan = Some((plan, live.clone(), 0));
+            self.plan = Some(PlanCache::new(policy.plan(&view)?, live)?);
         }
-        let (plan, agents, k) = self.plan.as_mut().expect("set above");
-        let out = agents
-            .iter()
-            .copied()
-            .zip(plan.actions[*k].iter().copied())
-            .collect();
-        *k += 1;
+        let out = self.plan.as_mut().expect("set above").next_actions();
         Ok(out)
     }
 
@@ -756,32 +574,12 @@ impl Simulator {
             None if self.map.lanes.is_empty() => Route::from_log(track, t),
             None => Route::map_matched(&self.map.lanes, track, t),
         };
-        self.reference[i] = route.map(|r| {
-            let st = &track.states[t];
-            let s0 = r.path.project(st.x, st.y, None).s;
-            let seg = r.path.segment_at(s0 - 2.0);
-            let mut last_log = (s0, seg);
-            let log_s = track.states[t..]
-                .iter()
-                .map(|l| {
-                    l.valid.then(|| {
-                        Reference::advance(&r.path, &mut last_log, l.x, l.y, norm(l.vx, l.vy))
-                    })
-                })
-                .collect();
-            Reference {
-                path: r.path,
-                s0,
-                last: (s0, seg),
-                t0: t,
-                log_s,
-            }
-        });
+        self.reference[i] = route.map(|r| Reference::new(r, track, t));
         self.reference_cache[i].push((t, self.reference[i].clone()));
     }
 
     /// Puts the valid agents' current centres into the agent grid.
-    fn rebuild_grid(&mut self) {
+    pub(super) fn rebuild_grid(&mut self) {
         self.grid.rebuild(
             self.states
                 .iter()
@@ -789,118 +587,6 @@ impl Simulator {
                 .filter(|(_, s)| s.valid)
                 .map(|(i, s)| (i, s.x, s.y)),
         );
-    }
-
-    fn compute_metrics(&mut self) {
-        let n = self.states.len();
-        // After the start, this step's metrics go to the history (in a
-        // recycled buffer); at the start they are kept apart.
-        let keep = self.t > self.start && self.config.keep_metrics_history;
-        let mut m = if keep {
-            self.spare_metrics.pop().unwrap_or_default()
-        } else {
-            std::mem::take(&mut self.metrics)
-        };
-        m.reset(n);
-        self.rebuild_grid();
-        m.collision_pairs =
-            collision_flags(&self.states, &self.grid, &mut m.collision, &mut self.pairs);
-        for &(i, j) in &self.pairs {
-            for (a, b) in [(i, j), (j, i)] {
-                if m.at_fault_with[a].is_none() && classify(&self.states[a], &self.states[b]).1 {
-                    m.at_fault_with[a] = Some(self.types[b]);
-                }
-            }
-        }
-        offroad_flags(
-            &self.states,
-            &self.types,
-            &self.map.edges,
-            &mut self.offroad,
-            &mut self.scratch_off,
-        );
-        for &(o, v) in &self.scratch_off {
-            m.offroad.push(o);
-            m.offroad_valid.push(v);
-        }
-        let ttc_bounds = TtcBounds::of(&self.states);
-        let hist = self.history.len();
-        let full = self.config.metrics == super::config::MetricSet::Full;
-        for (i, s) in self.states.iter().enumerate() {
-            m.live[i] = s.valid;
-            let track = &self.scenario.tracks[i];
-            let log = track.states.get(self.t).copied().unwrap_or_default();
-            let valid = s.valid && log.valid;
-            m.log_displacement_valid.push(valid);
-            m.log_displacement.push(if valid {
-                norm(s.x - log.x, s.y - log.y)
-            } else {
-                0.0
-            });
-            if !s.valid || self.controllers[i] == Controller::Log {
-                continue;
-            }
-            let vehicle_like = matches!(self.types[i], ObjectType::Vehicle | ObjectType::Cyclist);
-            if full && vehicle_like && hist >= 2 {
-                let mut window = [TrackState::default(); 4];
-                let from = hist.saturating_sub(4);
-                for (w, h) in window.iter_mut().zip(&self.history[from..]) {
-                    *w = h[i];
-                }
-                let window = &window[..hist - from];
-                let mo = motion(window);
-                m.comfortable[i] = mo.comfortable(&self.config.comfort);
-                m.infeasible[i] = mo.infeasible();
-            }
-            if full && vehicle_like {
-                m.ttc[i] = time_to_collision(i, &self.states, &self.grid, &ttc_bounds);
-            }
-            if full && vehicle_like && !self.map.lanes.is_empty() {
-                // IDM agents drive along lanes: their route gives the lane
-                // and its direction; others are matched to the map.
-                let (lane, dir) = match &self.idm[i] {
-                    Some(a) => (
-                        a.route.span_at(a.s).map(|sp| sp.lane),
-                        Some(a.route.path.segment_direction(a.segment())),
-                    ),
-                    None => self.map.lanes.lane_context(s.x, s.y, s.heading),
-                };
-                let limit = lane.map(|l| self.map.lanes.lanes[l].speed_limit);
-                if let Some(limit) = limit.filter(|&l| l > 0.0) {
-                    m.speed_excess[i] = Some((norm(s.vx, s.vy) - limit).max(0.0));
-                }
-                if hist >= 2 {
-                    let prev = self.history[hist - 2][i];
-                    if prev.valid
-                        && let Some(dir) = dir
-                    {
-                        let along = (s.x - prev.x) * dir[0] + (s.y - prev.y) * dir[1];
-                        m.wrong_way_m[i] = Some((-along).max(0.0));
-                    }
-                }
-            }
-            if let Some(r) = &mut self.reference[i] {
-                // An IDM agent's reference is its own route: its arc length is known.
-                let progress = match &self.idm[i] {
-                    Some(a) => a.s,
-                    None => Reference::advance(&r.path, &mut r.last, s.x, s.y, norm(s.vx, s.vy)),
-                };
-                m.progress_m[i] = Some(progress - r.s0);
-                m.log_progress_m[i] = r
-                    .log_s
-                    .get(self.t - r.t0)
-                    .copied()
-                    .flatten()
-                    .map(|s| s - r.s0);
-            }
-            let goal = self.goal_xy[i];
-            m.goal_distance[i] = goal.map(|g| norm(s.x - g[0], s.y - g[1]));
-        }
-        if keep {
-            self.metrics_history.push(m);
-        } else {
-            self.metrics = m;
-        }
     }
 
     /// Metrics after every step since the start, `[steps]`.

@@ -1,8 +1,9 @@
-//! Routes for IDM agents: map matching, lane-graph extension, goal routing.
+//! [`Route`]s: map matching of logged trajectories onto the lane graph,
+//! extension past the log, goal routing.
 //!
 //! A logged trajectory is matched onto the lane graph sample by sample
 //! (every 2 m of travel): each sample takes the nearest lane within
-//! [`MATCH_DISTANCE_M`] whose direction is within [`MATCH_HEADING_RAD`] of
+//! [`MATCH_DISTANCE_M`](super::index::MATCH_DISTANCE_M) whose direction is within [`MATCH_HEADING_RAD`](super::index::MATCH_HEADING_RAD) of
 //! the agent's heading, preferring the current lane and its successors so
 //! that overlapping lanes in intersections do not flip the match. Consecutive
 //! matches are joined through exit lanes (up to three lanes apart); where no
@@ -16,43 +17,14 @@
 
 use std::collections::BinaryHeap;
 
-use crate::geometry::{Path, cubic_bezier, point_in_polygon, wrap_angle};
-use crate::scenario::{RoadMap, Track};
-use crate::spatial::SegmentGrid;
+use super::index::LaneIndex;
+use crate::geometry::{Path, cubic_bezier, point_in_polygon};
+use crate::scenario::Track;
 
-/// Largest distance from a lane centreline for a match (m).
-pub const MATCH_DISTANCE_M: f32 = 2.5;
-/// Largest heading difference for a match (rad, 45 degrees).
-pub const MATCH_HEADING_RAD: f32 = std::f32::consts::FRAC_PI_4;
 /// Length of the cross-over path of a lane change (m).
 pub const LANE_CHANGE_LENGTH_M: f32 = 10.0;
 /// How far routes extend past the end of the log (m).
 pub const EXTENSION_M: f32 = 300.0;
-
-/// One lane of the index.
-#[derive(Clone, Debug)]
-pub struct IndexedLane {
-    /// The lane's feature id.
-    pub id: i64,
-    /// Centreline.
-    pub path: Path,
-    /// Indices of exit lanes.
-    pub exits: Vec<usize>,
-    /// Speed limit (m/s, 0 unknown).
-    pub speed_limit: f32,
-}
-
-/// The lane graph with a spatial index over centreline segments.
-#[derive(Clone, Debug, Default)]
-pub struct LaneIndex {
-    /// Lanes, in map order.
-    pub lanes: Vec<IndexedLane>,
-    /// `(lane index, segment index)` of every grid segment.
-    segs: Vec<(u32, u32)>,
-    grid: SegmentGrid,
-    /// `(lane id, lane index)` sorted by id.
-    by_id: Vec<(i64, usize)>,
-}
 
 /// How a route was made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -90,204 +62,6 @@ pub struct Route {
     pub open_end: bool,
     /// Crosswalks on the route, computed on first use (see [`Route::crosswalk_ranges`]).
     pub crosswalks: std::sync::OnceLock<Vec<(usize, f32, f32)>>,
-}
-
-impl LaneIndex {
-    /// Indexes the lanes of `map`.
-    pub fn new(map: &RoadMap) -> Self {
-        let mut by_id: Vec<(i64, usize)> = map
-            .lanes
-            .iter()
-            .enumerate()
-            .map(|(i, l)| (l.id, i))
-            .collect();
-        by_id.sort_unstable();
-        let find = |id: i64| {
-            by_id
-                .binary_search_by_key(&id, |e| e.0)
-                .ok()
-                .map(|k| by_id[k].1)
-        };
-        let mut lanes = Vec::with_capacity(map.lanes.len());
-        let mut segs = Vec::new();
-        let mut seg_xy = Vec::new();
-        for (li, l) in map.lanes.iter().enumerate() {
-            let path = Path::new(l.polyline.iter().map(|p| [p.x, p.y])).unwrap_or_default();
-            for (si, w) in path.points().windows(2).enumerate() {
-                segs.push((li as u32, si as u32));
-                seg_xy.push([w[0][0], w[0][1], w[1][0], w[1][1]]);
-            }
-            lanes.push(IndexedLane {
-                id: l.id,
-                exits: l.exit_lanes.iter().filter_map(|&id| find(id)).collect(),
-                speed_limit: l.speed_limit_mps,
-                path,
-            });
-        }
-        Self {
-            lanes,
-            segs,
-            grid: SegmentGrid::new(&seg_xy, 10.0),
-            by_id,
-        }
-    }
-
-    /// Whether the map has no lanes.
-    pub fn is_empty(&self) -> bool {
-        self.lanes.is_empty()
-    }
-
-    /// Index of the lane with feature id `id`.
-    pub fn lane_by_id(&self, id: i64) -> Option<usize> {
-        self.by_id
-            .binary_search_by_key(&id, |e| e.0)
-            .ok()
-            .map(|k| self.by_id[k].1)
-    }
-
-    /// Matches a pose to `lane` near arc length `hint` (searching from 10 m
-    /// before to 30 m after it; the whole lane when `None`): `(distance, s)`
-    /// when within the match bounds.
-    fn match_lane(
-        &self,
-        lane: usize,
-        x: f32,
-        y: f32,
-        heading: f32,
-        hint: Option<f32>,
-    ) -> Option<(f32, f32)> {
-        let p = &self.lanes[lane].path;
-        if p.points().len() < 2 {
-            return None;
-        }
-        let range = hint.map(|h| (p.segment_at(h - 10.0), p.segment_at(h + 30.0)));
-        let pr = p.project(x, y, range);
-        let dh = wrap_angle(p.heading_at(pr.s) - heading).abs();
-        // Off the ends of a lane does not count.
-        let inside = pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5;
-        (pr.lateral.abs() <= MATCH_DISTANCE_M && dh <= MATCH_HEADING_RAD && inside)
-            .then_some((pr.lateral.abs(), pr.s))
-    }
-
-    /// The nearest lane matching a pose (see the module docs): `(lane, s)`.
-    /// Only the centreline segments that the grid puts near the pose are
-    /// measured.
-    pub fn nearest_lane(&self, x: f32, y: f32, heading: f32) -> Option<(usize, f32)> {
-        let mut seen: Vec<(usize, usize)> = Vec::new();
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            let key = (self.segs[k].0 as usize, self.segs[k].1 as usize);
-            if !seen.contains(&key) {
-                seen.push(key);
-            }
-        });
-        seen.sort_unstable();
-        let mut best: Option<(f32, usize, f32)> = None;
-        for (lane, seg) in seen {
-            let p = &self.lanes[lane].path;
-            let pr = p.project(x, y, Some((seg, seg)));
-            let dh = wrap_angle(p.heading_at(pr.s) - heading).abs();
-            let inside = pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5;
-            let d = pr.lateral.abs();
-            if d <= MATCH_DISTANCE_M
-                && dh <= MATCH_HEADING_RAD
-                && inside
-                && best.is_none_or(|b| d < b.0)
-            {
-                best = Some((d, lane, pr.s));
-            }
-        }
-        best.map(|(_, l, s)| (l, s))
-    }
-
-    /// [`LaneIndex::nearest_lane`]'s lane and the direction `[cos, sin]`
-    /// of [`LaneIndex::nearest_centreline`], in one pass over the grid
-    /// (what the per-step metrics of agents off any route need).
-    pub fn lane_context(&self, x: f32, y: f32, heading: f32) -> (Option<usize>, Option<[f32; 2]>) {
-        // Both answers are the smallest (distance, lane, segment) among
-        // their candidates, so the grid's order and repeats do not matter.
-        let mut lane_best: Option<(f32, usize, usize)> = None;
-        let mut any_best: Option<(f32, usize, usize)> = None;
-        let better = |b: Option<(f32, usize, usize)>, c: (f32, usize, usize)| {
-            b.is_none_or(|b| (c.0, c.1, c.2) < (b.0, b.1, b.2))
-        };
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
-            let p = &self.lanes[lane].path;
-            let pr = p.project(x, y, Some((seg, seg)));
-            let d = pr.lateral.abs();
-            if d > MATCH_DISTANCE_M {
-                return;
-            }
-            if better(any_best, (d, lane, seg)) {
-                any_best = Some((d, lane, seg));
-            }
-            let inside = pr.s > 0.0 && pr.s < p.length() || d < 0.5;
-            if inside
-                && better(lane_best, (d, lane, seg))
-                && wrap_angle(p.heading_on(pr.s, seg) - heading).abs() <= MATCH_HEADING_RAD
-            {
-                lane_best = Some((d, lane, seg));
-            }
-        });
-        (
-            lane_best.map(|b| b.1),
-            any_best.map(|b| self.lanes[b.1].path.segment_direction(b.2)),
-        )
-    }
-
-    /// The nearest lane centreline within [`MATCH_DISTANCE_M`] in any
-    /// direction: `(lane, s, direction [cos, sin] there)`.
-    pub fn nearest_centreline(&self, x: f32, y: f32) -> Option<(usize, f32, [f32; 2])> {
-        let mut best: Option<(f32, usize, usize)> = None;
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
-            let pr = self.lanes[lane].path.project(x, y, Some((seg, seg)));
-            let d = pr.lateral.abs();
-            if d <= MATCH_DISTANCE_M && best.is_none_or(|b| (d, lane, seg) < (b.0, b.1, b.2)) {
-                best = Some((d, lane, seg));
-            }
-        });
-        best.map(|(_, lane, seg)| {
-            let p = &self.lanes[lane].path;
-            (
-                lane,
-                p.project(x, y, Some((seg, seg))).s,
-                p.segment_direction(seg),
-            )
-        })
-    }
-
-    /// Lanes reachable from `from` through exits in at most `depth` steps
-    /// that lead to `to`: the chain of intermediate lanes (excluding both).
-    fn chain(&self, from: usize, to: usize, depth: usize) -> Option<Vec<usize>> {
-        let mut frontier = vec![(from, Vec::new())];
-        for _ in 0..depth {
-            let mut next = Vec::new();
-            for (lane, via) in frontier {
-                for &e in &self.lanes[lane].exits {
-                    if e == to {
-                        return Some(via);
-                    }
-                    let mut v = via.clone();
-                    v.push(e);
-                    next.push((e, v));
-                }
-            }
-            frontier = next;
-        }
-        None
-    }
-
-    /// The exit of `lane` whose start direction is closest to its end direction.
-    fn straightest_exit(&self, lane: usize) -> Option<usize> {
-        let p = &self.lanes[lane].path;
-        let end = p.heading_at(p.length());
-        self.lanes[lane].exits.iter().copied().min_by(|&a, &b| {
-            let da = wrap_angle(self.lanes[a].path.heading_at(0.0) - end).abs();
-            let db = wrap_angle(self.lanes[b].path.heading_at(0.0) - end).abs();
-            da.total_cmp(&db).then(a.cmp(&b))
-        })
-    }
 }
 
 /// Lane-sequence element: a lane and, for a lane change onto it, where.
