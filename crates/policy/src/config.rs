@@ -190,6 +190,23 @@ impl MdgConfig {
         self.horizon / self.chunk
     }
 
+    /// Whether `other` describes the same model: every setting equal except
+    /// the optimiser's (learning rate and its schedule, weight decay,
+    /// gradient clipping), which a resumed run may change (to anneal the
+    /// learning rate, say).
+    pub fn same_model(&self, other: &Self) -> bool {
+        let optimiser_free = |c: &Self| Self {
+            learning_rate: 0.0,
+            weight_decay: 0.0,
+            warmup_steps: 0,
+            lr_decay: 0.0,
+            lr_decay_every: 0,
+            grad_clip: 0.0,
+            ..c.clone()
+        };
+        optimiser_free(self) == optimiser_free(other)
+    }
+
     /// Checks that the settings fit together.
     pub fn validate(&self) -> crate::Result<()> {
         let bad = |m: String| Err(crate::Error::Config(m));

@@ -160,14 +160,17 @@ impl Trainer {
 
     /// Continues from a checkpoint written by [`Trainer::save`] with this
     /// trainer's config: weights, optimiser moments, step and seed. The
-    /// checkpoint's config must equal this one.
+    /// checkpoint's config must describe the same model
+    /// ([`MdgConfig::same_model`]); this trainer's optimiser settings
+    /// (learning rate and its schedule, weight decay, clipping) apply from
+    /// here on, and are what its checkpoints record.
     pub fn resume(&mut self, file: &Path) -> Result<()> {
         let meta = checkpoint::read_metadata(file)?;
-        if meta.config != self.model.config {
+        if !meta.config.same_model(&self.model.config) {
             return Err(crate::Error::Checkpoint {
                 file: file.display().to_string(),
                 detail:
-                    "its config differs from this run's (resume with the same preset and settings)"
+                    "its config differs from this run's (resume with the same preset and model settings)"
                         .into(),
             });
         }

@@ -130,6 +130,32 @@ fn resuming_with_another_config_is_refused() {
 }
 
 #[test]
+fn a_resumed_run_may_change_the_learning_rate_and_records_it() {
+    let a = tempfile::tempdir().unwrap();
+    let run = train(&options(a.path(), 2), &mut builtin(), |_| true).unwrap();
+    let annealed = TrainOptions {
+        config: MdgConfig {
+            learning_rate: common::tiny().learning_rate / 4.0,
+            lr_decay_every: 7,
+            ..common::tiny()
+        },
+        resume: Some(run.checkpoint.clone()),
+        ..options(a.path(), 4)
+    };
+    let done = train(&annealed, &mut builtin(), |_| true).unwrap();
+    assert_eq!(done.step, 4);
+    let meta = mdgsim_policy::checkpoint::read_metadata(&done.checkpoint).unwrap();
+    assert_eq!(meta.config, annealed.config);
+    let lr: Vec<f64> = read_losses(&a.path().join("losses.csv"))
+        .unwrap()
+        .iter()
+        .map(|(_, line)| line.split(',').nth(5).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(lr.len(), 4);
+    assert!(lr[3] < lr[1], "the learning rate of steps 3-4 is the new one: {lr:?}");
+}
+
+#[test]
 fn file_scenes_stream_and_cycle() {
     let dir = tempfile::tempdir().unwrap();
     let path = one_record_file(dir.path());
