@@ -272,6 +272,11 @@ def test_eval_openloop_cli(tiny_checkpoint: Path, tmp_path: Path, capsys: pytest
 
 
 PRETRAINED = Path(mdgsim.__file__).parent / "weights" / "mdg_cpu_small.safetensors"
+# Regression bounds of the shipped model's CR and OR on the test's scenes
+# (it scores 15.6 % / 24.6 % one-step and 18.4 % / 25.0 % time 5-step there;
+# the issue's targets, 8 % and 5 %, are not reached: docs/mdg.md).
+CR_BOUND = 0.25
+OR_BOUND = 0.35
 
 
 def test_pretrained_checkpoint_ships_and_loads() -> None:
@@ -285,13 +290,18 @@ def test_pretrained_checkpoint_ships_and_loads() -> None:
 
 
 @pytest.mark.skipif(os.environ.get("MDGSIM_SKIP_SLOW") == "1", reason="MDGSIM_SKIP_SLOW=1")
-def test_pretrained_beats_constant_velocity_on_held_out_scenes(tmp_path: Path) -> None:
+def test_pretrained_scores_on_its_own_held_out_scenes(tmp_path: Path) -> None:
+    """The shipped model on held-out seeds from 2,000,000 (not the 1,000,000
+    of docs/mdg.md): the displacement target (minSADE at most 0.6 x
+    constant velocity's) holds, and collisions stay below constant
+    velocity's; CR and OR are held at the regression bounds above."""
     out = tmp_path / "scores.json"
     args = ["eval-openloop", "pretrained", "--scenes", "24", "--samples", "4", "--schedules", "one_step,time:5"]
     assert main([*args, "--first-seed", "2000000", "--json", str(out), "--quiet"]) == 0
     scores = {s["method"]: s for s in json.loads(out.read_text())}
     cv = scores["constant velocity"]
-    for name in ("MDG 1-step", "MDG time 5-step"):
-        s = scores[name]
-        assert s["min_sade"] < cv["min_sade"], (name, s, cv)
-        assert s["collision_rate"] < cv["collision_rate"], (name, s, cv)
+    one, five = scores["MDG 1-step"], scores["MDG time 5-step"]
+    for s in (one, five):
+        assert s["min_sade"] <= 0.6 * cv["min_sade"], (s, cv)
+        assert s["collision_rate"] < cv["collision_rate"], (s, cv)
+        assert s["collision_rate"] < CR_BOUND and s["offroad_rate"] < OR_BOUND, s
