@@ -152,7 +152,10 @@ fn a_resumed_run_may_change_the_learning_rate_and_records_it() {
         .map(|(_, line)| line.split(',').nth(5).unwrap().parse().unwrap())
         .collect();
     assert_eq!(lr.len(), 4);
-    assert!(lr[3] < lr[1], "the learning rate of steps 3-4 is the new one: {lr:?}");
+    assert!(
+        lr[3] < lr[1],
+        "the learning rate of steps 3-4 is the new one: {lr:?}"
+    );
 }
 
 #[test]
