@@ -222,6 +222,7 @@ def train(
     eval_scenes: int = 24,
     eval_samples: int = 2,
     densities: list[float] = ...,
+    ema_decay: float = 0.999,
 ) -> dict[str, Any]: ...
 def eval_openloop(
     checkpoint: str | os.PathLike[str],
