@@ -71,6 +71,42 @@ fn column_sums(rows: usize, d: usize, f: impl Fn(usize, usize) -> f32 + Sync) ->
     total
 }
 
+/// A new buffer of `x`'s length: `f(out_row, x_row)` for every row of
+/// `d` values (the last may be shorter), rows in parallel tasks of
+/// [`TASK_ROWS`].
+fn map_rows(x: &[f32], d: usize, f: impl Fn(&mut [f32], &[f32]) + Sync) -> Vec<f32> {
+    let mut out = vec![0f32; x.len()];
+    out.par_chunks_mut(d * TASK_ROWS)
+        .zip(x.par_chunks(d * TASK_ROWS))
+        .for_each(|(o, x)| {
+            for (o, x) in o.chunks_mut(d).zip(x.chunks(d)) {
+                f(o, x);
+            }
+        });
+    out
+}
+
+/// [`map_rows`] over the rows of two inputs of one length: `f(out, a, b)`.
+fn map_rows2(
+    a: &[f32],
+    b: &[f32],
+    d: usize,
+    f: impl Fn(&mut [f32], &[f32], &[f32]) + Sync,
+) -> Vec<f32> {
+    let mut out = vec![0f32; a.len()];
+    out.par_chunks_mut(d * TASK_ROWS)
+        .zip(a.par_chunks(d * TASK_ROWS).zip(b.par_chunks(d * TASK_ROWS)))
+        .for_each(|(o, (a, b))| {
+            for (o, (a, b)) in o.chunks_mut(d).zip(a.chunks(d).zip(b.chunks(d))) {
+                f(o, a, b);
+            }
+        });
+    out
+}
+
+/// Row length of the elementwise kernels' tasks (any split gives the same values).
+const ELEMENTWISE_ROW: usize = 64;
+
 /// Mean and reciprocal standard deviation of one row.
 fn moments(row: &[f32], eps: f32) -> (f32, f32) {
     let d = row.len() as f32;
@@ -103,17 +139,12 @@ impl CustomOp3 for LayerNorm {
         if scale.len() != d || shift.len() != d {
             candle_core::bail!("{op}: scale and shift of {d} values expected");
         }
-        let mut out = vec![0f32; x.len()];
-        out.par_chunks_mut(d * TASK_ROWS)
-            .zip(x.par_chunks(d * TASK_ROWS))
-            .for_each(|(o, x)| {
-                for (o, x) in o.chunks_mut(d).zip(x.chunks(d)) {
-                    let (mean, rstd) = moments(x, self.eps);
-                    for j in 0..d {
-                        o[j] = (x[j] - mean) * rstd * scale[j] + shift[j];
-                    }
-                }
-            });
+        let out = map_rows(x, d, |o, x| {
+            let (mean, rstd) = moments(x, self.eps);
+            for j in 0..d {
+                o[j] = (x[j] - mean) * rstd * scale[j] + shift[j];
+            }
+        });
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -154,25 +185,20 @@ impl CustomOp3 for LayerNormGradInput {
         let op = self.name();
         let (x, scale, g) = (slice(s1, l1, op)?, slice(s2, l2, op)?, slice(s3, l3, op)?);
         let d = last_dim(l1, op)?;
-        let mut out = vec![0f32; x.len()];
-        out.par_chunks_mut(d * TASK_ROWS)
-            .zip(x.par_chunks(d * TASK_ROWS).zip(g.par_chunks(d * TASK_ROWS)))
-            .for_each(|(o, (x, g))| {
-                for (o, (x, g)) in o.chunks_mut(d).zip(x.chunks(d).zip(g.chunks(d))) {
-                    let (mean, rstd) = moments(x, self.eps);
-                    let (mut a, mut b) = (0f32, 0f32);
-                    for j in 0..d {
-                        let gs = g[j] * scale[j];
-                        a += gs;
-                        b += gs * (x[j] - mean) * rstd;
-                    }
-                    let (a, b) = (a / d as f32, b / d as f32);
-                    for j in 0..d {
-                        let xhat = (x[j] - mean) * rstd;
-                        o[j] = rstd * (g[j] * scale[j] - a - xhat * b);
-                    }
-                }
-            });
+        let out = map_rows2(x, g, d, |o, x, g| {
+            let (mean, rstd) = moments(x, self.eps);
+            let (mut a, mut b) = (0f32, 0f32);
+            for j in 0..d {
+                let gs = g[j] * scale[j];
+                a += gs;
+                b += gs * (x[j] - mean) * rstd;
+            }
+            let (a, b) = (a / d as f32, b / d as f32);
+            for j in 0..d {
+                let xhat = (x[j] - mean) * rstd;
+                o[j] = rstd * (g[j] * scale[j] - a - xhat * b);
+            }
+        });
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
@@ -225,21 +251,16 @@ impl CustomOp1 for Softmax {
         let op = self.name();
         let x = slice(s, l, op)?;
         let d = last_dim(l, op)?;
-        let mut out = vec![0f32; x.len()];
-        out.par_chunks_mut(d * TASK_ROWS)
-            .zip(x.par_chunks(d * TASK_ROWS))
-            .for_each(|(o, x)| {
-                for (o, x) in o.chunks_mut(d).zip(x.chunks(d)) {
-                    let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                    let mut sum = 0f32;
-                    for (o, &v) in o.iter_mut().zip(x) {
-                        *o = (v - max).exp();
-                        sum += *o;
-                    }
-                    let inv = 1.0 / sum;
-                    o.iter_mut().for_each(|o| *o *= inv);
-                }
-            });
+        let out = map_rows(x, d, |o, x| {
+            let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let mut sum = 0f32;
+            for (o, &v) in o.iter_mut().zip(x) {
+                *o = (v - max).exp();
+                sum += *o;
+            }
+            let inv = 1.0 / sum;
+            o.iter_mut().for_each(|o| *o *= inv);
+        });
         Ok((CpuStorage::F32(out), l.shape().clone()))
     }
 
@@ -266,17 +287,12 @@ impl CustomOp2 for SoftmaxGrad {
         let op = self.name();
         let (y, g) = (slice(s1, l1, op)?, slice(s2, l2, op)?);
         let d = last_dim(l1, op)?;
-        let mut out = vec![0f32; y.len()];
-        out.par_chunks_mut(d * TASK_ROWS)
-            .zip(y.par_chunks(d * TASK_ROWS).zip(g.par_chunks(d * TASK_ROWS)))
-            .for_each(|(o, (y, g))| {
-                for (o, (y, g)) in o.chunks_mut(d).zip(y.chunks(d).zip(g.chunks(d))) {
-                    let dot: f32 = y.iter().zip(g).map(|(a, b)| a * b).sum();
-                    for j in 0..d {
-                        o[j] = y[j] * (g[j] - dot);
-                    }
-                }
-            });
+        let out = map_rows2(y, g, d, |o, y, g| {
+            let dot: f32 = y.iter().zip(g).map(|(a, b)| a * b).sum();
+            for j in 0..d {
+                o[j] = y[j] * (g[j] - dot);
+            }
+        });
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
@@ -310,14 +326,11 @@ impl CustomOp1 for Gelu {
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
         let x = slice(s, l, self.name())?;
-        let mut out = vec![0f32; x.len()];
-        out.par_chunks_mut(4096)
-            .zip(x.par_chunks(4096))
-            .for_each(|(o, x)| {
-                for (o, &v) in o.iter_mut().zip(x) {
-                    *o = 0.5 * v * (1.0 + erf(v * FRAC_1_SQRT_2));
-                }
-            });
+        let out = map_rows(x, ELEMENTWISE_ROW, |o, x| {
+            for (o, &v) in o.iter_mut().zip(x) {
+                *o = 0.5 * v * (1.0 + erf(v * FRAC_1_SQRT_2));
+            }
+        });
         Ok((CpuStorage::F32(out), l.shape().clone()))
     }
 
@@ -343,16 +356,13 @@ impl CustomOp2 for GeluGrad {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let op = self.name();
         let (x, g) = (slice(s1, l1, op)?, slice(s2, l2, op)?);
-        let mut out = vec![0f32; x.len()];
-        out.par_chunks_mut(4096)
-            .zip(x.par_chunks(4096).zip(g.par_chunks(4096)))
-            .for_each(|(o, (x, g))| {
-                for (o, (&v, &g)) in o.iter_mut().zip(x.iter().zip(g)) {
-                    let cdf = 0.5 * (1.0 + erf(v * FRAC_1_SQRT_2));
-                    let pdf = FRAC_1_SQRT_2PI * (-0.5 * v * v).exp();
-                    *o = g * (cdf + v * pdf);
-                }
-            });
+        let out = map_rows2(x, g, ELEMENTWISE_ROW, |o, x, g| {
+            for (o, (&v, &g)) in o.iter_mut().zip(x.iter().zip(g)) {
+                let cdf = 0.5 * (1.0 + erf(v * FRAC_1_SQRT_2));
+                let pdf = FRAC_1_SQRT_2PI * (-0.5 * v * v).exp();
+                *o = g * (cdf + v * pdf);
+            }
+        });
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
@@ -382,12 +392,9 @@ impl CustomOp2 for AddBias {
         if b.len() != d {
             candle_core::bail!("{op}: a bias of {d} values expected, got {}", b.len());
         }
-        let mut out = x.to_vec();
-        out.par_chunks_mut(d * TASK_ROWS).for_each(|o| {
-            for o in o.chunks_mut(d) {
-                for (o, b) in o.iter_mut().zip(b) {
-                    *o += b;
-                }
+        let out = map_rows(x, d, |o, x| {
+            for ((o, x), b) in o.iter_mut().zip(x).zip(b) {
+                *o = x + b;
             }
         });
         Ok((CpuStorage::F32(out), l1.shape().clone()))
