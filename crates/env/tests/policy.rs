@@ -9,6 +9,7 @@ use mdgsim_env::Result;
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView, Selector, SimConfig, Simulator};
 
 /// Brakes gently; plans 8 steps ahead, replans every 4.
+#[derive(Clone)]
 struct Braking {
     calls: usize,
 }

@@ -47,7 +47,7 @@ impl Default for BuiltinScenes {
 /// The replay simulator of `s` at its current step and the scene tensors there.
 pub fn scene_of(s: Arc<Scenario>, config: &MdgConfig) -> Result<(Simulator, SceneTensors)> {
     let sim = Simulator::new(s.clone(), SimConfig::replay())?;
-    let tensors = SceneBuilder::new(&s, config).build(&sim);
+    let tensors = SceneBuilder::new(&s, config).build(&sim.view(&[]));
     Ok((sim, tensors))
 }
 

@@ -26,7 +26,7 @@ use mdgsim_env::geometry::wrap_angle;
 use mdgsim_env::lanes::Route;
 use mdgsim_env::rl::{ChunkKind, MapChunks, ObsConfig};
 use mdgsim_env::scenario::{ObjectType, Scenario, SignalState, TrackState};
-use mdgsim_env::sim::Simulator;
+use mdgsim_env::sim::SceneView;
 
 use crate::config::{MapAround, MdgConfig};
 
@@ -135,28 +135,61 @@ impl SceneBuilder {
         }
     }
 
-    /// The tensors of `sim`'s current step.
-    pub fn build(&self, sim: &Simulator) -> SceneTensors {
+    /// The tensors of `view`'s step: the `N` valid agents nearest the SDC
+    /// (the SDC first).
+    pub fn build(&self, view: &SceneView<'_>) -> SceneTensors {
+        self.build_with(view, &[])
+    }
+
+    /// The tensors of `view`'s step with the valid agents of `first`
+    /// (track indices, at most `N`) as the first rows, in that order, then
+    /// the other valid agents nearest any of them (nearest the SDC when
+    /// `first` is empty, the SDC first) up to `N` rows.
+    pub fn build_with(&self, view: &SceneView<'_>, first: &[usize]) -> SceneTensors {
         let c = &self.config;
         let (n, h, nm, nw) = (c.agents, c.history, c.polylines, c.waypoints);
         let t_a = c.action_steps();
-        let s = sim.scenario();
-        let states = sim.states();
-        let hist = sim.history();
+        let s = view.scenario;
+        let states = view.states;
+        let hist = view.history;
         let sdc = s.sdc_track_index.filter(|&i| states[i].valid);
         let centre = sdc
             .map(|i| (states[i].x, states[i].y))
             .or_else(|| states.iter().find(|st| st.valid).map(|st| (st.x, st.y)))
             .unwrap_or((0.0, 0.0));
         let d2 = |x: f32, y: f32| (x - centre.0).powi(2) + (y - centre.1).powi(2);
-        // Agents: the SDC first, then by distance (ties by index).
-        let mut order: Vec<usize> = (0..states.len()).filter(|&i| states[i].valid).collect();
-        order.sort_by(|&a, &b| {
-            (Some(b) == sdc)
-                .cmp(&(Some(a) == sdc))
-                .then(d2(states[a].x, states[a].y).total_cmp(&d2(states[b].x, states[b].y)))
+        let forced: Vec<usize> = first
+            .iter()
+            .copied()
+            .filter(|&i| states.get(i).is_some_and(|st| st.valid))
+            .take(n)
+            .collect();
+        // Distance of an agent to the nearest forced one (to the SDC without).
+        let key = |i: usize| -> f32 {
+            let (x, y) = (states[i].x, states[i].y);
+            if forced.is_empty() {
+                d2(x, y)
+            } else {
+                forced
+                    .iter()
+                    .map(|&j| (states[j].x - x).powi(2) + (states[j].y - y).powi(2))
+                    .fold(f32::INFINITY, f32::min)
+            }
+        };
+        // Agents: the forced ones, then the SDC (without forced ones), then
+        // by distance (ties by index).
+        let mut rest: Vec<usize> = (0..states.len())
+            .filter(|&i| states[i].valid && !forced.contains(&i))
+            .collect();
+        let lead = if forced.is_empty() { sdc } else { None };
+        rest.sort_by(|&a, &b| {
+            (Some(b) == lead)
+                .cmp(&(Some(a) == lead))
+                .then(key(a).total_cmp(&key(b)))
                 .then(a.cmp(&b))
         });
+        let mut order = forced.clone();
+        order.extend(rest);
         order.truncate(n);
         let mut out = SceneTensors {
             agents: vec![None; n],
@@ -213,7 +246,7 @@ impl SceneBuilder {
             }
             // Targets from the log: mean expert action over each chunk.
             let track = &s.tracks[i].states;
-            let t0 = sim.t();
+            let t0 = view.t;
             for k in 0..t_a {
                 let (mut sum, mut ok) = ([0.0f32; 2], true);
                 for q in 0..c.chunk {
@@ -238,7 +271,7 @@ impl SceneBuilder {
             }
         }
         let chosen = self.choose_pieces(&out, d2);
-        let signals = sim.map_index().signals.get(sim.t());
+        let signals = Some(view.signals());
         for (row, &p) in chosen.iter().enumerate() {
             let pts: Vec<[f32; 2]> = self.chunks.points(p).iter().map(|q| [q[0], q[1]]).collect();
             out.polyline_valid[row] = true;
@@ -263,21 +296,19 @@ impl SceneBuilder {
             out.polyline_signal[row] = signal;
         }
         if let Some(i) = sdc.filter(|_| c.route_pieces > 0) {
-            self.route(sim, i, &mut out);
+            self.route(view, i, &mut out);
         }
         if c.signals > 0 {
-            self.signals(sim, &mut out);
+            self.signals(view, &mut out);
         }
         out
     }
 
     /// The `N_s` traffic lights of the current step nearest an agent row
     /// (ties by lane index): stop point, the heading of its lane there, state.
-    fn signals(&self, sim: &Simulator, out: &mut SceneTensors) {
-        let Some(rows) = sim.map_index().signals.get(sim.t()) else {
-            return;
-        };
-        let lanes = &sim.scenario().map.lanes;
+    fn signals(&self, view: &SceneView<'_>, out: &mut SceneTensors) {
+        let rows = view.signals();
+        let lanes = &view.scenario.map.lanes;
         let agents: Vec<[f32; 3]> = out
             .agents
             .iter()
@@ -377,15 +408,14 @@ impl SceneBuilder {
     }
 
     /// The SDC's route pieces ahead of it (see the module docs).
-    fn route(&self, sim: &Simulator, i: usize, out: &mut SceneTensors) {
+    fn route(&self, view: &SceneView<'_>, i: usize, out: &mut SceneTensors) {
         let (nw, r) = (self.config.waypoints, self.config.route_pieces);
-        let me = sim.states()[i];
+        let me = view.states[i];
         let matched;
-        let path = match sim.route_of(i) {
+        let path = match view.route_of(i) {
             Some((path, _, _)) => path,
             None => {
-                matched =
-                    Route::map_matched(&sim.map_index().lanes, &sim.scenario().tracks[i], sim.t());
+                matched = Route::map_matched(&view.map.lanes, &view.scenario.tracks[i], view.t);
                 match &matched {
                     Some(route) => &route.path,
                     None => return,

@@ -16,7 +16,7 @@ fn agents_and_pieces_are_in_their_own_frames() {
     for fam in Family::ALL {
         let s = Arc::new(generate(fam, 2));
         let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-        let scene = SceneBuilder::new(&s, &config).build(&sim);
+        let scene = SceneBuilder::new(&s, &config).build(&sim.view(&[]));
         let (n, h, nw) = (config.agents, config.history, config.waypoints);
         assert_eq!(scene.agents[0], s.sdc_track_index, "SDC first");
         let sdc = sim.states()[s.sdc_track_index.unwrap()];
@@ -69,7 +69,7 @@ fn target_actions_roll_out_to_the_logged_future() {
     let config = MdgConfig::cpu_small();
     let s = Arc::new(generate(Family::Highway, 3));
     let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-    let scene = SceneBuilder::new(&s, &config).build(&sim);
+    let scene = SceneBuilder::new(&s, &config).build(&sim.view(&[]));
     let (n, t_a) = (config.agents, config.action_steps());
     let dev = Device::Cpu;
     let state: Vec<f32> = scene.agent_state.iter().flatten().copied().collect();
@@ -175,14 +175,14 @@ fn every_agent_row_sees_map_within_10_m_when_pieces_cover_all_agents() {
             let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
             let config = MdgConfig::cpu_small();
             assert_eq!(config.map_around, MapAround::Agents);
-            let scene = SceneBuilder::new(&s, &config).build(&sim);
+            let scene = SceneBuilder::new(&s, &config).build(&sim.view(&[]));
             let d = nearest_piece_m(&scene, config.waypoints);
             assert!(d.iter().all(|&x| x <= 10.0), "{fam:?} {seed}: {d:?}");
             let old = MdgConfig {
                 map_around: MapAround::Sdc,
                 ..config.clone()
             };
-            let scene = SceneBuilder::new(&s, &old).build(&sim);
+            let scene = SceneBuilder::new(&s, &old).build(&sim.view(&[]));
             worst_sdc_only = nearest_piece_m(&scene, old.waypoints)
                 .into_iter()
                 .fold(worst_sdc_only, f32::max);

@@ -161,14 +161,20 @@ impl MdgPolicy {
             let c = c.clone();
             py.detach(move || -> mdgsim_policy::Result<_> {
                 let sim = Simulator::new(scenario.clone(), SimConfig::replay())?;
-                Ok((SceneBuilder::new(&scenario, &c).build(&sim), scenario))
+                Ok((
+                    SceneBuilder::new(&scenario, &c).build(&sim.view(&[])),
+                    scenario,
+                ))
             })
             .map_err(policy_err)?
         } else if let Ok(e) = source.cast::<Env>() {
             let env = e.borrow();
             let sim = env.sim();
             let scenario = sim.scenario().clone();
-            (SceneBuilder::new(&scenario, &c).build(sim), scenario)
+            (
+                SceneBuilder::new(&scenario, &c).build(&sim.view(&[])),
+                scenario,
+            )
         } else {
             return Err(config_error(format!(
                 "sample() takes an mdgsim Scenario or env, got {}",

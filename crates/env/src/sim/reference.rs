@@ -9,7 +9,7 @@ use crate::scenario::Track;
 
 /// A driven agent's reference route for the progress metric.
 #[derive(Clone, Debug)]
-pub(super) struct Reference {
+pub(crate) struct Reference {
     pub(super) path: Path,
     pub(super) s0: f32,
     /// Last arc length of the agent and its path segment 2 m before it.

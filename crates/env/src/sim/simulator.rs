@@ -11,7 +11,7 @@ use super::select::select_agents;
 use crate::dynamics::{Action, DT};
 use crate::error::{Error, Result};
 use crate::geometry::Path;
-use crate::idm::{IdmAgent, SignalRow, SignalTable, World};
+use crate::idm::{IdmAgent, World};
 use crate::lanes::Route;
 use crate::metrics::{AgentSummary, OffroadState, StepMetrics};
 use crate::scenario::{ObjectType, Scenario, TrackState};
@@ -326,17 +326,33 @@ impl Simulator {
     /// agent's route, else the reference route of a driven agent (its log
     /// map-matched onto the lanes); `None` for log-replayed agents.
     pub fn route_of(&self, i: usize) -> Option<(&Path, f32, usize)> {
-        match (self.idm.get(i)?, self.reference.get(i)?) {
-            (Some(a), _) => Some((&a.route.path, a.s, a.segment())),
-            (None, Some(r)) => Some((&r.path, r.last.0, r.last.1)),
-            (None, None) => None,
-        }
+        self.view(&[]).route_of(i)
     }
 
     /// Goal of track `i` (scenario frame, m): its configured goal, else its
     /// last logged position.
     pub fn goal(&self, i: usize) -> Option<[f32; 2]> {
         self.goal_xy.get(i).copied().flatten()
+    }
+
+    /// The read-only view of the current step that controllers read, with
+    /// `agents` as the policy's agents (track indices).
+    pub fn view<'a>(&'a self, agents: &'a [usize]) -> SceneView<'a> {
+        SceneView {
+            scenario: &self.scenario,
+            map: &self.map,
+            states: &self.states,
+            history: &self.history,
+            t: self.t,
+            grid: &self.grid,
+            types: &self.types,
+            controllers: &self.controllers,
+            goals: &self.goal_xy,
+            agents,
+            dynamics: &self.config.dynamics,
+            idm: &self.idm,
+            reference: &self.reference,
+        }
     }
 
     /// Current states of every track, `[num_tracks]`.
@@ -439,27 +455,11 @@ impl Simulator {
             waiting.push(a.as_ref().map_or(0, |a| a.waiting_since));
             cleared_at.push(a.as_ref().map_or(0, |a| a.cleared_at));
         }
-        let empty: Vec<SignalRow> = Vec::new();
-        let signals: &SignalTable = self.map.signals.get(self.t).unwrap_or(&empty);
-        let max_radius = self
-            .states
-            .iter()
-            .filter(|s| s.valid)
-            .map(|s| 0.5 * crate::geometry::norm(s.length, s.width))
-            .fold(0.0f32, f32::max);
-        let world = World {
-            states: &self.states,
-            grid: &self.grid,
-            lanes: &self.map.lanes,
-            signals,
-            stop_lanes: &self.map.stop_lanes,
-            types: &self.types,
-            crosswalks: &self.map.crosswalks,
-            waiting: &waiting,
-            cleared_at: &cleared_at,
-            max_radius,
-            t: self.t as u32 + 1,
-        };
+        // The IDM agents step mutably beside the view (whose own `idm` is
+        // then empty: the world reads only the states and the map).
+        let mut idm = std::mem::take(&mut self.idm);
+        let view = self.view(&[]);
+        let world = World::new(&view, &waiting, &cleared_at);
         let in_log = t1 < self.scenario.num_timesteps();
         for (i, out) in next.iter_mut().enumerate() {
             let cur = &self.states[i];
@@ -480,7 +480,7 @@ impl Simulator {
                     y: cur.y + cur.vy * DT,
                     ..*cur
                 },
-                Controller::Idm => match self.idm[i].as_mut() {
+                Controller::Idm => match idm[i].as_mut() {
                     Some(agent) => agent.step(i, &world),
                     None => *cur,
                 },
@@ -499,6 +499,7 @@ impl Simulator {
                 }
             };
         }
+        self.idm = idm;
         self.waiting = waiting;
         self.cleared_at = cleared_at;
         self.t = t1;
@@ -546,14 +547,8 @@ impl Simulator {
             .as_ref()
             .is_none_or(|c| c.is_stale(&live, policy.replan_interval()));
         if stale {
-            let view = SceneView {
-                scenario: &self.scenario,
-                history: &self.history,
-                t: self.t,
-                agents: &live,
-                dynamics: &self.config.dynamics,
-            };
-            self.plan = Some(PlanCache::new(policy.plan(&view)?, live)?);
+            let plan = policy.plan(&self.view(&live))?;
+            self.plan = Some(PlanCache::new(plan, live)?);
         }
         let out = self.plan.as_mut().expect("set above").next_actions();
         Ok(out)

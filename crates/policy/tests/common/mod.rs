@@ -34,7 +34,7 @@ pub fn tiny() -> MdgConfig {
 pub fn scene(c: &MdgConfig, fam: Family, seed: u64) -> SceneTensors {
     let s = Arc::new(generate(fam, seed));
     let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
-    SceneBuilder::new(&s, c).build(&sim)
+    SceneBuilder::new(&s, c).build(&sim.view(&[]))
 }
 
 /// Asserts that every variable of `vm` (at least `min` of them) has a
