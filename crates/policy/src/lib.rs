@@ -24,6 +24,9 @@
 //! - [`data`]: scene tensors of built-in scenarios, a pure function of their seeds;
 //! - [`optimizer`]: AdamW whose moments are checkpointed (exact resume);
 //! - [`train`]: warm-up and decay, gradient clipping, seeded masks and noise;
+//! - [`guidance`]: guidance imposition (goal reaching, user objectives);
+//! - [`closed_loop`]: [`closed_loop::MdgController`], MDG driving any subset of
+//!   agents in the simulator (replanning, known rows, reuse);
 //! - [`eval`]: open-loop evaluation (CR, OR, SADE, minSADE) of MDG
 //!   schedules against constant velocity, IDM and the log;
 //! - [`run`]: a whole training run (CSV of losses, PNG curve, checkpoints,
@@ -39,6 +42,7 @@
 //! tokens: each signal state rides on the lane pieces it controls.
 
 pub mod checkpoint;
+pub mod closed_loop;
 pub mod config;
 pub mod data;
 pub mod denoiser;
@@ -47,6 +51,7 @@ pub mod ema;
 pub mod encoder;
 pub mod error;
 pub mod eval;
+pub mod guidance;
 pub mod kernels;
 pub mod layers;
 pub mod masks;

@@ -65,19 +65,47 @@ impl NoiseSchedule {
                 self.levels()
             )));
         }
+        let alphas: Vec<f32> = levels.iter().map(|&l| self.alpha(l as usize)).collect();
+        self.corrupt_alphas(x, &alphas, eps)
+    }
+
+    /// `z = sqrt(a) x + sqrt(1 - a) eps` with a signal fraction `a` in
+    /// `[0, 1]` per agent and step (`alphas`, `N * T_a` row-major) instead
+    /// of a level's: guidance's re-noising at its own alpha, and the fresh
+    /// noise (`a = 0`) of a reused plan's new tail.
+    pub fn corrupt_alphas(&self, x: &Tensor, alphas: &[f32], eps: &Tensor) -> Result<Tensor> {
+        let dims = x.dims();
+        if dims.len() != 3 || eps.dims() != dims || alphas.len() != dims[0] * dims[1] {
+            return Err(Error::Shape {
+                what: "corrupt_alphas(x, alphas, eps)".into(),
+                expected: "x and eps [N, T_a, C], N * T_a alphas".into(),
+                got: format!(
+                    "x {:?}, eps {:?}, {} alphas",
+                    dims,
+                    eps.dims(),
+                    alphas.len()
+                ),
+            });
+        }
         let (n, t) = (dims[0], dims[1]);
-        let signal: Vec<f32> = levels
+        let signal: Vec<f32> = alphas.iter().map(|&a| a.clamp(0.0, 1.0).sqrt()).collect();
+        let noise: Vec<f32> = alphas
             .iter()
-            .map(|&l| self.alpha(l as usize).sqrt())
-            .collect();
-        let noise: Vec<f32> = levels
-            .iter()
-            .map(|&l| (1.0 - self.alpha(l as usize)).max(0.0).sqrt())
+            .map(|&a| (1.0 - a.clamp(0.0, 1.0)).sqrt())
             .collect();
         let dev = x.device();
         let signal = Tensor::from_vec(signal, (n, t, 1), dev)?.to_dtype(x.dtype())?;
         let noise = Tensor::from_vec(noise, (n, t, 1), dev)?.to_dtype(x.dtype())?;
         Ok((x.broadcast_mul(&signal)? + eps.broadcast_mul(&noise)?)?)
+    }
+
+    /// The highest level whose `a(m)` is at least `alpha` (0 for `alpha`
+    /// above `a(1)`): the level of entries kept at signal fraction `alpha`.
+    pub fn level_at_least(&self, alpha: f32) -> usize {
+        (0..=self.levels())
+            .rev()
+            .find(|&m| self.alpha(m) >= alpha)
+            .unwrap_or(0)
     }
 
     /// Inference's re-noising of a clean prediction to the next mask of a

@@ -1,8 +1,18 @@
 //! Sampling along a mask schedule: from noise under the fully noised mask,
 //! each step predicts clean actions and re-noises them to the next mask of
-//! the schedule ([`Mdg::sample`], [`Mdg::sample_many`]), and the joint
-//! futures of one scene as trajectories ([`trajectories`], what
-//! `MDGPolicy.sample` returns).
+//! the schedule ([`Mdg::sample`], [`Mdg::sample_many`], [`Mdg::sample_with`]),
+//! and the joint futures of one scene as trajectories ([`trajectories`],
+//! what `MDGPolicy.sample` returns).
+//!
+//! [`SampleOptions`] also carries:
+//! - known rows ([`KnownRows`]): agents whose future is given (a logged
+//!   agent in a non-reactive run) stay clean, level 0, at every step, their
+//!   actions unchanged: conditional behaviour prediction;
+//! - an initial plan ([`InitialPlan`], closed-loop reuse): sampling starts
+//!   from the previous plan re-noised at the given levels (low where it
+//!   is kept, `K` for the new tail), every mask of the schedule capped by
+//!   those levels;
+//! - guidance ([`crate::guidance::Guidance`], a separate argument).
 
 use candle_core::{Device, Tensor};
 use mdgsim_env::builtin::rng::Rng;
@@ -10,18 +20,45 @@ use mdgsim_env::builtin::rng::Rng;
 use crate::config::MdgConfig;
 use crate::denoiser::DenoiserContext;
 use crate::error::{Error, Result};
+use crate::guidance::{self, Guidance};
 use crate::masks::Mask;
 use crate::model::{Mdg, Prepared};
 use crate::scene::SceneTensors;
 use crate::schedule::Schedule;
 
-/// How to sample one scene: the schedule and one seed per sample.
+/// How to sample: the schedule, one seed per sample, and optionally known
+/// rows and an initial plan.
 #[derive(Clone, Debug)]
 pub struct SampleOptions {
     /// The mask schedule (masks of the model's `N x T_a`).
     pub schedule: Schedule,
     /// One seed per sample.
     pub seeds: Vec<u64>,
+    /// Rows whose future actions are given.
+    pub known: Option<KnownRows>,
+    /// A plan to start from (reuse).
+    pub init: Option<InitialPlan>,
+}
+
+/// Rows whose future actions are known: they are given clean (level 0) at
+/// every denoising step and come back unchanged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KnownRows {
+    /// Row indices into the batch's `B * N` agent rows, each once.
+    pub rows: Vec<usize>,
+    /// Their normalised actions, `[rows.len(), T_a, 2]`.
+    pub actions: Vec<f32>,
+}
+
+/// A plan to start sampling from: every row's normalised actions
+/// `[B * N, T_a, 2]` and the level each (row, action step) starts at
+/// `[B * N * T_a]` (`K`: fresh noise, the plan's value unused).
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialPlan {
+    /// `[B * N, T_a, 2]`.
+    pub actions: Vec<f32>,
+    /// `[B * N * T_a]`, each at most `K`.
+    pub levels: Vec<u8>,
 }
 
 impl SampleOptions {
@@ -37,7 +74,54 @@ impl SampleOptions {
         let seeds = (0..count as u64)
             .map(|s| seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ s)
             .collect();
-        Ok(Self { schedule, seeds })
+        Ok(Self {
+            schedule,
+            seeds,
+            known: None,
+            init: None,
+        })
+    }
+
+    /// Checks the known rows and the initial plan against a batch of
+    /// `rows` agent rows of `ta` action steps with `K = levels`.
+    fn validate(&self, rows: usize, ta: usize, levels: usize) -> Result<()> {
+        if let Some(k) = &self.known {
+            if k.actions.len() != k.rows.len() * ta * 2 {
+                return Err(Error::Shape {
+                    what: "known actions".into(),
+                    expected: format!("[{}, {ta}, 2]", k.rows.len()),
+                    got: format!("{} values", k.actions.len()),
+                });
+            }
+            for (j, &r) in k.rows.iter().enumerate() {
+                if r >= rows || k.rows[..j].contains(&r) {
+                    return Err(Error::Config(format!(
+                        "known row {r} is out of range 0..{rows} or repeated"
+                    )));
+                }
+            }
+            if k.actions.iter().any(|v| !v.is_finite()) {
+                return Err(Error::Config("known actions must be finite".into()));
+            }
+        }
+        if let Some(p) = &self.init {
+            if p.actions.len() != rows * ta * 2 || p.levels.len() != rows * ta {
+                return Err(Error::Shape {
+                    what: "initial plan".into(),
+                    expected: format!("actions [{rows}, {ta}, 2] and levels [{rows}, {ta}]"),
+                    got: format!("{} actions, {} levels", p.actions.len(), p.levels.len()),
+                });
+            }
+            if let Some(l) = p.levels.iter().find(|&&l| l as usize > levels) {
+                return Err(Error::Config(format!(
+                    "initial plan level {l} exceeds K = {levels}"
+                )));
+            }
+            if p.actions.iter().any(|v| !v.is_finite()) {
+                return Err(Error::Config("initial plan actions must be finite".into()));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -56,17 +140,19 @@ pub struct Trajectories {
 }
 
 /// Samples the real agent rows of one scene: prepares it, samples every
-/// seed of `opts` sharing one pass of the encoder, rolls the actions out.
+/// seed of `opts` sharing one pass of the encoder (guided by `guidance`
+/// when given), rolls the actions out.
 pub fn trajectories(
     model: &Mdg,
     scene: &SceneTensors,
     opts: &SampleOptions,
+    guidance: Option<&mut Guidance<'_>>,
 ) -> Result<Trajectories> {
     let rows = scene.agents.iter().flatten().count();
     let p = model.prepare(std::slice::from_ref(scene), &Device::Cpu)?;
     let t = model.config.horizon;
     let mut values = Vec::with_capacity(opts.seeds.len() * rows * t * 3);
-    for actions in model.sample_many(&p, &opts.schedule, &opts.seeds)? {
+    for actions in model.sample_with(&p, opts, guidance)? {
         let states = model.rollout(&p, &actions)?.squeeze(0)?.to_vec3::<f32>()?;
         for row in states.into_iter().take(rows) {
             for s in row {
@@ -159,7 +245,13 @@ impl Mdg {
     /// deterministic for `seed`.
     pub fn sample(&self, p: &Prepared, schedule: &Schedule, seed: u64) -> Result<Tensor> {
         let ctx = self.context(p)?;
-        self.sample_in(p, &ctx, schedule, seed)
+        let opts = SampleOptions {
+            schedule: schedule.clone(),
+            seeds: vec![seed],
+            known: None,
+            init: None,
+        };
+        self.sample_in(p, &ctx, &opts, seed, None)
     }
 
     /// One sample per seed of `seeds`, sharing one pass of the encoder:
@@ -170,10 +262,41 @@ impl Mdg {
         schedule: &Schedule,
         seeds: &[u64],
     ) -> Result<Vec<Tensor>> {
+        let opts = SampleOptions {
+            schedule: schedule.clone(),
+            seeds: seeds.to_vec(),
+            known: None,
+            init: None,
+        };
+        self.sample_with(p, &opts, None)
+    }
+
+    /// One sample per seed of `opts`, sharing one pass of the encoder, with
+    /// its known rows and initial plan, and `guidance` when given:
+    /// `[S][B, N, T_a, 2]` normalised actions.
+    ///
+    /// With guidance, after each denoising step the guided rows' clean
+    /// estimate is replaced by `J(x_hat)` and re-noised at signal fraction
+    /// `min(a(m_(l-1)), alpha)`, their level input `max(m_(l-1), g)` with
+    /// `g` the highest level whose `a(g) >= alpha`. After the last step,
+    /// `J(x_hat)` un-noised is denoised once more at level `g`, every
+    /// other row clean: that pass gives the guided rows' result (so `J`
+    /// steers, and the model keeps the result plausible).
+    pub fn sample_with(
+        &self,
+        p: &Prepared,
+        opts: &SampleOptions,
+        mut guidance: Option<&mut Guidance<'_>>,
+    ) -> Result<Vec<Tensor>> {
+        let rows = p.scenes * self.config.agents;
+        opts.validate(rows, self.config.action_steps(), self.config.levels)?;
+        if let Some(g) = guidance.as_deref() {
+            g.validate(rows)?;
+        }
         let ctx = self.context(p)?;
-        seeds
+        opts.seeds
             .iter()
-            .map(|&s| self.sample_in(p, &ctx, schedule, s))
+            .map(|&s| self.sample_in(p, &ctx, opts, s, guidance.as_deref_mut()))
             .collect()
     }
 
@@ -181,12 +304,13 @@ impl Mdg {
         &self,
         p: &Prepared,
         ctx: &DenoiserContext,
-        schedule: &Schedule,
+        opts: &SampleOptions,
         seed: u64,
+        mut guidance: Option<&mut Guidance<'_>>,
     ) -> Result<Tensor> {
         let c = &self.config;
         let (b, n, ta) = (p.scenes, c.agents, c.action_steps());
-        let masks = schedule.masks();
+        let masks = opts.schedule.masks();
         if masks[0].agents != n || masks[0].steps != ta {
             return Err(Error::Shape {
                 what: "schedule masks".into(),
@@ -195,6 +319,7 @@ impl Mdg {
             });
         }
         let dev = p.state.device();
+        let shape = (b * n, ta, 2);
         let mut rng = Rng::new(seed, 0x004d_4447);
         let mut normal = |len: usize| -> Result<Tensor> {
             // Box-Muller from the seeded generator (candle's randn is not seedable on the CPU).
@@ -204,27 +329,168 @@ impl Mdg {
                     (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
                 })
                 .collect();
-            Ok(Tensor::from_vec(v, (b * n, ta, 2), dev)?)
+            Ok(Tensor::from_vec(v, shape, dev)?)
         };
-        let levels_of = |k: usize| -> Vec<u8> {
-            (0..b)
-                .flat_map(|_| masks[k].levels.iter().copied())
-                .collect()
-        };
+        // The levels of every mask over the batch, capped by the initial
+        // plan's, with the known rows clean.
+        let mut levels: Vec<Vec<u8>> = masks
+            .iter()
+            .map(|m| (0..b).flat_map(|_| m.levels.iter().copied()).collect())
+            .collect();
+        for lv in &mut levels {
+            if let Some(init) = &opts.init {
+                for (l, &cap) in lv.iter_mut().zip(&init.levels) {
+                    *l = (*l).min(cap);
+                }
+            }
+            if let Some(known) = &opts.known {
+                for &r in &known.rows {
+                    lv[r * ta..(r + 1) * ta].fill(0);
+                }
+            }
+        }
+        let k_max = c.levels as u8;
         let mut z = normal(b * n * ta * 2)?;
-        for k in 0..masks.len() - 1 {
-            let lv = Tensor::from_vec(
-                levels_of(k).into_iter().map(u32::from).collect::<Vec<_>>(),
-                (b, n, ta),
-                dev,
-            )?;
-            let x_hat = self
-                .denoiser
-                .forward(&z.reshape((b, n, ta, 2))?, &lv, ctx)?;
-            let x_hat = x_hat.reshape((b * n, ta, 2))?;
+        if let Some(init) = &opts.init {
+            // Kept steps re-noised at their level, the new tail fresh noise.
+            let alphas: Vec<f32> = init
+                .levels
+                .iter()
+                .map(|&l| {
+                    if l >= k_max {
+                        0.0
+                    } else {
+                        self.noise.alpha(l as usize)
+                    }
+                })
+                .collect();
+            let plan = Tensor::from_vec(init.actions.clone(), shape, dev)?;
+            z = self.noise.corrupt_alphas(&plan, &alphas, &z)?;
+        }
+        if let Some(known) = &opts.known {
+            z = put_rows(&z, &known.rows, &known.actions, ta)?;
+        }
+        let g_level = guidance
+            .as_deref()
+            .map(|g| self.noise.level_at_least(g.alpha) as u8);
+        let guided_rows: Vec<usize> = guidance.as_deref().map_or(Vec::new(), |g| g.rows.clone());
+        let held = |lv: &[u8]| match g_level {
+            Some(g) => guidance::held_levels(lv, &guided_rows, ta, g),
+            None => lv.to_vec(),
+        };
+        let steps = levels.len() - 1;
+        for k in 0..steps {
+            let input = if k == 0 {
+                levels[0].clone()
+            } else {
+                held(&levels[k])
+            };
+            let mut x_hat = self.denoise(&z, &input, ctx, b)?;
+            if let Some(known) = &opts.known {
+                x_hat = put_rows(&x_hat, &known.rows, &known.actions, ta)?;
+            }
             let eps = normal(b * n * ta * 2)?;
-            z = self.noise.renoise(&x_hat, &levels_of(k + 1), &eps)?;
+            let next = &levels[k + 1];
+            let mut alphas: Vec<f32> = next.iter().map(|&l| self.noise.alpha(l as usize)).collect();
+            if let Some(g) = guidance.as_deref_mut() {
+                x_hat = self.impose(p, &x_hat, g)?;
+                for &r in &g.rows {
+                    for a in &mut alphas[r * ta..(r + 1) * ta] {
+                        // The last step hands J(x_hat) over un-noised.
+                        *a = if k + 1 == steps { 1.0 } else { a.min(g.alpha) };
+                    }
+                }
+            }
+            z = self.noise.corrupt_alphas(&x_hat, &alphas, &eps)?;
+        }
+        if guidance.is_some() {
+            // The guided rows, held at g, denoised once more with every
+            // other row clean.
+            let x_hat = self.denoise(&z, &held(&levels[steps]), ctx, b)?;
+            let values = x_hat.flatten_all()?.to_vec1::<f32>()?;
+            let picked: Vec<f32> = guided_rows
+                .iter()
+                .flat_map(|&r| values[r * ta * 2..(r + 1) * ta * 2].iter().copied())
+                .collect();
+            z = put_rows(&z, &guided_rows, &picked, ta)?;
         }
         Ok(z.reshape((b, n, ta, 2))?)
     }
+
+    /// The denoiser's clean estimate of `z` `[B * N, T_a, 2]` under `levels`.
+    fn denoise(
+        &self,
+        z: &Tensor,
+        levels: &[u8],
+        ctx: &DenoiserContext,
+        b: usize,
+    ) -> Result<Tensor> {
+        let (n, ta) = (self.config.agents, self.config.action_steps());
+        let lv = Tensor::from_vec(
+            levels.iter().map(|&l| u32::from(l)).collect::<Vec<_>>(),
+            (b, n, ta),
+            z.device(),
+        )?;
+        let x_hat = self
+            .denoiser
+            .forward(&z.reshape((b, n, ta, 2))?, &lv, ctx)?;
+        Ok(x_hat.reshape((b * n, ta, 2))?)
+    }
+
+    /// `x_hat` `[B * N, T_a, 2]` with the guided rows replaced by `J` of
+    /// them: rolled out from their start states, moved by the objective,
+    /// tracked back into actions.
+    fn impose(&self, p: &Prepared, x_hat: &Tensor, g: &mut Guidance<'_>) -> Result<Tensor> {
+        let c = &self.config;
+        let ta = c.action_steps();
+        let values = x_hat.flatten_all()?.to_vec1::<f32>()?;
+        let starts = p.state.to_vec2::<f32>()?;
+        let phys = |v: &[f32]| -> Vec<[f32; 2]> {
+            v.chunks(2)
+                .map(|a| {
+                    [
+                        a[0] * c.action_std[0] + c.action_mean[0],
+                        a[1] * c.action_std[1] + c.action_mean[1],
+                    ]
+                })
+                .collect()
+        };
+        let start = |r: usize| [starts[r][0], starts[r][1], starts[r][2], starts[r][3]];
+        let mut states: Vec<Vec<[f32; 4]>> = g
+            .rows
+            .iter()
+            .map(|&r| {
+                guidance::rollout(
+                    start(r),
+                    &phys(&values[r * ta * 2..(r + 1) * ta * 2]),
+                    c.chunk,
+                )
+            })
+            .collect();
+        g.objective.apply(&g.rows, &mut states)?;
+        let mut moved = Vec::with_capacity(g.rows.len() * ta * 2);
+        for (k, &r) in g.rows.iter().enumerate() {
+            if states[k].len() != ta * c.chunk || states[k].iter().flatten().any(|v| !v.is_finite())
+            {
+                return Err(Error::Config(format!(
+                    "the guidance objective must leave {} finite states per target",
+                    ta * c.chunk
+                )));
+            }
+            for a in guidance::actions_tracking(start(r), &states[k], c.chunk) {
+                moved.push((a[0] - c.action_mean[0]) / c.action_std[0]);
+                moved.push((a[1] - c.action_mean[1]) / c.action_std[1]);
+            }
+        }
+        put_rows(x_hat, &g.rows, &moved, ta)
+    }
+}
+
+/// `t` `[rows, T_a, 2]` with rows `rows` replaced by `values` `[rows.len(), T_a, 2]`.
+fn put_rows(t: &Tensor, rows: &[usize], values: &[f32], ta: usize) -> Result<Tensor> {
+    let mut all = t.flatten_all()?.to_vec1::<f32>()?;
+    for (k, &r) in rows.iter().enumerate() {
+        all[r * ta * 2..(r + 1) * ta * 2].copy_from_slice(&values[k * ta * 2..(k + 1) * ta * 2]);
+    }
+    Ok(Tensor::from_vec(all, t.dims(), t.device())?)
 }

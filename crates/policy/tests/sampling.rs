@@ -75,15 +75,16 @@ fn trajectories_cover_the_real_rows_and_are_seeded() {
     let rows = scene.agents.iter().flatten().count();
     let sched = Schedule::one_step(c.agents, c.action_steps(), c.levels as u8);
     let opts = SampleOptions::new(sched.clone(), 2, 5).unwrap();
-    let a = trajectories(&m, &scene, &opts).unwrap();
+    let a = trajectories(&m, &scene, &opts, None).unwrap();
     assert_eq!((a.samples, a.rows, a.steps), (2, rows, c.horizon));
     assert_eq!(a.values.len(), 2 * rows * c.horizon * 3);
     assert!(a.values.iter().all(|v| v.is_finite()));
-    assert_eq!(a, trajectories(&m, &scene, &opts).unwrap());
+    assert_eq!(a, trajectories(&m, &scene, &opts, None).unwrap());
     let other = trajectories(
         &m,
         &scene,
         &SampleOptions::new(sched.clone(), 2, 6).unwrap(),
+        None,
     )
     .unwrap();
     assert_ne!(a.values, other.values);

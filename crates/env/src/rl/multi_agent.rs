@@ -15,7 +15,7 @@ use super::map_chunks::MapChunks;
 use super::observation::{ObsLayout, ObsScratch};
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
-use crate::sim::{Controller, MapIndex, Selector, SimConfig, Simulator, select_agents};
+use crate::sim::{Controller, MapIndex, Policy, Selector, SimConfig, Simulator, select_agents};
 
 /// Names of the per-agent info values, in the order of [`MultiAgentEnv::info`].
 /// Booleans are 0 / 1; values that do not apply are NaN.
@@ -62,6 +62,9 @@ pub struct MultiAgentEnv {
     physical: Vec<f32>,
     /// Every normalised action row given since the reset, `[steps * num_agents * action_dim]`.
     log: Vec<f32>,
+    /// The policy driving the background's policy agents
+    /// ([`crate::sim::BackgroundMode::Policy`]).
+    background: Option<Box<dyn Policy>>,
 }
 
 impl MultiAgentEnv {
@@ -119,6 +122,7 @@ impl MultiAgentEnv {
             scratch: ObsScratch::default(),
             physical: Vec::new(),
             log: Vec::new(),
+            background: None,
         };
         env.reset()?;
         Ok(env)
@@ -170,8 +174,23 @@ impl MultiAgentEnv {
         Ok(())
     }
 
+    /// Sets the policy that drives the background's policy agents (with
+    /// [`crate::sim::BackgroundMode::Policy`]) and resets the episode.
+    pub fn set_background(&mut self, policy: Box<dyn Policy>) -> Result<()> {
+        self.background = Some(policy);
+        self.reset()
+    }
+
+    /// The background policy, if any.
+    pub fn background(&self) -> Option<&dyn Policy> {
+        self.background.as_deref()
+    }
+
     /// Back to the scenario's current time index.
     pub fn reset(&mut self) -> Result<()> {
+        if let Some(p) = self.background.as_mut() {
+            p.reset();
+        }
         self.sim.reset()?;
         self.running.fill(true);
         self.goal_reached.fill(false);
@@ -251,6 +270,12 @@ impl MultiAgentEnv {
                 "the episode is over: reset before stepping again".into(),
             ));
         }
+        if self.background.is_none() && !self.sim.live_agents(Controller::Policy).is_empty() {
+            return Err(Error::Config(
+                "the background is \"policy\" but no background policy was set (set_background)"
+                    .into(),
+            ));
+        }
         if actions.len() != self.agents.len() * dim {
             return Err(Error::InvalidAction {
                 agent: id(0),
@@ -289,7 +314,11 @@ impl MultiAgentEnv {
             self.physical
                 .extend_from_slice(&self.scale.to_physical(a)[..dim]);
         }
-        self.sim.step(&self.agents, &self.physical, None)?;
+        let background: Option<&mut dyn Policy> = match self.background.as_mut() {
+            Some(p) => Some(p.as_mut()),
+            None => None,
+        };
+        self.sim.step(&self.agents, &self.physical, background)?;
         self.log.extend_from_slice(actions);
         let m = self.sim.metrics();
         let (w, rules) = (&self.config.reward, &self.config.termination);

@@ -22,7 +22,7 @@ use super::multi_agent::MultiAgentEnv;
 use super::observation::ObsLayout;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
-use crate::sim::MapIndex;
+use crate::sim::{MapIndex, Policy};
 
 /// The flat outputs of one step, rows `[num_envs * slots]`.
 pub struct VecOutputs<'a> {
@@ -89,6 +89,22 @@ pub struct VecEnv {
     layout: ObsLayout,
     threads: usize,
     pool: rayon::ThreadPool,
+    /// The background policy every scene gets a copy of.
+    background: Option<Box<dyn Policy>>,
+}
+
+/// An env of one prepared scenario, with its own copy of the background policy.
+fn new_env(
+    scenario: &(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>),
+    config: &EnvConfig,
+    background: Option<&dyn Policy>,
+) -> Result<MultiAgentEnv> {
+    let (s, m, c) = scenario;
+    let mut env = MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), config.clone())?;
+    if let Some(p) = background {
+        env.set_background(p.clone_box())?;
+    }
+    Ok(env)
 }
 
 fn mix(mut z: u64) -> u64 {
@@ -160,6 +176,7 @@ impl VecEnv {
             layout,
             threads,
             pool,
+            background: None,
         };
         out.current = (0..num_envs).map(|e| out.pick(e, 0)).collect();
         out.envs = out.make_envs(out.current.clone())?;
@@ -172,15 +189,7 @@ impl VecEnv {
     }
 
     fn make_envs(&self, picks: Vec<usize>) -> Result<Vec<MultiAgentEnv>> {
-        self.pool.install(|| {
-            picks
-                .into_par_iter()
-                .map(|j| {
-                    let (s, m, c) = &self.scenarios[j];
-                    MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), self.config.clone())
-                })
-                .collect()
-        })
+        self.make_envs_with(picks, self.background.as_deref())
     }
 
     /// Index (into the scenarios given to [`VecEnv::new`]) of the scenario
@@ -304,6 +313,7 @@ impl VecEnv {
             .map(|e| self.pick(e, self.episodes[e] + 1))
             .collect();
         let (scenarios, config, idle) = (&self.scenarios, &self.config, &self.idle);
+        let background = self.background.as_deref();
         let lock = || idle.lock().unwrap_or_else(|p| p.into_inner());
         let (envs, current, episodes) = (&mut self.envs, &mut self.current, &mut self.episodes);
         let results: Vec<Result<bool>> = self.pool.install(|| {
@@ -334,15 +344,7 @@ impl VecEnv {
                                 e.reset()?;
                                 e
                             }
-                            None => {
-                                let (s, mi, c) = &scenarios[j];
-                                MultiAgentEnv::new(
-                                    s.clone(),
-                                    mi.clone(),
-                                    c.clone(),
-                                    config.clone(),
-                                )?
-                            }
+                            None => new_env(&scenarios[j], config, background)?,
                         };
                         let old = std::mem::replace(env, fresh);
                         lock().put(*cur, old);
@@ -361,6 +363,34 @@ impl VecEnv {
 }
 
 impl VecEnv {
+    /// Sets the policy that drives the background's policy agents of every
+    /// scene (each scene gets its own copy) and restarts every scene's
+    /// current episode.
+    pub fn set_background(&mut self, policy: Box<dyn Policy>) -> Result<()> {
+        let envs = self.make_envs_with(self.current.clone(), Some(policy.as_ref()))?;
+        self.envs = envs;
+        self.idle
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .envs
+            .clear();
+        self.background = Some(policy);
+        Ok(())
+    }
+
+    fn make_envs_with(
+        &self,
+        picks: Vec<usize>,
+        p: Option<&dyn Policy>,
+    ) -> Result<Vec<MultiAgentEnv>> {
+        self.pool.install(|| {
+            picks
+                .into_par_iter()
+                .map(|j| new_env(&self.scenarios[j], &self.config, p))
+                .collect()
+        })
+    }
+
     /// Where every scene stands, `[num_envs]`.
     pub fn snapshot(&self) -> Vec<SceneSnapshot> {
         self.envs
@@ -398,13 +428,12 @@ impl VecEnv {
             )));
         }
         let (scenarios, config) = (&self.scenarios, &self.config);
+        let background = self.background.as_deref();
         let envs: Vec<MultiAgentEnv> = self.pool.install(|| {
             snapshots
                 .par_iter()
                 .map(|s| {
-                    let (sc, m, c) = &scenarios[s.scenario];
-                    let mut env =
-                        MultiAgentEnv::new(sc.clone(), m.clone(), c.clone(), config.clone())?;
+                    let mut env = new_env(&scenarios[s.scenario], config, background)?;
                     env.replay(&s.actions)?;
                     Ok(env)
                 })
@@ -441,6 +470,7 @@ impl VecEnv {
             layout: self.layout.clone(),
             threads: self.threads,
             pool: thread_pool(self.threads)?,
+            background: self.background.clone(),
         })
     }
 }

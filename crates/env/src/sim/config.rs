@@ -33,6 +33,10 @@ pub enum BackgroundMode {
     /// IDM along map-matched routes (reactive) for the types in
     /// [`SimConfig::idm_types`]; other types replay their logs.
     Idm,
+    /// A [`super::Policy`] (learned traffic such as MDG) for the agents of
+    /// [`SimConfig::policy_agents`] (default: the types in
+    /// [`SimConfig::idm_types`]); other agents replay their logs.
+    Policy,
 }
 
 /// What drives one agent.
@@ -92,6 +96,10 @@ pub struct SimConfig {
     pub background: BackgroundMode,
     /// Types that IDM drives in [`BackgroundMode::Idm`] (vehicles by default).
     pub idm_types: Vec<ObjectType>,
+    /// With [`BackgroundMode::Policy`], the agents (valid at the current
+    /// step) the background policy drives; empty: every agent of the types
+    /// in [`SimConfig::idm_types`]. A selector matching nothing is an error.
+    pub policy_agents: Vec<Selector>,
     /// Per-track overrides `(track id, controller)`, applied last.
     pub overrides: Vec<(i64, Controller)>,
     /// Dynamics of [`Controller::External`] and [`Controller::Policy`] agents.
@@ -144,6 +152,7 @@ impl Default for SimConfig {
             controller: Controller::External,
             background: BackgroundMode::Log,
             idm_types: vec![ObjectType::Vehicle],
+            policy_agents: Vec::new(),
             overrides: Vec::new(),
             dynamics: DynamicsModel::default(),
             idm: IdmParams::default(),

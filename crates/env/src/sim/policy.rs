@@ -90,7 +90,7 @@ pub struct Plan {
 /// A policy driving any subset of the agents. The simulator calls [`Policy::plan`]
 /// every [`Policy::replan_interval`] steps (or when the plan runs out, or the
 /// set of live agents changes) and applies the cached plan in between.
-pub trait Policy: Send + PolicyClone {
+pub trait Policy: Send + Sync + PolicyClone {
     /// Plans actions for `view.agents`.
     fn plan(&mut self, view: &SceneView<'_>) -> Result<Plan>;
 

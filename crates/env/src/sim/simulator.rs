@@ -86,11 +86,23 @@ impl Simulator {
         } else {
             select_agents(&scenario, &config.controlled, config.max_controlled)?
         };
+        let policy_agents = match config.background {
+            BackgroundMode::Policy if !config.policy_agents.is_empty() => {
+                Some(select_agents(&scenario, &config.policy_agents, None)?)
+            }
+            _ => None,
+        };
         let mut controllers: Vec<Controller> = scenario
             .tracks
             .iter()
-            .map(|t| match config.background {
+            .enumerate()
+            .map(|(i, t)| match config.background {
                 BackgroundMode::Idm if config.idm_types.contains(&t.object_type) => Controller::Idm,
+                BackgroundMode::Policy => match &policy_agents {
+                    Some(chosen) if chosen.contains(&i) => Controller::Policy,
+                    None if config.idm_types.contains(&t.object_type) => Controller::Policy,
+                    _ => Controller::Log,
+                },
                 _ => Controller::Log,
             })
             .collect();
