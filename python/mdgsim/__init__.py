@@ -54,7 +54,7 @@ from .config import Builtin, EnvConfig
 from .ego import EgoEnv
 from .loading import FAMILIES, FORMATS, embedded, load_scenario, load_scenarios, save_scenarios
 from .parallel import MdgsimParallelEnv, parallel_env
-from .policy import MDGPolicy
+from .policy import MDGActor, MDGPolicy, MDGTraffic
 from .vector import VectorEnv
 
 def _register() -> None:
@@ -67,6 +67,8 @@ def _register() -> None:
 _register()
 
 __all__ = [
+    "MDGActor",
+    "MDGTraffic",
     "FAMILIES",
     "FORMATS",
     "ActionError",

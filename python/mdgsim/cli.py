@@ -118,14 +118,29 @@ def _scenario(spec: str, index: int, format: str | None) -> Any:
     return load_scenario(spec, index=index, format=format)
 
 
+def _checkpoint(spec: str) -> Path:
+    from .policy import MDGPolicy
+
+    path = MDGPolicy.pretrained().path if spec == "pretrained" else Path(spec)
+    if not path.exists():
+        raise ConfigError(f"no checkpoint at {path}")
+    return path
+
+
 def _render(args: argparse.Namespace) -> int:
     _writable_file(args.out, "--out")
     scenario = _scenario(args.scenario, args.index, args.format)
+    traffic = None
+    if args.background == "mdg":
+        from .policy import MDGPolicy, MDGTraffic
+
+        traffic = MDGTraffic(MDGPolicy.load(_checkpoint(args.checkpoint)), replan_every=args.replan_every)._core
     frames = _core.render_rollout(
         scenario,
         args.out,
         sdc=args.sdc,
-        background=args.background,
+        background="policy" if args.background == "mdg" else args.background,
+        traffic=traffic,
         width=args.width,
         height=args.height,
         view=args.view,
@@ -333,6 +348,93 @@ def _eval_openloop(args: argparse.Namespace) -> int:
     return 0
 
 
+def _steps_list(text: str) -> list[int]:
+    try:
+        out = [int(v) for v in text.split(",") if v]
+    except ValueError:
+        raise ConfigError(f"--steps expects comma-separated integers, got {text!r}") from None
+    if not out or any(v < 1 or v > 1000 for v in out):
+        raise ConfigError(f"--steps expects integers in [1, 1000], got {text!r}")
+    return out
+
+
+def _progress(args: argparse.Namespace) -> Any:
+    def on_scene(k: int) -> None:
+        if not args.quiet:
+            print(f"\r{_bar(k, args.scenes)} scene {k}/{args.scenes}", end="", file=sys.stderr, flush=True)
+
+    return on_scene
+
+
+def _eval_guidance(args: argparse.Namespace) -> int:
+    checkpoint = _checkpoint(args.checkpoint)
+    if args.json:
+        _writable_file(args.json, "--json")
+    data = _data(args.data, args.first_seed)
+    data.pop("densities", None)
+    if not 0.0 < args.alpha <= 1.0:
+        raise ConfigError(f"--alpha must be in (0, 1], got {args.alpha}")
+    rows = json.loads(
+        _core.eval_guidance(
+            str(checkpoint),
+            _progress(args),
+            _steps_list(args.steps),
+            scenes=args.scenes,
+            first=0,
+            seeds=args.samples,
+            seed=args.seed,
+            alpha=args.alpha,
+            **data,
+        )
+    )
+    if not args.quiet:
+        print(file=sys.stderr)
+    print("| method | CR (%) | GR (%) | SADE (m) | ms / scene |")
+    print("|---|---:|---:|---:|---:|")
+    for r in rows:
+        print(
+            f"| {r['method']} | {100 * r['collision_rate']:.2f} ± {100 * r['collision_rate_std']:.2f} "
+            f"| {100 * r['goal_reach_rate']:.2f} ± {100 * r['goal_reach_rate_std']:.2f} "
+            f"| {r['sade']:.3f} ± {r['sade_std']:.3f} | {r['ms_per_scene']:.1f} |"
+        )
+    print(f"{rows[0]['scenes']} scenes, {rows[0]['targets']} targets, {args.samples} seeds")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
+def _eval_closedloop(args: argparse.Namespace) -> int:
+    checkpoint = _checkpoint(args.checkpoint)
+    if args.json:
+        _writable_file(args.json, "--json")
+    data = _data(args.data, args.first_seed, args.densities)
+    rows = json.loads(
+        _core.eval_closedloop(
+            str(checkpoint),
+            _progress(args),
+            scenes=args.scenes,
+            first=0,
+            replan_every=args.replan_every,
+            horizon=args.horizon,
+            **data,
+        )
+    )
+    if not args.quiet:
+        print(file=sys.stderr)
+    print("| method | collision (%) | off-road (%) | log displacement (m) | plan consistency (m) | agent-steps/s | vehicles / scene |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        pc = r["plan_consistency_m"]
+        pc_text = "-" if pc is None or pc != pc else f"{pc:.3f}"
+        print(
+            f"| {r['method']} | {100 * r['collision_rate']:.2f} | {100 * r['offroad_rate']:.2f} "
+            f"| {r['log_displacement_m']:.2f} | {pc_text} | {r['agent_steps_per_s']:.0f} | {r['agents_per_scene']:.1f} |"
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mdgsim", description="mdgsim: fast traffic simulation on real driving logs")
     sub = p.add_subparsers(dest="command", required=True)
@@ -353,7 +455,11 @@ def _parser() -> argparse.ArgumentParser:
     ren.add_argument("--index", type=_bounded(0, 2**31), default=0, help="which scenario of the file (0-based, default 0)")
     ren.add_argument("--format", choices=FORMATS, default=None, help="file format (default: from the file name)")
     ren.add_argument("--sdc", choices=("idm", "log", "constant_velocity", "static"), default="idm", help="SDC controller")
-    ren.add_argument("--background", choices=("idm", "log"), default="idm", help="everyone else (default idm)")
+    ren.add_argument("--background", choices=("idm", "log", "mdg"), default="idm",
+                     help="everyone else (default idm; mdg: MDG drives the vehicles)")
+    ren.add_argument("--checkpoint", default="pretrained", help="the MDG checkpoint of --background mdg")
+    ren.add_argument("--replan-every", type=_bounded(1, 1000), default=10,
+                     help="steps between MDG's plans with --background mdg (default 10: 1 Hz)")
     ren.add_argument("--view", choices=("sdc", "scene"), default="sdc", help="centre on the SDC or show everything")
     ren.add_argument("--radius", type=_positive_float, default=50.0, help="metres from the SDC to the nearer border (view sdc)")
     ren.add_argument("--width", type=_bounded(1, 8192), default=400)
@@ -412,6 +518,40 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", default=None, help="also write the scores to this JSON file")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=_eval_openloop)
+    eg = sub.add_parser(
+        "eval-guidance",
+        help="score goal guidance (the paper's controllable generation): CR, GR, SADE and runtime",
+        description="The target agents (objects of interest; tracks to predict on files; else up to 8 vehicles "
+        "nearest the SDC) get their logged final positions as goals; all other agents are generated.",
+    )
+    eg.add_argument("checkpoint", help="checkpoint file, or 'pretrained'")
+    eg.add_argument("--data", nargs="+", default=["builtin"], help="as for train (default builtin)")
+    eg.add_argument("--first-seed", type=_bounded(0, 2**63), default=1_000_000,
+                    help="seed of the first built-in scene (default 1000000, past the training seeds)")
+    eg.add_argument("--scenes", type=_bounded(1, 10**7), default=100)
+    eg.add_argument("--samples", type=_bounded(1, 64), default=3, help="seeds per scene (the spread is over them)")
+    eg.add_argument("--steps", default="1,5,10", help="guided denoising steps along agents, comma-separated")
+    eg.add_argument("--alpha", type=float, default=0.8, help="guidance alpha in (0, 1] (default 0.8)")
+    eg.add_argument("--seed", type=_bounded(0, 2**63), default=0)
+    eg.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    eg.add_argument("--quiet", action="store_true", help="no progress bar")
+    eg.set_defaults(func=_eval_guidance)
+    ec = sub.add_parser(
+        "eval-closedloop",
+        help="run every vehicle closed loop with MDG (with and without reuse), IDM and the log: "
+        "collision and off-road per agent-step, plan consistency, speed",
+    )
+    ec.add_argument("checkpoint", help="checkpoint file, or 'pretrained'")
+    ec.add_argument("--data", nargs="+", default=["builtin"], help="as for train (default builtin)")
+    ec.add_argument("--first-seed", type=_bounded(0, 2**63), default=1_000_000,
+                    help="seed of the first built-in scene (default 1000000, past the training seeds)")
+    ec.add_argument("--densities", default=None, metavar="D,D,...", help="built-in traffic densities (default 1)")
+    ec.add_argument("--scenes", type=_bounded(1, 10**7), default=50)
+    ec.add_argument("--replan-every", type=_bounded(1, 1000), default=10, help="steps between MDG's plans (default 10: 1 Hz)")
+    ec.add_argument("--horizon", type=_bounded(1, 10_000), default=None, help="steps per scene (default: to the end of the log)")
+    ec.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    ec.add_argument("--quiet", action="store_true", help="no progress bar")
+    ec.set_defaults(func=_eval_closedloop)
     return p
 
 

@@ -130,8 +130,11 @@ class EnvConfig:
             ``("within_m", r)`` (valid agents within r metres of the SDC).
             Only agents valid at the scenario's current step are controlled.
         max_agents: at most this many controlled agents, nearest the SDC first.
-        background: ``"idm"`` (reactive: vehicles follow lane-aware IDM) or
-            ``"log"`` (non-reactive replay).
+        background: ``"idm"`` (reactive: vehicles follow lane-aware IDM),
+            ``"log"`` (non-reactive replay), ``"mdg"`` (reactive learned
+            traffic: the shipped MDG model drives the vehicles in Rust at
+            1 Hz with reuse) or an :class:`mdgsim.MDGTraffic` (a model and
+            its closed-loop settings).
         dynamics: ``"unicycle"`` (acceleration, yaw rate), ``"bicycle"``
             (acceleration, steering angle) or ``"delta"`` (dx, dy, dheading).
         horizon: steps per episode; ``None`` runs to the end of the log.
@@ -164,7 +167,7 @@ class EnvConfig:
     scenarios: ScenarioSource = None
     controlled: Any = ("sdc", "tracks_to_predict")
     max_agents: int | None = None
-    background: str = "idm"
+    background: Any = "idm"
     dynamics: str = "unicycle"
     horizon: int | None = None
     goal_radius_m: float = 2.0
@@ -195,12 +198,19 @@ class EnvConfig:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("controlled", _selectors(self.controlled))
         set_("max_agents", _count("max_agents", self.max_agents, minimum=1, optional=True, limit="agents_per_scene"))
-        for name, allowed in (
-            ("background", BACKGROUNDS),
-            ("dynamics", DYNAMICS),
-            ("scenario_order", SCENARIO_ORDERS),
-            ("render_view", RENDER_VIEWS),
-        ):
+        from .policy import MDGTraffic  # noqa: PLC0415 - policy imports this module lazily
+
+        if isinstance(self.background, str) and self.background == "mdg":
+            set_("background", MDGTraffic())
+        if not isinstance(self.background, (str, MDGTraffic)):
+            raise ConfigError(
+                f"background must be one of {', '.join(map(repr, BACKGROUNDS))}, 'mdg' or an MDGTraffic, "
+                f"got {self.background!r}"
+            )
+        choices = [("dynamics", DYNAMICS), ("scenario_order", SCENARIO_ORDERS), ("render_view", RENDER_VIEWS)]
+        if isinstance(self.background, str):
+            choices.append(("background", BACKGROUNDS))
+        for name, allowed in choices:
             v = getattr(self, name)
             if v not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {v!r}")
@@ -259,6 +269,14 @@ class EnvConfig:
             raise ConfigError(f"config must be an EnvConfig, got {type(config).__name__}")
         return dataclasses.replace(config, **kwargs) if kwargs else config
 
+    def _background_core(self) -> dict[str, Any]:
+        if isinstance(self.background, str):
+            return {"background": self.background}
+        out: dict[str, Any] = {"background": "policy", "background_policy": self.background._core}
+        if self.background.agents is not None:
+            out["policy_agents"] = self.background.agents
+        return out
+
     def to_core(self) -> dict[str, Any]:
         """The flat dict the Rust core reads."""
         return {
@@ -266,7 +284,7 @@ class EnvConfig:
                 s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in self.controlled
             ],
             "max_agents": self.max_agents,
-            "background": self.background,
+            **self._background_core(),
             "dynamics": self.dynamics,
             "horizon": self.horizon,
             "goal_radius_m": self.goal_radius_m,

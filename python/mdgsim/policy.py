@@ -17,6 +17,9 @@ order. Positions are in the scenario frame (metres, radians), one row per
 from __future__ import annotations
 
 import json
+import math
+import weakref
+from collections.abc import Callable, Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -57,6 +60,7 @@ class MDGPolicy:
         self.metadata: dict[str, Any] = json.loads(core.metadata_json)
         #: The model's settings (``MdgConfig``), e.g. ``config["agents"]``.
         self.config: dict[str, Any] = self.metadata["config"]
+        self._actors: weakref.WeakKeyDictionary[Any, MDGActor] = weakref.WeakKeyDictionary()
 
     @classmethod
     def load(cls, path: str | Path) -> MDGPolicy:
@@ -103,6 +107,10 @@ class MDGPolicy:
         seed: int = 0,
         order: list[int] | None = None,
         masks: npt.ArrayLike | None = None,
+        goals: Mapping[int, tuple[float, float]] | None = None,
+        guidance_alpha: float = 0.8,
+        objective: Callable[[npt.NDArray[np.float32], list[int]], npt.ArrayLike] | None = None,
+        targets: list[int] | None = None,
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]:
         """Joint future trajectories of the scene's agents.
 
@@ -120,6 +128,20 @@ class MDGPolicy:
             order: track ids, for the ``agents`` schedule.
             masks: ``[L + 1, N, T_a]`` noise levels (uint8), for ``custom``:
                 the first all ``K``, the last all 0, never rising.
+            goals: ``{track_id: (x, y)}`` (scenario frame, m): guidance
+                moves these agents so that they end the horizon at their
+                goal (the paper's guidance imposition; other agents are
+                generated along the schedule).
+            guidance_alpha: the signal fraction the guided agents are
+                re-noised at after each step, in ``(0, 1]`` (the paper's 0.8).
+            objective: instead of goal reaching, ``J`` as a callable
+                ``objective(states, track_ids) -> states``: ``states`` is
+                ``[targets, T, 4]`` float32 ``(x, y, heading, speed)`` of the
+                target agents after each step; it returns the moved states
+                ``[targets, T, >= 2]`` (x and y are read back and tracked
+                with the unicycle model). Targets: the keys of ``goals``,
+                else ``targets``.
+            targets: track ids guided by ``objective`` (without ``goals``).
 
         Returns:
             ``(trajectories, track_ids)``: ``[S, N, T, 3]`` float32
@@ -152,6 +174,12 @@ class MDGPolicy:
             if raw.dtype.kind not in "biu" or (raw.size and (raw.min() < 0 or raw.max() > 255)):
                 raise ConfigError(f"masks must be integer noise levels in [0, 255], got dtype {raw.dtype}")
             m = np.ascontiguousarray(raw, dtype=np.uint8)
+        target_ids, goal_xy = _guidance_args(goals, objective, targets)
+        if target_ids is not None:
+            if isinstance(guidance_alpha, bool) or not isinstance(guidance_alpha, (int, float, np.floating)):
+                raise ConfigError(f"guidance_alpha must be a number in (0, 1], got {guidance_alpha!r}")
+            if not 0.0 < float(guidance_alpha) <= 1.0:
+                raise ConfigError(f"guidance_alpha must be in (0, 1], got {guidance_alpha!r}")
         traj, ids = self._core.sample(
             source,
             schedule=schedule,
@@ -160,8 +188,33 @@ class MDGPolicy:
             seed=seed,
             order=order,
             masks=m,
+            targets=target_ids,
+            goals=goal_xy,
+            guidance_alpha=float(guidance_alpha),
+            objective=objective,
         )
         return traj, ids
+
+    def traffic(self, **settings: Any) -> MDGTraffic:
+        """This model as background traffic: ``MDGTraffic(self, **settings)``."""
+        return MDGTraffic(self, **settings)
+
+    def actor(self, **settings: Any) -> MDGActor:
+        """An actor for an env's own agents with the settings of :class:`MDGTraffic`."""
+        return MDGActor(MDGTraffic(self, **settings))
+
+    def act(self, env: Any) -> Any:
+        """Actions for the env's own agents from this model, in the env's
+        action space: a dict for ``env.agents`` of a parallel env, an array
+        for ``Ego-v0``. The env's dynamics must be ``unicycle``. One actor
+        per env keeps its plan between calls and replans every 10 steps
+        (1 Hz; :meth:`actor` for other settings)."""
+        key = getattr(env, "unwrapped", env)
+        actor = self._actors.get(key)
+        if actor is None:
+            actor = self.actor()
+            self._actors[key] = actor
+        return actor.act(env)
 
     def __repr__(self) -> str:
         c = self.config
@@ -169,3 +222,149 @@ class MDGPolicy:
             f"MDGPolicy({self.path.name}: D={c['dim']}, N={c['agents']}, "
             f"T={c['horizon']}, trained {self.metadata['step']} steps)"
         )
+
+
+def _guidance_args(
+    goals: Mapping[int, tuple[float, float]] | None,
+    objective: Any,
+    targets: list[int] | None,
+) -> tuple[list[int] | None, list[tuple[float, float]] | None]:
+    """Checks the guidance arguments: ``(target ids, goals)``, both None
+    without guidance."""
+    if objective is not None and not callable(objective):
+        raise ConfigError(f"objective must be a callable, got {type(objective).__name__}")
+    if goals is None:
+        if objective is None:
+            if targets is not None:
+                raise ConfigError("targets are guided by an objective: pass objective= (or goals=)")
+            return None, None
+        if targets is None:
+            raise ConfigError("an objective needs its targets: pass goals= or targets=")
+        try:
+            ids = [_int_arg("targets[i]", t, -(2**63), 2**63 - 1) for t in targets]
+        except TypeError:
+            raise ConfigError(f"targets must be a list of track ids, got {targets!r}") from None
+        if not ids:
+            raise ConfigError("targets must name at least one track")
+        return ids, None
+    if not isinstance(goals, Mapping):
+        raise ConfigError(f"goals must be a dict {{track_id: (x, y)}}, got {type(goals).__name__}")
+    if not goals:
+        raise ConfigError("goals must name at least one track")
+    if targets is not None:
+        raise ConfigError("pass goals= or targets=, not both (the goals' keys are the targets)")
+    ids, xy = [], []
+    for k, v in goals.items():
+        ids.append(_int_arg("a goal's track id", k, -(2**63), 2**63 - 1))
+        try:
+            x, y = (float(c) for c in v)
+        except (TypeError, ValueError):
+            raise ConfigError(f"the goal of track {k} must be (x, y), got {v!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ConfigError(f"the goal of track {k} must be finite, got {v!r}")
+        xy.append((x, y))
+    return ids, xy
+
+
+def _selector_list(agents: Any) -> list[Any]:
+    from .config import _selectors  # noqa: PLC0415 - config imports this module
+
+    return [s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in _selectors(agents)]
+
+
+class MDGTraffic:
+    """MDG driving the background traffic of an env inside Rust, with no
+    Python per step: ``mdgsim.parallel_env(background=MDGTraffic(policy))``
+    (``background="mdg"`` is ``MDGTraffic()``), also for ``VectorEnv``,
+    ``Ego-v0`` and ``mdgsim render --background mdg``.
+
+    Args:
+        policy: the model (default :meth:`MDGPolicy.pretrained`).
+        replan_every: simulator steps between replans (10: 1 Hz, as the
+            paper's WOSAC runs; 1: 10 Hz).
+        reuse: start each plan from the previous one, shifted (the paper's
+            closed-loop reuse).
+        schedule, steps: the mask schedule (``"one_step"``, ``"time"``,
+            ``"agents"``) and its denoising steps.
+        reuse_level: the noise level (1 to K) the kept part of a reused plan
+            is re-noised at.
+        known_log: give log-replayed agents whose log covers the horizon as
+            clean rows (conditional behaviour prediction).
+        seed: seed of the sampling noise (with the step).
+        agents: which background agents MDG drives (selectors as in
+            ``controlled``); default every vehicle the caller does not drive.
+    """
+
+    def __init__(
+        self,
+        policy: MDGPolicy | None = None,
+        replan_every: int = 10,
+        reuse: bool = True,
+        schedule: str = "one_step",
+        steps: int = 1,
+        reuse_level: int = 1,
+        known_log: bool = True,
+        seed: int = 0,
+        agents: Any = None,
+    ) -> None:
+        if policy is None:
+            policy = MDGPolicy.pretrained()
+        if not isinstance(policy, MDGPolicy):
+            raise ConfigError(f"policy must be an MDGPolicy, got {type(policy).__name__}")
+        if schedule not in ("one_step", "time", "agents"):
+            raise ConfigError(f"unknown schedule {schedule!r}: expected one_step, time or agents")
+        for name, v in (("reuse", reuse), ("known_log", known_log)):
+            if not isinstance(v, bool):
+                raise ConfigError(f"{name} must be a bool, got {v!r}")
+        self.policy = policy
+        self.agents = None if agents is None else _selector_list(agents)
+        self._core = policy._core.traffic(
+            replan_every=_int_arg("replan_every", replan_every, 1, policy.horizon),
+            reuse=reuse,
+            schedule=schedule,
+            steps=_int_arg("steps", steps, 1, MAX_STEPS),
+            reuse_level=_int_arg("reuse_level", reuse_level, 1, 255),
+            known_log=known_log,
+            seed=_int_arg("seed", seed, 0, 2**64 - 1),
+        )
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The closed-loop settings."""
+        return dict(self._core.options())
+
+    def __repr__(self) -> str:
+        o = self.options
+        return f"MDGTraffic(replan_every={o['replan_every']}, reuse={o['reuse']}, schedule={o['schedule']!r})"
+
+
+class MDGActor:
+    """MDG acting for an env's own agents (see :meth:`MDGPolicy.act`): it
+    keeps its plan between calls and replans on its interval, on a reset,
+    and when the running agents change."""
+
+    def __init__(self, traffic: MDGTraffic) -> None:
+        self.traffic = traffic
+        self._core = _core.MdgActor(traffic._core)
+
+    def act(self, env: Any) -> Any:
+        """The actions of ``env``'s agents for its current step (a dict for
+        ``env.agents`` of a parallel env, an array for ``Ego-v0``)."""
+        raw = getattr(env, "unwrapped", env)
+        core = getattr(raw, "_core", None)
+        if not isinstance(core, _core.Env):
+            raise ConfigError(
+                f"act() takes an mdgsim parallel env or Ego-v0, got {type(env).__name__} "
+                "(for VectorEnv, let MDG drive the background: background='mdg')"
+            )
+        actions = self._core.act(core)
+        if hasattr(raw, "possible_agents"):
+            rows = {name: k for k, name in enumerate(raw.possible_agents)}
+            return {name: actions[rows[name]] for name in raw.agents}
+        return actions[0]
+
+    @property
+    def stats(self) -> dict[str, float]:
+        """Replans, scenes sampled and plan consistency (m) since the last episode began."""
+        replans, scenes, consistency = self._core.stats()
+        return {"replans": replans, "scenes": scenes, "consistency_m": consistency}

@@ -202,18 +202,18 @@ impl Default for EvalOptions {
 
 /// Predicted poses `[rows][T]` of one sample: `[x, y, heading]`, `None`
 /// where the agent is absent (only the log has gaps).
-type Future = Vec<Vec<Option<[f32; 3]>>>;
+pub(crate) type Future = Vec<Vec<Option<[f32; 3]>>>;
 
 /// Running sums of one method.
 #[derive(Default)]
-struct Tally {
-    collided: usize,
-    agent_samples: usize,
+pub(crate) struct Tally {
+    pub(crate) collided: usize,
+    pub(crate) agent_samples: usize,
     offroad: usize,
     road_samples: usize,
-    sade: f64,
+    pub(crate) sade: f64,
     min_sade: f64,
-    scenes: usize,
+    pub(crate) scenes: usize,
     agents: usize,
     seconds: f64,
     samples: usize,
@@ -312,7 +312,7 @@ pub fn open_loop(
 }
 
 /// One MDG sample's poses for the first `rows` rows.
-fn mdg_future(
+pub(crate) fn mdg_future(
     model: &Mdg,
     p: &crate::model::Prepared,
     actions: &candle_core::Tensor,
@@ -331,7 +331,7 @@ fn mdg_future(
         .collect())
 }
 
-fn constant_velocity(sim: &Simulator, rows: &[usize], horizon: usize) -> Future {
+pub(crate) fn constant_velocity(sim: &Simulator, rows: &[usize], horizon: usize) -> Future {
     let dt = mdgsim_env::dynamics::DT;
     rows.iter()
         .map(|&i| {
@@ -391,7 +391,7 @@ fn logged(scenario: &Scenario, rows: &[usize], t0: usize, horizon: usize) -> Fut
 /// Adds one scene's predictions to the tally.
 // Steps index every agent's future at once (`future[r][k]`).
 #[allow(clippy::needless_range_loop)]
-fn score(
+pub(crate) fn score(
     scenario: &Scenario,
     sim: &Simulator,
     rows: &[usize],

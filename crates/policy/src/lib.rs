@@ -27,6 +27,9 @@
 //! - [`guidance`]: guidance imposition (goal reaching, user objectives);
 //! - [`closed_loop`]: [`closed_loop::MdgController`], MDG driving any subset of
 //!   agents in the simulator (replanning, known rows, reuse);
+//! - [`eval_guidance`]: controllable generation (goal reach, collisions)
+//!   with and without guidance; [`eval_closed_loop`]: collisions and off-road
+//!   of MDG driving every vehicle in the simulator, against IDM and the log;
 //! - [`eval`]: open-loop evaluation (CR, OR, SADE, minSADE) of MDG
 //!   schedules against constant velocity, IDM and the log;
 //! - [`run`]: a whole training run (CSV of losses, PNG curve, checkpoints,
@@ -41,6 +44,7 @@
 //! (`route_pieces`, off in both presets). Traffic lights are not separate
 //! tokens: each signal state rides on the lane pieces it controls.
 
+pub mod actor;
 pub mod checkpoint;
 pub mod closed_loop;
 pub mod config;
@@ -51,6 +55,8 @@ pub mod ema;
 pub mod encoder;
 pub mod error;
 pub mod eval;
+pub mod eval_closed_loop;
+pub mod eval_guidance;
 pub mod guidance;
 pub mod kernels;
 pub mod layers;

@@ -283,6 +283,22 @@ impl Mdg {
         })
     }
 
+    /// The auxiliary predictor's `M` modes for every agent row: trajectories
+    /// `[B * N, M, T_a, 3]` (x, y, heading after each action step, in the
+    /// agent's start frame) and mode logits `[B * N, M]`.
+    pub fn predict(&self, p: &Prepared) -> Result<(Tensor, Tensor)> {
+        let c = &self.config;
+        let (bn, m, ta) = (p.scenes * c.agents, c.modes, c.action_steps());
+        let ctx = self.context(p)?;
+        let out = self
+            .predictor
+            .forward(&ctx.agent_tokens.reshape((bn, c.dim))?)?
+            .reshape((bn, m, ta * 3 + 1))?;
+        let traj = out.narrow(2, 0, ta * 3)?.reshape((bn, m, ta, 3))?;
+        let logits = out.narrow(2, ta * 3, 1)?.squeeze(2)?;
+        Ok((traj, logits))
+    }
+
     /// Rolls normalised actions `[B, N, T_a, 2]` out from the prepared
     /// scenes' current states: `[B, N, T_a * chunk, 4]` (x, y, heading,
     /// speed in the scenario frame after every simulator step).

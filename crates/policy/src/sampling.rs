@@ -192,6 +192,24 @@ pub fn rows_in_order(ids: &[i64], want: &[i64], agents: usize) -> Result<Vec<usi
     Ok(order)
 }
 
+/// The rows of the track ids `targets` among a scene's agent rows `ids`
+/// (guidance targets), each once.
+pub fn target_rows(ids: &[i64], targets: &[i64]) -> Result<Vec<usize>> {
+    let mut rows = Vec::with_capacity(targets.len());
+    for id in targets {
+        let row = ids.iter().position(|x| x == id).ok_or_else(|| {
+            Error::Config(format!(
+                "guidance names track {id}, which is not among the scene's agent rows {ids:?}"
+            ))
+        })?;
+        if rows.contains(&row) {
+            return Err(Error::Config(format!("guidance names track {id} twice")));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
 /// A schedule by name for a model of `c`: `"one_step"`, `"time"` or
 /// `"agents"` with `steps` denoising steps (agents fixed in row order, or
 /// in `order`), or `"custom"` with the user's masks `[L + 1][N * T_a]`.

@@ -83,8 +83,9 @@ pub fn parse_background(name: &str) -> PyResult<BackgroundMode> {
     match name {
         "log" => Ok(BackgroundMode::Log),
         "idm" => Ok(BackgroundMode::Idm),
+        "policy" => Ok(BackgroundMode::Policy),
         other => Err(config_error(format!(
-            "unknown background {other:?}: expected \"log\" or \"idm\""
+            "unknown background {other:?}: expected \"log\", \"idm\" or \"policy\""
         ))),
     }
 }
@@ -108,6 +109,15 @@ pub fn parse_env_config(d: &Bound<'_, PyDict>) -> PyResult<EnvConfig> {
                 c.sim.max_controlled = v.extract().map_err(|_| bad("an int or None"))?
             }
             "background" => c.sim.background = parse_background(&v.extract::<String>()?)?,
+            // Read by the env constructors.
+            "background_policy" => {}
+            "policy_agents" => {
+                let items = v.cast::<PyList>().map_err(|_| bad("a list of selectors"))?;
+                c.sim.policy_agents = items
+                    .iter()
+                    .map(|i| parse_selector(&i))
+                    .collect::<PyResult<_>>()?;
+            }
             "dynamics" => c.sim.dynamics = parse_dynamics(&v.extract::<String>()?)?,
             "horizon" => c.sim.horizon = v.extract().map_err(|_| bad("an int or None"))?,
             "goal_radius_m" => c.sim.goal_radius_m = v.extract().map_err(|_| bad("a number"))?,

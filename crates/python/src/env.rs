@@ -21,6 +21,7 @@ use pyo3::types::{PyDict, PyList, PyString};
 use crate::config::parse_env_config;
 use crate::errors::{raise, to_py};
 use crate::scenario::Scenario;
+use crate::traffic::MdgTraffic;
 
 /// Parses a render view: "sdc" (with a radius) or "scene".
 pub fn parse_view(view: &str, radius_m: f32) -> PyResult<View> {
@@ -154,6 +155,31 @@ impl Env {
     pub fn sim(&self) -> &mdgsim_env::sim::Simulator {
         self.inner.sim()
     }
+
+    /// The environment.
+    pub fn core(&self) -> &MultiAgentEnv {
+        &self.inner
+    }
+}
+
+/// The background policy of a config dict's `background_policy` (an
+/// `MdgTraffic`), if any.
+fn background_policy(
+    config: &Bound<'_, PyDict>,
+) -> PyResult<Option<Box<dyn mdgsim_env::sim::Policy>>> {
+    match config.get_item("background_policy")? {
+        Some(v) if !v.is_none() => {
+            let t = v.cast::<MdgTraffic>().map_err(|_| {
+                raise(
+                    "ConfigError",
+                    "background_policy must be an MDGTraffic".into(),
+                    &[],
+                )
+            })?;
+            Ok(Some(Box::new(t.get().controller())))
+        }
+        _ => Ok(None),
+    }
 }
 
 #[pymethods]
@@ -171,6 +197,7 @@ impl Env {
             })?),
             _ => None,
         };
+        let background = background_policy(config)?;
         let config = parse_env_config(config)?;
         // Sizes are checked before the map pieces of that size are cut.
         config.validate().map_err(to_py)?;
@@ -179,7 +206,11 @@ impl Env {
             .detach(|| {
                 let map = Arc::new(MapIndex::new(&s));
                 let chunks = Arc::new(MapChunks::new(&s.map, &config.obs));
-                MultiAgentEnv::new(s, map, chunks, config)
+                let mut env = MultiAgentEnv::new(s, map, chunks, config)?;
+                if let Some(p) = background {
+                    env.set_background(p)?;
+                }
+                Ok(env)
             })
             .map_err(to_py)?;
         Ok(Self {
@@ -564,10 +595,17 @@ impl VecEnv {
         seed: u64,
         threads: usize,
     ) -> PyResult<Self> {
+        let background = background_policy(config)?;
         let config = parse_env_config(config)?;
         let list: Vec<_> = scenarios.iter().map(|s| s.inner.clone()).collect();
         let inner = py
-            .detach(|| CoreVecEnv::new(list, config, num_envs, slots, seed, threads))
+            .detach(|| {
+                let mut v = CoreVecEnv::new(list, config, num_envs, slots, seed, threads)?;
+                if let Some(p) = background {
+                    v.set_background(p)?;
+                }
+                Ok(v)
+            })
             .map_err(to_py)?;
         Ok(Self { inner })
     }
@@ -720,9 +758,10 @@ impl VecEnv {
 
 /// Runs `scenario` closed loop with built-in controllers and writes a GIF:
 /// the SDC driven by `sdc` (log, idm, constant_velocity, static), everyone
-/// else by `background` (log or idm); returns the number of frames.
+/// else by `background` (log, idm, or policy: `traffic` drives the
+/// vehicles); returns the number of frames.
 #[pyfunction]
-#[pyo3(signature = (scenario, path, sdc="idm", background="idm", width=400, height=400, view="sdc", radius_m=50.0, horizon=None, fps=10))]
+#[pyo3(signature = (scenario, path, sdc="idm", background="idm", width=400, height=400, view="sdc", radius_m=50.0, horizon=None, fps=10, traffic=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn render_rollout(
     py: Python<'_>,
@@ -736,8 +775,9 @@ pub fn render_rollout(
     radius_m: f32,
     horizon: Option<usize>,
     fps: u32,
+    traffic: Option<PyRef<'_, MdgTraffic>>,
 ) -> PyResult<usize> {
-    use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
+    use mdgsim_env::sim::{BackgroundMode, Controller, Policy, Selector, SimConfig, Simulator};
     let controller = match sdc {
         "log" => Controller::Log,
         "idm" => Controller::Idm,
@@ -776,12 +816,24 @@ pub fn render_rollout(
         height,
         view: parse_view(view, radius_m)?,
     };
+    let mut controller = match (config.background, traffic) {
+        (BackgroundMode::Policy, Some(t)) => Some(t.controller()),
+        (BackgroundMode::Policy, None) => {
+            return Err(raise(
+                "ConfigError",
+                "background \"policy\" needs traffic (an MDGTraffic)".into(),
+                &[],
+            ));
+        }
+        _ => None,
+    };
     let s = scenario.inner.clone();
     py.detach(|| -> mdgsim_env::Result<usize> {
         let mut sim = Simulator::new(s, config)?;
         let mut frames = vec![render(&sim, &render_config)?];
         while !sim.done() {
-            sim.step(&[], &[], None)?;
+            let policy = controller.as_mut().map(|c| c as &mut dyn Policy);
+            sim.step(&[], &[], policy)?;
             frames.push(render(&sim, &render_config)?);
         }
         mdgsim_env::render::write_gif(&path, &frames, (100 / fps) as u16)?;

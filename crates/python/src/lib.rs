@@ -21,6 +21,7 @@ mod errors;
 mod loading;
 mod policy;
 mod scenario;
+mod traffic;
 
 /// The native module.
 #[pymodule]
@@ -41,7 +42,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::controlled_count, m)?)?;
     m.add_function(wrap_pyfunction!(env::limits, m)?)?;
     m.add_class::<policy::MdgPolicy>()?;
+    m.add_class::<traffic::MdgTraffic>()?;
+    m.add_class::<traffic::MdgActor>()?;
     m.add_function(wrap_pyfunction!(policy::train, m)?)?;
     m.add_function(wrap_pyfunction!(policy::eval_openloop, m)?)?;
+    m.add_function(wrap_pyfunction!(policy::eval_guidance, m)?)?;
+    m.add_function(wrap_pyfunction!(policy::eval_closedloop, m)?)?;
     Ok(())
 }

@@ -8,15 +8,19 @@ use std::sync::Arc;
 
 use mdgsim_env::sim::{SimConfig, Simulator};
 use mdgsim_policy::checkpoint::{self, Metadata};
+use mdgsim_policy::closed_loop::{ControllerOptions, MdgController};
 use mdgsim_policy::data::{FileScenes, SceneSource};
 use mdgsim_policy::eval::{self, EvalOptions, Method};
+use mdgsim_policy::eval_closed_loop::{self, Driver};
+use mdgsim_policy::eval_guidance::{GuidanceOptions, guidance_table, methods_for};
+use mdgsim_policy::guidance::{GoalReaching, Guidance, Objective};
 use mdgsim_policy::run::{self, TrainOptions};
 use mdgsim_policy::sampling::{
-    SampleOptions, Trajectories, named_schedule, rows_in_order, trajectories,
+    SampleOptions, Trajectories, named_schedule, rows_in_order, target_rows, trajectories,
 };
 use mdgsim_policy::scene::SceneBuilder;
 use mdgsim_policy::{Error, Mdg, MdgConfig};
-use numpy::ndarray::{Array1, Array4};
+use numpy::ndarray::{Array1, Array3, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray4, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -24,6 +28,7 @@ use pyo3::types::PyDict;
 use crate::env::Env;
 use crate::errors::{raise, to_py};
 use crate::scenario::Scenario;
+use crate::traffic::MdgTraffic;
 
 /// Maps a policy-crate error onto `mdgsim.errors`.
 pub fn policy_err(err: Error) -> PyErr {
@@ -98,7 +103,7 @@ where
 /// MDG loaded from a checkpoint.
 #[pyclass(module = "mdgsim._core", frozen)]
 pub struct MdgPolicy {
-    model: Arc<Mdg>,
+    pub(crate) model: Arc<Mdg>,
     meta: Metadata,
     path: PathBuf,
 }
@@ -131,11 +136,40 @@ impl MdgPolicy {
         self.path.clone()
     }
 
+    /// Closed-loop settings of this model (`mdgsim_policy::closed_loop::ControllerOptions`).
+    #[pyo3(signature = (replan_every=10, reuse=true, schedule="one_step", steps=1, reuse_level=1, known_log=true, seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn traffic(
+        &self,
+        replan_every: usize,
+        reuse: bool,
+        schedule: &str,
+        steps: usize,
+        reuse_level: u8,
+        known_log: bool,
+        seed: u64,
+    ) -> PyResult<MdgTraffic> {
+        MdgTraffic::new(
+            self.model.clone(),
+            ControllerOptions {
+                replan_every,
+                schedule: schedule.to_string(),
+                steps,
+                reuse,
+                reuse_level,
+                known_log,
+                seed,
+            },
+        )
+    }
+
     /// Joint futures of the agents nearest the SDC in `source` (a
     /// `Scenario` at its current step, or an `Env` at its current state):
     /// `(trajectories [S, N, T, 3] float32 (x, y, heading after each 0.1 s
-    /// step, scenario frame), track ids [N] int64)`.
-    #[pyo3(signature = (source, schedule="one_step", steps=1, num_samples=1, seed=0, order=None, masks=None))]
+    /// step, scenario frame), track ids [N] int64)`. With `targets` (track
+    /// ids), guided: toward `goals` (`[targets][x, y]`, m) or by
+    /// `objective(states [targets, T, 4] float32, target ids) -> [targets, T, >= 2]`.
+    #[pyo3(signature = (source, schedule="one_step", steps=1, num_samples=1, seed=0, order=None, masks=None, targets=None, goals=None, guidance_alpha=0.8, objective=None))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sample<'py>(
         &self,
@@ -147,6 +181,10 @@ impl MdgPolicy {
         seed: u64,
         order: Option<Vec<i64>>,
         masks: Option<PyReadonlyArray3<'py, u8>>,
+        targets: Option<Vec<i64>>,
+        goals: Option<Vec<[f32; 2]>>,
+        guidance_alpha: f32,
+        objective: Option<Py<PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray4<f32>>, Bound<'py, PyArray1<i64>>)> {
         let max = mdgsim_policy::config::limits::SAMPLES;
         if num_samples == 0 || num_samples > max {
@@ -194,18 +232,61 @@ impl MdgPolicy {
                 .map(|x| x.iter().copied().collect::<Vec<u8>>())
                 .collect::<Vec<_>>()
         });
+        let guided = targets
+            .as_ref()
+            .map(|t| target_rows(&ids, t))
+            .transpose()
+            .map_err(policy_err)?;
+        let target_ids = targets.unwrap_or_default();
+        if guided.is_some() && objective.is_none() {
+            match &goals {
+                Some(g) if g.len() == target_ids.len() => {}
+                _ => {
+                    return Err(config_error(
+                        "guidance needs one goal per target, or an objective".into(),
+                    ));
+                }
+            }
+        }
+        if let Some(g) = goals
+            .iter()
+            .flatten()
+            .find(|g| !g.iter().all(|v| v.is_finite()))
+        {
+            return Err(config_error(format!("goals must be finite, got {g:?}")));
+        }
         let model = self.model.clone();
         let schedule_name = schedule.to_string();
-        let out = py
-            .detach(move || -> mdgsim_policy::Result<Trajectories> {
-                let sched = named_schedule(&model.config, &schedule_name, steps, order, masks)?;
-                trajectories(
-                    &model,
-                    &tensors,
-                    &SampleOptions::new(sched, num_samples, seed)?,
-                )
-            })
-            .map_err(policy_err)?;
+        let mut raised: Option<PyErr> = None;
+        let result = py.detach(|| -> mdgsim_policy::Result<Trajectories> {
+            let sched = named_schedule(&model.config, &schedule_name, steps, order, masks)?;
+            let opts = SampleOptions::new(sched, num_samples, seed)?;
+            let Some(rows) = guided else {
+                return trajectories(&model, &tensors, &opts, None);
+            };
+            let mut goal_reaching = GoalReaching {
+                goals: goals.unwrap_or_default(),
+            };
+            let mut callable = objective.as_ref().map(|f| PyObjective {
+                callable: f,
+                ids: &target_ids,
+                raised: &mut raised,
+            });
+            let objective: &mut dyn Objective = match callable.as_mut() {
+                Some(c) => c,
+                None => &mut goal_reaching,
+            };
+            let mut g = Guidance {
+                rows,
+                alpha: guidance_alpha,
+                objective,
+            };
+            trajectories(&model, &tensors, &opts, Some(&mut g))
+        });
+        if let Some(e) = raised {
+            return Err(e);
+        }
+        let out = result.map_err(policy_err)?;
         let (num_samples, n, t) = (out.samples, out.rows, out.steps);
         let flat = out.values;
         let traj =
@@ -214,6 +295,63 @@ impl MdgPolicy {
             traj.into_pyarray(py),
             Array1::from_vec(ids).into_pyarray(py),
         ))
+    }
+}
+
+/// A Python callable as a guidance objective: called with the target
+/// states `[targets, T, 4]` float32 and the target track ids, it returns
+/// the moved states `[targets, T, >= 2]` (x, y first). An exception is
+/// kept in `raised` and re-raised after sampling.
+struct PyObjective<'a> {
+    callable: &'a Py<PyAny>,
+    ids: &'a [i64],
+    raised: &'a mut Option<PyErr>,
+}
+
+impl Objective for PyObjective<'_> {
+    fn apply(
+        &mut self,
+        _rows: &[usize],
+        states: &mut [Vec<[f32; 4]>],
+    ) -> mdgsim_policy::Result<()> {
+        let (k, t) = (states.len(), states.first().map_or(0, Vec::len));
+        let out = Python::attach(|py| -> PyResult<Vec<f32>> {
+            let flat: Vec<f32> = states.iter().flatten().flatten().copied().collect();
+            let arr = Array3::from_shape_vec((k, t, 4), flat)
+                .expect("targets x T x 4")
+                .into_pyarray(py);
+            let r = self.callable.bind(py).call1((arr, self.ids.to_vec()))?;
+            let a = py
+                .import("numpy")?
+                .call_method1("ascontiguousarray", (r, "float32"))?;
+            let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+            if shape.len() != 3 || shape[0] != k || shape[1] != t || shape[2] < 2 {
+                return Err(config_error(format!(
+                    "the guidance objective must return states of shape [{k}, {t}, >= 2], got {shape:?}"
+                )));
+            }
+            let a: PyReadonlyArray3<'_, f32> = a.extract()?;
+            let v = a.as_array();
+            Ok((0..k)
+                .flat_map(|i| (0..t).flat_map(move |j| [v[[i, j, 0]], v[[i, j, 1]]]))
+                .collect())
+        });
+        match out {
+            Ok(xy) => {
+                for (s, q) in states.iter_mut().flatten().zip(xy.chunks(2)) {
+                    s[0] = q[0];
+                    s[1] = q[1];
+                }
+                Ok(())
+            }
+            Err(e) => {
+                let message = e.to_string();
+                *self.raised = Some(e);
+                Err(Error::Config(format!(
+                    "the guidance objective failed: {message}"
+                )))
+            }
+        }
     }
 }
 
@@ -365,4 +503,114 @@ pub fn eval_openloop(
         return Err(e);
     }
     serde_json::to_string(&scores).map_err(|e| config_error(e.to_string()))
+}
+
+/// JSON list of `mdgsim_policy::eval_guidance::GuidanceRow`: goal guidance
+/// with `steps` (e.g. `[1, 5, 10]`) against unguided MDG, the predictor's
+/// goal mode and constant velocity; `on_scene(done)` after each scene.
+#[pyfunction]
+#[pyo3(signature = (checkpoint, on_scene, steps, scenes=100, first=0, seeds=3, seed=0,
+    alpha=0.8, data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new()))]
+#[allow(clippy::too_many_arguments)]
+pub fn eval_guidance(
+    py: Python<'_>,
+    checkpoint: PathBuf,
+    on_scene: Bound<'_, PyAny>,
+    steps: Vec<usize>,
+    scenes: usize,
+    first: u64,
+    seeds: usize,
+    seed: u64,
+    alpha: f32,
+    data: &str,
+    families: Vec<String>,
+    first_seed: u64,
+    paths: Vec<PathBuf>,
+) -> PyResult<String> {
+    let (model, _) = py
+        .detach(|| checkpoint::load_model(&checkpoint))
+        .map_err(policy_err)?;
+    let builtin = data == "builtin";
+    let mut src = source(data, families, first_seed, paths, Vec::new())?;
+    let opts = GuidanceOptions {
+        scenes,
+        first,
+        seeds,
+        seed,
+        alpha,
+        builtin,
+    };
+    let methods = methods_for(&steps);
+    let callback = on_scene.unbind();
+    let mut raised: Option<PyErr> = None;
+    let rows = py
+        .detach(|| {
+            guidance_table(&model, &methods, &mut src, &opts, |k| {
+                call_back(&callback, k, &mut raised) || raised.is_none()
+            })
+        })
+        .map_err(policy_err)?;
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    serde_json::to_string(&rows).map_err(|e| config_error(e.to_string()))
+}
+
+/// JSON list of `mdgsim_policy::eval_closed_loop::ClosedLoopRow`: every
+/// vehicle driven by MDG (`replan_every` steps between plans, with and
+/// without reuse), by IDM and by the log; `on_scene(done)` after each scene.
+#[pyfunction]
+#[pyo3(signature = (checkpoint, on_scene, scenes=50, first=0, replan_every=10, horizon=None,
+    data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), densities=Vec::new()))]
+#[allow(clippy::too_many_arguments)]
+pub fn eval_closedloop(
+    py: Python<'_>,
+    checkpoint: PathBuf,
+    on_scene: Bound<'_, PyAny>,
+    scenes: usize,
+    first: u64,
+    replan_every: usize,
+    horizon: Option<usize>,
+    data: &str,
+    families: Vec<String>,
+    first_seed: u64,
+    paths: Vec<PathBuf>,
+    densities: Vec<f32>,
+) -> PyResult<String> {
+    let (model, _) = py
+        .detach(|| checkpoint::load_model(&checkpoint))
+        .map_err(policy_err)?;
+    let model = Arc::new(model);
+    let mut src = source(data, families, first_seed, paths, densities)?;
+    let mdg = |reuse| {
+        Driver::Mdg(ControllerOptions {
+            replan_every,
+            reuse,
+            ..Default::default()
+        })
+    };
+    let drivers = [mdg(true), mdg(false), Driver::Idm, Driver::Log];
+    // Checked before the first scene.
+    if let Driver::Mdg(o) = &drivers[0] {
+        MdgController::new(model.clone(), o.clone()).map_err(policy_err)?;
+    }
+    let callback = on_scene.unbind();
+    let mut raised: Option<PyErr> = None;
+    let rows = py
+        .detach(|| {
+            eval_closed_loop::closed_loop_table(
+                &model,
+                &drivers,
+                &mut src,
+                scenes,
+                first,
+                horizon,
+                |k| call_back(&callback, k, &mut raised) || raised.is_none(),
+            )
+        })
+        .map_err(policy_err)?;
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    serde_json::to_string(&rows).map_err(|e| config_error(e.to_string()))
 }
