@@ -181,6 +181,7 @@ def render_rollout(
     radius_m: float = 50.0,
     horizon: int | None = None,
     fps: int = 10,
+    traffic: MdgTraffic | None = None,
 ) -> int: ...
 
 @final
@@ -200,7 +201,31 @@ class MdgPolicy:
         seed: int = 0,
         order: list[int] | None = None,
         masks: npt.NDArray[np.uint8] | None = None,
+        targets: list[int] | None = None,
+        goals: list[tuple[float, float]] | None = None,
+        guidance_alpha: float = 0.8,
+        objective: Any | None = None,
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]: ...
+    def traffic(
+        self,
+        replan_every: int = 10,
+        reuse: bool = True,
+        schedule: str = "one_step",
+        steps: int = 1,
+        reuse_level: int = 1,
+        known_log: bool = True,
+        seed: int = 0,
+    ) -> MdgTraffic: ...
+
+@final
+class MdgTraffic:
+    def options(self) -> dict[str, Any]: ...
+
+@final
+class MdgActor:
+    def __init__(self, traffic: MdgTraffic) -> None: ...
+    def act(self, env: Env) -> npt.NDArray[np.float32]: ...
+    def stats(self) -> tuple[int, int, float]: ...
 
 def train(
     out_dir: str | os.PathLike[str],
@@ -233,6 +258,33 @@ def eval_openloop(
     samples: int = 6,
     seed: int = 0,
     baselines: bool = True,
+    data: str = "builtin",
+    families: list[str] = ...,
+    first_seed: int = 0,
+    paths: list[str | os.PathLike[str]] = ...,
+    densities: list[float] = ...,
+) -> str: ...
+def eval_guidance(
+    checkpoint: str | os.PathLike[str],
+    on_scene: Any,
+    steps: list[int],
+    scenes: int = 100,
+    first: int = 0,
+    seeds: int = 3,
+    seed: int = 0,
+    alpha: float = 0.8,
+    data: str = "builtin",
+    families: list[str] = ...,
+    first_seed: int = 0,
+    paths: list[str | os.PathLike[str]] = ...,
+) -> str: ...
+def eval_closedloop(
+    checkpoint: str | os.PathLike[str],
+    on_scene: Any,
+    scenes: int = 50,
+    first: int = 0,
+    replan_every: int = 10,
+    horizon: int | None = None,
     data: str = "builtin",
     families: list[str] = ...,
     first_seed: int = 0,

@@ -2,9 +2,8 @@
 //! denoising step the target agents' clean estimate `x_hat` is replaced by
 //! `J(x_hat)` and re-noised at `max(m_(l-1), g)`, a fixed low noise level
 //! `g` (signal fraction `alpha`), while the other agents follow the
-//! schedule; no gradient passes through the denoiser. One more pass
-//! after the last step denoises `J(x_hat)` at `g` (see
-//! [`crate::Mdg::sample_with`]).
+//! schedule; no gradient passes through the denoiser. The guided rows'
+//! output is `J` of the last clean estimate (see [`crate::Mdg::sample_with`]).
 //!
 //! `J` works on states: the target rows' actions are rolled out with the
 //! simulator's unicycle model ([`DynamicsModel`]), an [`Objective`] moves

@@ -296,10 +296,10 @@ impl Mdg {
     /// With guidance, after each denoising step the guided rows' clean
     /// estimate is replaced by `J(x_hat)` and re-noised at signal fraction
     /// `min(a(m_(l-1)), alpha)`, their level input `max(m_(l-1), g)` with
-    /// `g` the highest level whose `a(g) >= alpha`. After the last step,
-    /// `J(x_hat)` un-noised is denoised once more at level `g`, every
-    /// other row clean: that pass gives the guided rows' result (so `J`
-    /// steers, and the model keeps the result plausible).
+    /// `g` the highest level whose `a(g) >= alpha`; the other rows follow
+    /// the schedule, so the steps after the guided rows are fixed generate
+    /// the others around them. After the last step the guided rows are
+    /// `J` of the last clean estimate, un-noised (the output is clean).
     pub fn sample_with(
         &self,
         p: &Prepared,
@@ -420,17 +420,6 @@ impl Mdg {
                 }
             }
             z = self.noise.corrupt_alphas(&x_hat, &alphas, &eps)?;
-        }
-        if guidance.is_some() {
-            // The guided rows, held at g, denoised once more with every
-            // other row clean.
-            let x_hat = self.denoise(&z, &held(&levels[steps]), ctx, b)?;
-            let values = x_hat.flatten_all()?.to_vec1::<f32>()?;
-            let picked: Vec<f32> = guided_rows
-                .iter()
-                .flat_map(|&r| values[r * ta * 2..(r + 1) * ta * 2].iter().copied())
-                .collect();
-            z = put_rows(&z, &guided_rows, &picked, ta)?;
         }
         Ok(z.reshape((b, n, ta, 2))?)
     }
