@@ -14,6 +14,11 @@ cargo run --release -q -p mdgsim-env --example reactive_vs_log -- --seeds "${SEE
 echo
 .venv/bin/mdgsim eval-openloop pretrained --scenes "${MDG_SCENES:-12}" --samples 4 --schedules one_step,time:5 --quiet
 
+# MDG in the loop: every vehicle driven by MDG at 1 Hz (with and without
+# reuse), against IDM (reactive) and the log (non-reactive).
+echo
+.venv/bin/mdgsim eval-closedloop pretrained --scenes "${MDG_SCENES:-12}" --quiet
+
 files=("$@")
 if [ ${#files[@]} -eq 0 ]; then
   shopt -s nullglob

@@ -47,7 +47,8 @@ def test_goal_guidance_moves_targets_toward_their_goals(policy: mdgsim.MDGPolicy
             r = list(ids).index(tid)
             free_d.append(np.hypot(*(free[0, r, -1, :2] - g)))
             guided_d.append(np.hypot(*(guided[0, r, -1, :2] - g)))
-    assert np.mean(guided_d) < 0.8 * np.mean(free_d), (np.mean(guided_d), np.mean(free_d))
+    assert np.mean(guided_d) < 0.5 * np.mean(free_d), (np.mean(guided_d), np.mean(free_d))
+    assert np.median(guided_d) < 1.0, guided_d
 
 
 def test_a_python_objective_is_applied_to_the_targets(policy: mdgsim.MDGPolicy) -> None:
@@ -194,13 +195,28 @@ def test_a_background_selector_matching_nothing_is_an_error(policy: mdgsim.MDGPo
         env.step({a: np.zeros(2, np.float32) for a in env.agents})
 
 
+def obs_rows(venv: mdgsim.VectorEnv) -> int:
+    return venv.num_envs * venv.agents_per_env
+
+
 def test_vector_env_and_ego_with_mdg_traffic(policy: mdgsim.MDGPolicy) -> None:
     traffic = mdgsim.MDGTraffic(policy)
     venv = mdgsim.VectorEnv(num_envs=2, agents_per_env=2, scenarios="highway", background=traffic, horizon=12)
-    obs, _ = venv.reset(seed=0)
+    venv.reset(seed=0)
+    done = 0
     for _ in range(15):
-        obs, rew, term, trunc, info = venv.step(np.zeros(venv.action_space.shape, np.float32))
-    assert np.isfinite(obs).all()
+        obs, rew, term, trunc, mask, episode_done = venv.step(np.zeros((obs_rows(venv), 2), np.float32))
+        done += int(episode_done.sum())
+    assert np.isfinite(obs).all() and done == 2, "both scenes ended at the horizon and restarted"
+    # Bitwise the same on any number of threads.
+    runs = []
+    for threads in (1, 2):
+        v = mdgsim.VectorEnv(num_envs=2, agents_per_env=2, scenarios="highway", background=traffic, horizon=12, threads=threads)
+        v.reset(seed=3)
+        for _ in range(12):
+            out = v.step(np.full((obs_rows(v), 2), 0.3, np.float32))
+        runs.append(out[0])
+    assert np.array_equal(runs[0], runs[1])
     ego = gymnasium.make("mdgsim/Ego-v0", scenarios="t_junction", background="mdg", horizon=12)
     ego.reset(seed=0)
     for _ in range(12):
@@ -226,7 +242,14 @@ def test_eval_guidance_and_closed_loop_commands(tmp_path: Path) -> None:
     c = tmp_path / "closed.json"
     assert main(["eval-closedloop", "pretrained", "--scenes", "2", "--horizon", "20", "--json", str(c), "--quiet"]) == 0
     rows = json.loads(c.read_text())
-    assert [r["method"] for r in rows] == ["MDG 1 Hz, reuse", "MDG 1 Hz", "IDM", "log"]
+    assert [r["method"] for r in rows] == [
+        "MDG 1 Hz, reuse, route guidance",
+        "MDG 1 Hz, route guidance",
+        "MDG 1 Hz, reuse",
+        "MDG 1 Hz",
+        "IDM",
+        "log",
+    ]
     assert all(r["agent_steps"] > 0 for r in rows)
     assert rows[-1]["collision_rate"] <= 0.05
     assert main(["eval-guidance", "pretrained", "--scenes", "1", "--alpha", "2", "--quiet"]) == 1

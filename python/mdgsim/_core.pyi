@@ -9,13 +9,17 @@ import numpy.typing as npt
 __all__ = [
     "BUILTIN_MAX_TRACKS_TO_PREDICT",
     "Env",
+    "MdgActor",
     "MdgPolicy",
+    "MdgTraffic",
     "Scenario",
     "ScenarioReader",
     "VecEnv",
     "__version__",
     "controlled_count",
     "embedded",
+    "eval_closedloop",
+    "eval_guidance",
     "eval_openloop",
     "limits",
     "load_scenario",
@@ -215,6 +219,8 @@ class MdgPolicy:
         reuse_level: int = 1,
         known_log: bool = True,
         seed: int = 0,
+        route_guidance: bool = True,
+        guidance_alpha: float = 0.8,
     ) -> MdgTraffic: ...
 
 @final
@@ -223,7 +229,7 @@ class MdgTraffic:
 
 @final
 class MdgActor:
-    def __init__(self, traffic: MdgTraffic) -> None: ...
+    def __new__(cls, traffic: MdgTraffic) -> MdgActor: ...
     def act(self, env: Env) -> npt.NDArray[np.float32]: ...
     def stats(self) -> tuple[int, int, float]: ...
 
@@ -290,4 +296,6 @@ def eval_closedloop(
     first_seed: int = 0,
     paths: list[str | os.PathLike[str]] = ...,
     densities: list[float] = ...,
+    schedule: str = "one_step",
+    steps: int = 1,
 ) -> str: ...

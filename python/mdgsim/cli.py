@@ -408,6 +408,9 @@ def _eval_closedloop(args: argparse.Namespace) -> int:
     if args.json:
         _writable_file(args.json, "--json")
     data = _data(args.data, args.first_seed, args.densities)
+    if "," in args.schedule:
+        raise ConfigError(f"--schedule takes one schedule, got {args.schedule!r}")
+    ((_, schedule, steps),) = _schedules(args.schedule)
     rows = json.loads(
         _core.eval_closedloop(
             str(checkpoint),
@@ -416,6 +419,8 @@ def _eval_closedloop(args: argparse.Namespace) -> int:
             first=0,
             replan_every=args.replan_every,
             horizon=args.horizon,
+            schedule=schedule,
+            steps=steps,
             **data,
         )
     )
@@ -549,6 +554,7 @@ def _parser() -> argparse.ArgumentParser:
     ec.add_argument("--scenes", type=_bounded(1, 10**7), default=50)
     ec.add_argument("--replan-every", type=_bounded(1, 1000), default=10, help="steps between MDG's plans (default 10: 1 Hz)")
     ec.add_argument("--horizon", type=_bounded(1, 10_000), default=None, help="steps per scene (default: to the end of the log)")
+    ec.add_argument("--schedule", default="one_step", help="MDG's schedule: one_step, time:L or agents:L")
     ec.add_argument("--json", default=None, help="also write the rows to this JSON file")
     ec.add_argument("--quiet", action="store_true", help="no progress bar")
     ec.set_defaults(func=_eval_closedloop)

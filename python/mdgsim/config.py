@@ -133,8 +133,8 @@ class EnvConfig:
         background: ``"idm"`` (reactive: vehicles follow lane-aware IDM),
             ``"log"`` (non-reactive replay), ``"mdg"`` (reactive learned
             traffic: the shipped MDG model drives the vehicles in Rust at
-            1 Hz with reuse) or an :class:`mdgsim.MDGTraffic` (a model and
-            its closed-loop settings).
+            1 Hz with reuse and route guidance) or an
+            :class:`mdgsim.MDGTraffic` (a model and its closed-loop settings).
         dynamics: ``"unicycle"`` (acceleration, yaw rate), ``"bicycle"``
             (acceleration, steering angle) or ``"delta"`` (dx, dy, dheading).
         horizon: steps per episode; ``None`` runs to the end of the log.

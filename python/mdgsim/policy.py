@@ -176,10 +176,7 @@ class MDGPolicy:
             m = np.ascontiguousarray(raw, dtype=np.uint8)
         target_ids, goal_xy = _guidance_args(goals, objective, targets)
         if target_ids is not None:
-            if isinstance(guidance_alpha, bool) or not isinstance(guidance_alpha, (int, float, np.floating)):
-                raise ConfigError(f"guidance_alpha must be a number in (0, 1], got {guidance_alpha!r}")
-            if not 0.0 < float(guidance_alpha) <= 1.0:
-                raise ConfigError(f"guidance_alpha must be in (0, 1], got {guidance_alpha!r}")
+            guidance_alpha = _alpha_arg(guidance_alpha)
         traj, ids = self._core.sample(
             source,
             schedule=schedule,
@@ -210,6 +207,7 @@ class MDGPolicy:
         per env keeps its plan between calls and replans every 10 steps
         (1 Hz; :meth:`actor` for other settings)."""
         key = getattr(env, "unwrapped", env)
+        _env_core(key)
         actor = self._actors.get(key)
         if actor is None:
             actor = self.actor()
@@ -222,6 +220,14 @@ class MDGPolicy:
             f"MDGPolicy({self.path.name}: D={c['dim']}, N={c['agents']}, "
             f"T={c['horizon']}, trained {self.metadata['step']} steps)"
         )
+
+
+def _alpha_arg(alpha: Any) -> float:
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float, np.floating)):
+        raise ConfigError(f"guidance_alpha must be a number in (0, 1], got {alpha!r}")
+    if not 0.0 < float(alpha) <= 1.0:
+        raise ConfigError(f"guidance_alpha must be in (0, 1], got {alpha!r}")
+    return float(alpha)
 
 
 def _guidance_args(
@@ -293,6 +299,11 @@ class MDGTraffic:
         seed: seed of the sampling noise (with the step).
         agents: which background agents MDG drives (selectors as in
             ``controlled``); default every vehicle the caller does not drive.
+        route_guidance: guide every driven agent's plan onto its route's
+            centreline (its log matched to the lanes, as IDM drives it),
+            the model keeping its speed profile; off, the shipped model
+            leaves the road in about a tenth of its agent-steps.
+        guidance_alpha: the route guidance's alpha, in ``(0, 1]``.
     """
 
     def __init__(
@@ -306,6 +317,8 @@ class MDGTraffic:
         known_log: bool = True,
         seed: int = 0,
         agents: Any = None,
+        route_guidance: bool = True,
+        guidance_alpha: float = 0.8,
     ) -> None:
         if policy is None:
             policy = MDGPolicy.pretrained()
@@ -313,7 +326,7 @@ class MDGTraffic:
             raise ConfigError(f"policy must be an MDGPolicy, got {type(policy).__name__}")
         if schedule not in ("one_step", "time", "agents"):
             raise ConfigError(f"unknown schedule {schedule!r}: expected one_step, time or agents")
-        for name, v in (("reuse", reuse), ("known_log", known_log)):
+        for name, v in (("reuse", reuse), ("known_log", known_log), ("route_guidance", route_guidance)):
             if not isinstance(v, bool):
                 raise ConfigError(f"{name} must be a bool, got {v!r}")
         self.policy = policy
@@ -326,6 +339,8 @@ class MDGTraffic:
             reuse_level=_int_arg("reuse_level", reuse_level, 1, 255),
             known_log=known_log,
             seed=_int_arg("seed", seed, 0, 2**64 - 1),
+            route_guidance=route_guidance,
+            guidance_alpha=_alpha_arg(guidance_alpha),
         )
 
     @property
@@ -336,6 +351,17 @@ class MDGTraffic:
     def __repr__(self) -> str:
         o = self.options
         return f"MDGTraffic(replan_every={o['replan_every']}, reuse={o['reuse']}, schedule={o['schedule']!r})"
+
+
+def _env_core(env: Any) -> Any:
+    """The core ``Env`` of an mdgsim parallel env or ``Ego-v0`` (unwrapped)."""
+    core = getattr(env, "_core", None)
+    if not isinstance(core, _core.Env):
+        raise ConfigError(
+            f"act() takes an mdgsim parallel env or Ego-v0, got {type(env).__name__} "
+            "(for VectorEnv, let MDG drive the background: background='mdg')"
+        )
+    return core
 
 
 class MDGActor:
@@ -351,13 +377,7 @@ class MDGActor:
         """The actions of ``env``'s agents for its current step (a dict for
         ``env.agents`` of a parallel env, an array for ``Ego-v0``)."""
         raw = getattr(env, "unwrapped", env)
-        core = getattr(raw, "_core", None)
-        if not isinstance(core, _core.Env):
-            raise ConfigError(
-                f"act() takes an mdgsim parallel env or Ego-v0, got {type(env).__name__} "
-                "(for VectorEnv, let MDG drive the background: background='mdg')"
-            )
-        actions = self._core.act(core)
+        actions = self._core.act(_env_core(raw))
         if hasattr(raw, "possible_agents"):
             rows = {name: k for k, name in enumerate(raw.possible_agents)}
             return {name: actions[rows[name]] for name in raw.agents}

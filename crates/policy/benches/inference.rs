@@ -7,6 +7,8 @@
 //!
 //! `cargo bench -p mdgsim-policy --bench inference`
 
+mod common;
+
 use std::hint::black_box;
 
 use candle_core::{DType, Device};
@@ -20,13 +22,6 @@ use mdgsim_policy::{Mdg, MdgConfig, Schedule};
 /// training and sampling for users.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
-/// The environment `mdgsim/__init__.py` sets before loading the extension.
-const EXTENSION_ENV: [(&str, &str); 3] = [
-    ("CANDLE_NUM_THREADS", "1"),
-    ("MIMALLOC_PURGE_DELAY", "-1"),
-    ("MIMALLOC_RESERVE_OS_MEMORY", "1GiB"),
-];
 
 fn bench_inference(c: &mut Criterion) {
     let dev = Device::Cpu;
@@ -78,24 +73,7 @@ fn bench_training(c: &mut Criterion) {
 
 criterion_group!(benches, bench_inference, bench_training);
 
-/// Runs the benchmarks in the extension's environment: where a variable
-/// of [`EXTENSION_ENV`] is unset, runs itself again with the defaults set
-/// (mimalloc reads them at load, candle at its first operation), so that
-/// it measures what users run. Set a variable to measure another setting.
+/// Runs in the extension's environment ([`common::run_in_extension_env`]).
 fn main() {
-    let missing: Vec<_> = EXTENSION_ENV
-        .iter()
-        .filter(|(k, _)| std::env::var_os(k).is_none())
-        .collect();
-    if !missing.is_empty() {
-        let exe = std::env::current_exe().expect("the bench's own path");
-        let status = std::process::Command::new(exe)
-            .args(std::env::args_os().skip(1))
-            .envs(missing.iter().map(|(k, v)| (*k, *v)))
-            .status()
-            .expect("the bench runs itself");
-        std::process::exit(status.code().unwrap_or(1));
-    }
-    benches();
-    Criterion::default().configure_from_args().final_summary();
+    common::run_in_extension_env(benches);
 }

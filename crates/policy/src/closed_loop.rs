@@ -21,6 +21,10 @@
 //!   kept and fresh noise for the new tail. [`ClosedLoopStats`] measures
 //!   plan consistency: the mean displacement between consecutive plans
 //!   over their overlap.
+//! - Route guidance (`route_guidance`, on by default): each driven agent's
+//!   plan is guided onto its route's centreline, the model keeping its
+//!   speed (without it the shipped model leaves the road in a tenth of its
+//!   agent-steps; see docs/mdg.md).
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -31,10 +35,14 @@ use mdgsim_env::error::Error as EnvError;
 use mdgsim_env::scenario::Scenario;
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView};
 
-use crate::guidance;
+use crate::guidance::{self, Guidance, RouteKeeping};
 use crate::model::Mdg;
 use crate::sampling::{InitialPlan, KnownRows, SampleOptions, named_schedule};
 use crate::scene::SceneBuilder;
+
+/// Steps over which route guidance fades a driven agent's starting
+/// offset from its route's centreline (2 s).
+pub const ROUTE_SETTLE_STEPS: usize = 20;
 
 /// Settings of [`MdgController`].
 #[derive(Clone, Debug, PartialEq)]
@@ -54,6 +62,13 @@ pub struct ControllerOptions {
     pub known_log: bool,
     /// Seed of the sampling noise (with the step, so reruns are bitwise equal).
     pub seed: u64,
+    /// Guide each driven agent along its route (its IDM route, else its
+    /// log matched to the lanes, as IDM drives it): the lateral part of
+    /// every plan is moved onto the route's centreline
+    /// ([`crate::guidance::RouteKeeping`]); the model keeps the speed.
+    pub route_guidance: bool,
+    /// Guidance alpha of route guidance, in `(0, 1]`.
+    pub guidance_alpha: f32,
 }
 
 impl Default for ControllerOptions {
@@ -66,6 +81,8 @@ impl Default for ControllerOptions {
             reuse_level: 1,
             known_log: true,
             seed: 0,
+            route_guidance: true,
+            guidance_alpha: 0.8,
         }
     }
 }
@@ -138,6 +155,12 @@ impl MdgController {
             return Err(crate::Error::Config(format!(
                 "reuse_level must be between 1 and K = {}, got {}",
                 c.levels, options.reuse_level
+            )));
+        }
+        if !(options.guidance_alpha > 0.0 && options.guidance_alpha <= 1.0) {
+            return Err(crate::Error::Config(format!(
+                "guidance_alpha must be in (0, 1], got {}",
+                options.guidance_alpha
             )));
         }
         // The schedule's name and steps are checked now, not at the first replan.
@@ -287,9 +310,35 @@ impl MdgController {
             opts.init = Some(init);
         }
         let p = self.model.prepare(&scenes, &Device::Cpu)?;
+        // Route guidance: every driven row with a route.
+        let mut guided = Vec::new();
+        let mut routes = Vec::new();
+        if self.options.route_guidance {
+            for (b, group) in groups.iter().enumerate() {
+                for (r, &i) in group.iter().enumerate() {
+                    if scenes[b].agents.get(r).copied().flatten() != Some(i) {
+                        continue;
+                    }
+                    if let Some((path, _, seg)) = view.route_of(i) {
+                        guided.push(b * n + r);
+                        routes.push((path, seg));
+                    }
+                }
+            }
+        }
+        let mut keeping = RouteKeeping {
+            routes,
+            settle_steps: ROUTE_SETTLE_STEPS,
+        };
+        let mut guidance = Guidance {
+            rows: guided,
+            alpha: self.options.guidance_alpha,
+            objective: &mut keeping,
+        };
+        let use_guidance = !guidance.rows.is_empty();
         let sample = self
             .model
-            .sample_with(&p, &opts, None)?
+            .sample_with(&p, &opts, use_guidance.then_some(&mut guidance))?
             .remove(0)
             .flatten_all()?
             .to_vec1::<f32>()?;

@@ -39,14 +39,43 @@ impl Driver {
     pub fn name(&self) -> String {
         match self {
             Self::Mdg(o) => format!(
-                "MDG {} Hz{}",
+                "MDG {} Hz{}{}",
                 10.0 / o.replan_every as f64,
-                if o.reuse { ", reuse" } else { "" }
+                if o.reuse { ", reuse" } else { "" },
+                if o.route_guidance {
+                    ", route guidance"
+                } else {
+                    ""
+                }
             ),
             Self::Idm => "IDM".into(),
             Self::Log => "log".into(),
         }
     }
+}
+
+/// The table's drivers: MDG replanning every `replan_every` steps along
+/// `schedule` with `steps` denoising steps, with and without route
+/// guidance and reuse (the default, both on, first), then IDM and the log.
+pub fn drivers_for(replan_every: usize, schedule: &str, steps: usize) -> Vec<Driver> {
+    let mdg = |reuse, route_guidance| {
+        Driver::Mdg(ControllerOptions {
+            replan_every,
+            reuse,
+            route_guidance,
+            schedule: schedule.to_string(),
+            steps,
+            ..Default::default()
+        })
+    };
+    vec![
+        mdg(true, true),
+        mdg(false, true),
+        mdg(true, false),
+        mdg(false, false),
+        Driver::Idm,
+        Driver::Log,
+    ]
 }
 
 /// One row of the table.

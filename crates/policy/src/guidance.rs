@@ -16,6 +16,7 @@
 //! square of time (no jump in speed at the start).
 
 use mdgsim_env::dynamics::{Action, DT, DynamicsModel, signed_speed};
+use mdgsim_env::geometry::Path;
 use mdgsim_env::scenario::TrackState;
 
 use crate::error::{Error, Result};
@@ -55,6 +56,54 @@ impl Objective for GoalReaching {
                 let w = ((k + 1) as f32 / t).powi(2);
                 s[0] += w * dx;
                 s[1] += w * dy;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Keep to a route: each target's positions are moved onto its route's
+/// centreline at the arc length they project to, the lateral offset it
+/// starts with fading out over `settle_steps` steps; positions that
+/// project past the route's end are left alone.
+#[derive(Clone, Debug)]
+pub struct RouteKeeping<'a> {
+    /// Per target, its route and a segment index near its start (a hint).
+    pub routes: Vec<(&'a Path, usize)>,
+    /// Steps over which the starting lateral offset fades to 0.
+    pub settle_steps: usize,
+}
+
+impl Objective for RouteKeeping<'_> {
+    fn apply(&mut self, rows: &[usize], states: &mut [Vec<[f32; 4]>]) -> Result<()> {
+        if self.routes.len() != rows.len() {
+            return Err(Error::Shape {
+                what: "routes".into(),
+                expected: format!("{} (one per target)", rows.len()),
+                got: self.routes.len().to_string(),
+            });
+        }
+        for (traj, &(path, hint)) in states.iter_mut().zip(&self.routes) {
+            let n = path.points().len();
+            if n < 2 {
+                continue;
+            }
+            let mut seg = hint.min(n - 2);
+            let mut start_lateral = None;
+            for (k, st) in traj.iter_mut().enumerate() {
+                let window = (seg.saturating_sub(4), seg + 40);
+                let pr = path.project(st[0], st[1], Some(window));
+                seg = pr.segment;
+                let lat0 = *start_lateral.get_or_insert(pr.lateral);
+                if pr.s >= path.length() - 1e-3 || pr.s <= 0.0 {
+                    continue;
+                }
+                let fade = 1.0 - ((k + 1) as f32 / self.settle_steps.max(1) as f32).min(1.0);
+                let foot = path.at(pr.s, false);
+                let (sin, cos) = foot.heading.sin_cos();
+                let lateral = lat0 * fade;
+                st[0] = foot.x - lateral * sin;
+                st[1] = foot.y + lateral * cos;
             }
         }
         Ok(())

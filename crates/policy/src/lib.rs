@@ -19,14 +19,18 @@
 //!   signal embeddings, query-centric relative-attention layers);
 //! - [`denoiser`]: the denoiser (noised actions rolled out and embedded
 //!   with level and step; temporal, inter-agent and agent-scene attention);
-//! - [`model`]: the whole model with the auxiliary predictor, the training
-//!   loss `L_d + lambda L_p`, and sampling along a mask schedule;
+//! - [`model`]: the whole model with the auxiliary predictor and the
+//!   training loss `L_d + lambda L_p`;
+//! - [`sampling`]: sampling along a mask schedule, with known rows, an
+//!   initial plan (reuse) and guidance;
 //! - [`data`]: scene tensors of built-in scenarios, a pure function of their seeds;
 //! - [`optimizer`]: AdamW whose moments are checkpointed (exact resume);
 //! - [`train`]: warm-up and decay, gradient clipping, seeded masks and noise;
-//! - [`guidance`]: guidance imposition (goal reaching, user objectives);
+//! - [`guidance`]: guidance imposition (goal reaching, route keeping, user
+//!   objectives);
 //! - [`closed_loop`]: [`closed_loop::MdgController`], MDG driving any subset of
-//!   agents in the simulator (replanning, known rows, reuse);
+//!   agents in the simulator (replanning, known rows, reuse, route guidance);
+//! - [`actor`]: [`actor::MdgActor`], MDG acting for an RL env's own agents;
 //! - [`eval_guidance`]: controllable generation (goal reach, collisions)
 //!   with and without guidance; [`eval_closed_loop`]: collisions and off-road
 //!   of MDG driving every vehicle in the simulator, against IDM and the log;

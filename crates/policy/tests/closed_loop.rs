@@ -341,3 +341,48 @@ fn mdg_as_reactive_background_traffic_behind_an_external_agent() {
     };
     assert!(Simulator::new(Arc::new(generate(Family::TJunction, 5)), bad).is_err());
 }
+
+#[test]
+fn route_guidance_keeps_driven_agents_on_their_routes() {
+    let model = pretrained();
+    let mut lateral = Vec::new();
+    for route_guidance in [true, false] {
+        let mut offsets: Vec<f32> = Vec::new();
+        for seed in [3u64, 8] {
+            let s = Arc::new(generate(Family::Intersection, 1_000 + seed));
+            let config = SimConfig {
+                controlled: vec![Selector::Vehicles],
+                controller: Controller::Policy,
+                horizon: Some(40),
+                ..Default::default()
+            };
+            let mut sim = Simulator::new(s, config).unwrap();
+            let mut ctl = MdgController::new(
+                model.clone(),
+                ControllerOptions {
+                    route_guidance,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            while !sim.done() {
+                sim.step(&[], &[], Some(&mut ctl)).unwrap();
+                for &i in sim.selected() {
+                    let st = sim.states()[i];
+                    if let (true, Some((path, s_now, _))) = (st.valid, sim.route_of(i)) {
+                        // Inside the route (past its end nothing is guided).
+                        if s_now < path.length() - 1.0 {
+                            offsets.push(path.project(st.x, st.y, None).lateral.abs());
+                        }
+                    }
+                }
+            }
+        }
+        lateral.push(offsets.iter().map(|&v| f64::from(v)).sum::<f64>() / offsets.len() as f64);
+    }
+    assert!(
+        lateral[0] < 0.1,
+        "mean offset from the route with guidance {lateral:?}"
+    );
+    assert!(lateral[0] < 0.5 * lateral[1], "{lateral:?}");
+}

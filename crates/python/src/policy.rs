@@ -137,7 +137,7 @@ impl MdgPolicy {
     }
 
     /// Closed-loop settings of this model (`mdgsim_policy::closed_loop::ControllerOptions`).
-    #[pyo3(signature = (replan_every=10, reuse=true, schedule="one_step", steps=1, reuse_level=1, known_log=true, seed=0))]
+    #[pyo3(signature = (replan_every=10, reuse=true, schedule="one_step", steps=1, reuse_level=1, known_log=true, seed=0, route_guidance=true, guidance_alpha=0.8))]
     #[allow(clippy::too_many_arguments)]
     fn traffic(
         &self,
@@ -148,6 +148,8 @@ impl MdgPolicy {
         reuse_level: u8,
         known_log: bool,
         seed: u64,
+        route_guidance: bool,
+        guidance_alpha: f32,
     ) -> PyResult<MdgTraffic> {
         MdgTraffic::new(
             self.model.clone(),
@@ -159,6 +161,8 @@ impl MdgPolicy {
                 reuse_level,
                 known_log,
                 seed,
+                route_guidance,
+                guidance_alpha,
             },
         )
     }
@@ -561,7 +565,8 @@ pub fn eval_guidance(
 /// without reuse), by IDM and by the log; `on_scene(done)` after each scene.
 #[pyfunction]
 #[pyo3(signature = (checkpoint, on_scene, scenes=50, first=0, replan_every=10, horizon=None,
-    data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), densities=Vec::new()))]
+    data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), densities=Vec::new(),
+    schedule="one_step", steps=1))]
 #[allow(clippy::too_many_arguments)]
 pub fn eval_closedloop(
     py: Python<'_>,
@@ -576,20 +581,15 @@ pub fn eval_closedloop(
     first_seed: u64,
     paths: Vec<PathBuf>,
     densities: Vec<f32>,
+    schedule: &str,
+    steps: usize,
 ) -> PyResult<String> {
     let (model, _) = py
         .detach(|| checkpoint::load_model(&checkpoint))
         .map_err(policy_err)?;
     let model = Arc::new(model);
     let mut src = source(data, families, first_seed, paths, densities)?;
-    let mdg = |reuse| {
-        Driver::Mdg(ControllerOptions {
-            replan_every,
-            reuse,
-            ..Default::default()
-        })
-    };
-    let drivers = [mdg(true), mdg(false), Driver::Idm, Driver::Log];
+    let drivers = eval_closed_loop::drivers_for(replan_every, schedule, steps);
     // Checked before the first scene.
     if let Driver::Mdg(o) = &drivers[0] {
         MdgController::new(model.clone(), o.clone()).map_err(policy_err)?;

@@ -49,6 +49,8 @@ impl MdgTraffic {
         d.set_item("reuse_level", o.reuse_level)?;
         d.set_item("known_log", o.known_log)?;
         d.set_item("seed", o.seed)?;
+        d.set_item("route_guidance", o.route_guidance)?;
+        d.set_item("guidance_alpha", o.guidance_alpha)?;
         Ok(d)
     }
 }
