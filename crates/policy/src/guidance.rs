@@ -21,13 +21,29 @@ use mdgsim_env::scenario::TrackState;
 
 use crate::error::{Error, Result};
 
+/// Every agent row's current estimate, rolled out: what an objective may
+/// read of the agents it does not move.
+#[derive(Clone, Copy, Debug)]
+pub struct Rollouts<'a> {
+    /// `[B * N][T][x, y, heading, speed]`; padding rows are empty.
+    pub all: &'a [Vec<[f32; 4]>],
+    /// Agent rows per scene `N` (row `r` is in scene `r / N`).
+    pub rows_per_scene: usize,
+}
+
 /// What guidance does to the target agents' futures.
 pub trait Objective {
     /// Moves `states`, `[targets][T][x, y, heading, speed]` (scenario
     /// frame, m, rad, m/s; after every 0.1 s simulator step), in place:
     /// target `k` is the guided agent row `rows[k]`. Only x and y are read
-    /// back (headings and speeds follow from the positions).
-    fn apply(&mut self, rows: &[usize], states: &mut [Vec<[f32; 4]>]) -> Result<()>;
+    /// back (headings and speeds follow from the positions). `rollouts`
+    /// holds every row's estimate before the move.
+    fn apply(
+        &mut self,
+        rows: &[usize],
+        states: &mut [Vec<[f32; 4]>],
+        rollouts: &Rollouts<'_>,
+    ) -> Result<()>;
 }
 
 /// Reach a goal position at the end of the horizon.
@@ -38,7 +54,12 @@ pub struct GoalReaching {
 }
 
 impl Objective for GoalReaching {
-    fn apply(&mut self, rows: &[usize], states: &mut [Vec<[f32; 4]>]) -> Result<()> {
+    fn apply(
+        &mut self,
+        rows: &[usize],
+        states: &mut [Vec<[f32; 4]>],
+        _rollouts: &Rollouts<'_>,
+    ) -> Result<()> {
         if self.goals.len() != rows.len() {
             return Err(Error::Shape {
                 what: "goals".into(),
@@ -62,10 +83,15 @@ impl Objective for GoalReaching {
     }
 }
 
-/// Keep to a route: each target's positions are moved onto its route's
-/// centreline at the arc length they project to, the lateral offset it
-/// starts with fading out over `settle_steps` steps; positions that
-/// project past the route's end are left alone.
+/// Keep to a route, and behind whoever is ahead on it: each target's
+/// positions are moved onto its route's centreline at the arc length they
+/// project to (past the route's end, onto the straight continuation of its
+/// last segment), the lateral offset it starts with fading out over
+/// `settle_steps` steps. At every step the arc length is capped
+/// [`FOLLOW_GAP_M`] behind any other agent of the scene whose estimate is
+/// on the route then (within [`ON_ROUTE_M`] of the centreline, ahead of
+/// the target, heading along it within [`LEADER_HEADING_RAD`]), and never
+/// falls: a follower slows for its predicted leader.
 #[derive(Clone, Debug)]
 pub struct RouteKeeping<'a> {
     /// Per target, its route and a segment index near its start (a hint).
@@ -74,8 +100,51 @@ pub struct RouteKeeping<'a> {
     pub settle_steps: usize,
 }
 
+/// Centre-to-centre distance a follower keeps behind a leader on its route (m).
+pub const FOLLOW_GAP_M: f32 = 7.0;
+/// Distance from a route's centreline within which another agent is on it (m).
+pub const ON_ROUTE_M: f32 = 1.5;
+/// Largest angle between another agent's heading and the route's for it to
+/// lead on the route (rad): crossing traffic does not hold a target back.
+pub const LEADER_HEADING_RAD: f32 = 1.0;
+
+/// A point of `path` at arc length `s`, continued straight past its end.
+fn along(path: &Path, s: f32) -> ([f32; 2], f32) {
+    let len = path.length();
+    if s <= len {
+        let p = path.at(s.max(0.0), false);
+        return ([p.x, p.y], p.heading);
+    }
+    let end = path.at(len, false);
+    let (sin, cos) = end.heading.sin_cos();
+    (
+        [end.x + (s - len) * cos, end.y + (s - len) * sin],
+        end.heading,
+    )
+}
+
+/// Arc length and lateral offset of `(x, y)` on `path` near segment `seg`,
+/// continued straight past its end; the segment it fell on.
+fn locate(path: &Path, x: f32, y: f32, seg: usize) -> (f32, f32, usize) {
+    let pr = path.project(x, y, Some((seg.saturating_sub(4), seg + 40)));
+    let len = path.length();
+    if pr.s < len - 1e-3 {
+        return (pr.s, pr.lateral, pr.segment);
+    }
+    let end = path.at(len, false);
+    let (sin, cos) = end.heading.sin_cos();
+    let (dx, dy) = (x - end.x, y - end.y);
+    let ahead = dx * cos + dy * sin;
+    (len + ahead.max(0.0), -dx * sin + dy * cos, pr.segment)
+}
+
 impl Objective for RouteKeeping<'_> {
-    fn apply(&mut self, rows: &[usize], states: &mut [Vec<[f32; 4]>]) -> Result<()> {
+    fn apply(
+        &mut self,
+        rows: &[usize],
+        states: &mut [Vec<[f32; 4]>],
+        rollouts: &Rollouts<'_>,
+    ) -> Result<()> {
         if self.routes.len() != rows.len() {
             return Err(Error::Shape {
                 what: "routes".into(),
@@ -83,27 +152,49 @@ impl Objective for RouteKeeping<'_> {
                 got: self.routes.len().to_string(),
             });
         }
-        for (traj, &(path, hint)) in states.iter_mut().zip(&self.routes) {
-            let n = path.points().len();
-            if n < 2 {
+        let n = rollouts.rows_per_scene.max(1);
+        for ((traj, &(path, hint)), &row) in states.iter_mut().zip(&self.routes).zip(rows) {
+            if path.points().len() < 2 {
                 continue;
             }
-            let mut seg = hint.min(n - 2);
-            let mut start_lateral = None;
+            let mut seg = hint.min(path.points().len() - 2);
+            let mut lat0 = None;
+            let mut last_s: Option<f32> = None;
+            let scene = row / n;
             for (k, st) in traj.iter_mut().enumerate() {
-                let window = (seg.saturating_sub(4), seg + 40);
-                let pr = path.project(st[0], st[1], Some(window));
-                seg = pr.segment;
-                let lat0 = *start_lateral.get_or_insert(pr.lateral);
-                if pr.s >= path.length() - 1e-3 || pr.s <= 0.0 {
-                    continue;
+                let (s_k, lat, sg) = locate(path, st[0], st[1], seg);
+                seg = sg;
+                let lat0 = *lat0.get_or_insert(lat);
+                // Behind whoever is on the route ahead at this step.
+                let mut cap = f32::INFINITY;
+                // Where the target is held so far: leaders are looked for near it.
+                let (here, _) = along(path, last_s.unwrap_or(s_k));
+                for (o, other) in rollouts.all.iter().enumerate() {
+                    if o == row || o / n != scene {
+                        continue;
+                    }
+                    let Some(q) = other.get(k) else { continue };
+                    if (q[0] - here[0]).hypot(q[1] - here[1]) > 3.0 * FOLLOW_GAP_M + 20.0 {
+                        continue;
+                    }
+                    let (s_o, lat_o, _) = locate(path, q[0], q[1], seg);
+                    let aligned = mdgsim_env::geometry::wrap_angle(q[2] - along(path, s_o).1).abs()
+                        < LEADER_HEADING_RAD;
+                    if aligned && lat_o.abs() <= ON_ROUTE_M && s_o > last_s.unwrap_or(s_k) {
+                        cap = cap.min(s_o - FOLLOW_GAP_M);
+                    }
                 }
+                let mut s_new = s_k.min(cap);
+                if let Some(prev) = last_s {
+                    s_new = s_new.max(prev);
+                }
+                last_s = Some(s_new);
                 let fade = 1.0 - ((k + 1) as f32 / self.settle_steps.max(1) as f32).min(1.0);
-                let foot = path.at(pr.s, false);
-                let (sin, cos) = foot.heading.sin_cos();
+                let (foot, heading) = along(path, s_new);
+                let (sin, cos) = heading.sin_cos();
                 let lateral = lat0 * fade;
-                st[0] = foot.x - lateral * sin;
-                st[1] = foot.y + lateral * cos;
+                st[0] = foot[0] - lateral * sin;
+                st[1] = foot[1] + lateral * cos;
             }
         }
         Ok(())
@@ -266,8 +357,13 @@ mod tests {
             ([30.0, 20.0], 10.0),
         ] {
             let mut states = vec![rollout(start, &[[0.0, 0.0]; 40], 2)];
+            let all = states.clone();
+            let ctx = Rollouts {
+                all: &all,
+                rows_per_scene: 1,
+            };
             GoalReaching { goals: vec![goal] }
-                .apply(&[0], &mut states)
+                .apply(&[0], &mut states, &ctx)
                 .unwrap();
             let end = states[0][79];
             assert!((end[0] - goal[0]).hypot(end[1] - goal[1]) < 1e-3);
@@ -280,6 +376,47 @@ mod tests {
                 for d in 0..2 {
                     assert!(bounds.0[d] <= a[d] && a[d] <= bounds.1[d], "{a:?}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn route_keeping_snaps_to_the_route_and_stops_behind_a_leader() {
+        let path = Path::new([[0.0, 0.0], [200.0, 0.0]]).unwrap();
+        // The target drives at 10 m/s 1.2 m left of the centreline.
+        let start = [0.0, 1.2, 0.0, 10.0];
+        let target = rollout(start, &[[0.0, 0.0]; 40], 2);
+        let leader = vec![[30.0, 0.2, 0.0, 0.0]; 80];
+        let crossing = vec![[15.0, 0.0, 1.57, 5.0]; 80];
+        for (other, stops) in [(leader, true), (crossing, false)] {
+            let all = vec![target.clone(), other];
+            let ctx = Rollouts {
+                all: &all,
+                rows_per_scene: 2,
+            };
+            let mut states = vec![target.clone()];
+            let mut keep = RouteKeeping {
+                routes: vec![(&path, 0)],
+                settle_steps: 20,
+            };
+            keep.apply(&[0], &mut states, &ctx).unwrap();
+            let xs: Vec<f32> = states[0].iter().map(|s| s[0]).collect();
+            assert!(xs.windows(2).all(|w| w[1] >= w[0]), "never backwards");
+            assert!(
+                states[0][19..].iter().all(|s| s[1].abs() < 1e-4),
+                "on the centreline after 2 s"
+            );
+            let end = xs[79];
+            if stops {
+                assert!(
+                    (end - (30.0 - FOLLOW_GAP_M)).abs() < 1e-3,
+                    "held behind the leader: {end}"
+                );
+            } else {
+                assert!(
+                    (end - 80.0).abs() < 1e-2,
+                    "crossing traffic does not hold it: {end}"
+                );
             }
         }
     }

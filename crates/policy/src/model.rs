@@ -43,6 +43,8 @@ pub struct Prepared {
     /// `[B * N, T_a, 1]` 0 / 1.
     valid: Tensor,
     pub(crate) scenes: usize,
+    /// `[B * N]`: the row holds an agent (not padding).
+    pub(crate) present: Vec<bool>,
 }
 
 /// What the loss sums are divided by: the counts of valid (agent, step)
@@ -178,6 +180,10 @@ impl Mdg {
             target: Tensor::from_vec(target, (b * n, ta, 2), dev)?,
             valid: Tensor::from_vec(valid, (b * n, ta, 1), dev)?,
             scenes: b,
+            present: scenes
+                .iter()
+                .flat_map(|s| s.agents.iter().map(Option::is_some))
+                .collect(),
         })
     }
 

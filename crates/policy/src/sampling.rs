@@ -20,7 +20,7 @@ use mdgsim_env::builtin::rng::Rng;
 use crate::config::MdgConfig;
 use crate::denoiser::DenoiserContext;
 use crate::error::{Error, Result};
-use crate::guidance::{self, Guidance};
+use crate::guidance::{self, Guidance, Rollouts};
 use crate::masks::Mask;
 use crate::model::{Mdg, Prepared};
 use crate::scene::SceneTensors;
@@ -463,18 +463,22 @@ impl Mdg {
                 .collect()
         };
         let start = |r: usize| [starts[r][0], starts[r][1], starts[r][2], starts[r][3]];
-        let mut states: Vec<Vec<[f32; 4]>> = g
-            .rows
-            .iter()
-            .map(|&r| {
-                guidance::rollout(
-                    start(r),
-                    &phys(&values[r * ta * 2..(r + 1) * ta * 2]),
-                    c.chunk,
-                )
-            })
+        let roll = |r: usize| {
+            guidance::rollout(
+                start(r),
+                &phys(&values[r * ta * 2..(r + 1) * ta * 2]),
+                c.chunk,
+            )
+        };
+        let all: Vec<Vec<[f32; 4]>> = (0..p.present.len())
+            .map(|r| if p.present[r] { roll(r) } else { Vec::new() })
             .collect();
-        g.objective.apply(&g.rows, &mut states)?;
+        let mut states: Vec<Vec<[f32; 4]>> = g.rows.iter().map(|&r| all[r].clone()).collect();
+        let rollouts = Rollouts {
+            all: &all,
+            rows_per_scene: c.agents,
+        };
+        g.objective.apply(&g.rows, &mut states, &rollouts)?;
         let mut moved = Vec::with_capacity(g.rows.len() * ta * 2);
         for (k, &r) in g.rows.iter().enumerate() {
             if states[k].len() != ta * c.chunk || states[k].iter().flatten().any(|v| !v.is_finite())

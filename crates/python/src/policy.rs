@@ -13,7 +13,7 @@ use mdgsim_policy::data::{FileScenes, SceneSource};
 use mdgsim_policy::eval::{self, EvalOptions, Method};
 use mdgsim_policy::eval_closed_loop::{self, Driver};
 use mdgsim_policy::eval_guidance::{GuidanceOptions, guidance_table, methods_for};
-use mdgsim_policy::guidance::{GoalReaching, Guidance, Objective};
+use mdgsim_policy::guidance::{GoalReaching, Guidance, Objective, Rollouts};
 use mdgsim_policy::run::{self, TrainOptions};
 use mdgsim_policy::sampling::{
     SampleOptions, Trajectories, named_schedule, rows_in_order, target_rows, trajectories,
@@ -317,6 +317,7 @@ impl Objective for PyObjective<'_> {
         &mut self,
         _rows: &[usize],
         states: &mut [Vec<[f32; 4]>],
+        _rollouts: &Rollouts<'_>,
     ) -> mdgsim_policy::Result<()> {
         let (k, t) = (states.len(), states.first().map_or(0, Vec::len));
         let out = Python::attach(|py| -> PyResult<Vec<f32>> {
