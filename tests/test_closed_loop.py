@@ -158,8 +158,9 @@ def test_mdg_background_drives_the_traffic_in_rust(policy: mdgsim.MDGPolicy) -> 
     assert np.array_equal(mdg, again), "the same seed gives the same rollout"
     assert not np.allclose(mdg, log), "MDG moves the background"
     assert np.isfinite(run("mdg")).all()
-    traffic = mdgsim.MDGTraffic(policy, replan_every=1, reuse=False, schedule="time", steps=2)
-    assert traffic.options["replan_every"] == 1 and traffic.options["schedule"] == "time"
+    traffic = mdgsim.MDGTraffic(policy, replan_every=1, reuse=False, schedule="time", steps=2, route_guidance=False)
+    o = traffic.options
+    assert (o["replan_every"], o["schedule"], o["reuse"], o["route_guidance"]) == (1, "time", False, False)
 
 
 @pytest.mark.parametrize(
@@ -170,6 +171,8 @@ def test_mdg_background_drives_the_traffic_in_rust(policy: mdgsim.MDGPolicy) -> 
         ({"schedule": "diagonal"}, "schedule"),
         ({"reuse_level": 0}, "reuse_level"),
         ({"reuse": "yes"}, "reuse"),
+        ({"route_guidance": 1}, "route_guidance"),
+        ({"guidance_alpha": 0.0}, "guidance_alpha"),
         ({"policy": "pretrained"}, "MDGPolicy"),
     ],
 )

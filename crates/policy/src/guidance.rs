@@ -27,6 +27,8 @@ use crate::error::{Error, Result};
 pub struct Rollouts<'a> {
     /// `[B * N][T][x, y, heading, speed]`; padding rows are empty.
     pub all: &'a [Vec<[f32; 4]>],
+    /// Every row's current state `[B * N][x, y, heading, speed]`.
+    pub starts: &'a [[f32; 4]],
     /// Agent rows per scene `N` (row `r` is in scene `r / N`).
     pub rows_per_scene: usize,
 }
@@ -87,7 +89,8 @@ impl Objective for GoalReaching {
 /// positions are moved onto its route's centreline at the arc length they
 /// project to (past the route's end, onto the straight continuation of its
 /// last segment), the lateral offset it starts with fading out over
-/// `settle_steps` steps. At every step the arc length is capped
+/// `settle_steps` steps; a target whose route is shorter than
+/// [`WAITING_ROUTE_M`] stays where it is. At every step the arc length is capped
 /// [`FOLLOW_GAP_M`] behind any other agent of the scene whose estimate is
 /// on the route then (within [`ON_ROUTE_M`] of the centreline, ahead of
 /// the target, heading along it within [`LEADER_HEADING_RAD`]), and never
@@ -99,6 +102,10 @@ pub struct RouteKeeping<'a> {
     /// Steps over which the starting lateral offset fades to 0.
     pub settle_steps: usize,
 }
+
+/// A route shorter than this (m) is that of a vehicle its log keeps in
+/// place (a map-matched route ends where the log stops): guidance holds it.
+pub const WAITING_ROUTE_M: f32 = 2.0;
 
 /// Centre-to-centre distance a follower keeps behind a leader on its route (m).
 pub const FOLLOW_GAP_M: f32 = 7.0;
@@ -154,7 +161,12 @@ impl Objective for RouteKeeping<'_> {
         }
         let n = rollouts.rows_per_scene.max(1);
         for ((traj, &(path, hint)), &row) in states.iter_mut().zip(&self.routes).zip(rows) {
-            if path.points().len() < 2 {
+            if path.length() < WAITING_ROUTE_M {
+                // The log keeps it where it is: so does guidance.
+                let [x, y, ..] = rollouts.starts[row];
+                for st in traj.iter_mut() {
+                    (st[0], st[1]) = (x, y);
+                }
                 continue;
             }
             let mut seg = hint.min(path.points().len() - 2);
@@ -360,6 +372,7 @@ mod tests {
             let all = states.clone();
             let ctx = Rollouts {
                 all: &all,
+                starts: &[start],
                 rows_per_scene: 1,
             };
             GoalReaching { goals: vec![goal] }
@@ -390,8 +403,10 @@ mod tests {
         let crossing = vec![[15.0, 0.0, 1.57, 5.0]; 80];
         for (other, stops) in [(leader, true), (crossing, false)] {
             let all = vec![target.clone(), other];
+            let starts = [start, [30.0, 0.2, 0.0, 0.0]];
             let ctx = Rollouts {
                 all: &all,
+                starts: &starts,
                 rows_per_scene: 2,
             };
             let mut states = vec![target.clone()];

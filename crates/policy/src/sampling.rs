@@ -474,8 +474,10 @@ impl Mdg {
             .map(|r| if p.present[r] { roll(r) } else { Vec::new() })
             .collect();
         let mut states: Vec<Vec<[f32; 4]>> = g.rows.iter().map(|&r| all[r].clone()).collect();
+        let start_rows: Vec<[f32; 4]> = (0..starts.len()).map(start).collect();
         let rollouts = Rollouts {
             all: &all,
+            starts: &start_rows,
             rows_per_scene: c.agents,
         };
         g.objective.apply(&g.rows, &mut states, &rollouts)?;

@@ -127,6 +127,7 @@ fn a_replan_with_reuse_starts_from_the_previous_plan_shifted() {
         },
     )
     .unwrap();
+    let t_first = sim.t();
     sim.step(&[], &[], Some(&mut ctl)).unwrap();
     let agents = sim.selected().to_vec();
     let first: Vec<Vec<[f32; 2]>> = agents
@@ -150,7 +151,7 @@ fn a_replan_with_reuse_starts_from_the_previous_plan_shifted() {
                 assert_eq!(levels[j], k);
             }
         }
-        assert_ne!(ctl.last_plan(i).unwrap().1, &first[k_agent][..]);
+        assert_eq!(ctl.last_plan(i).unwrap().0, t_first + 10, "a new plan");
     }
     assert!(ctl.stats().consistency_m().is_finite());
     // Without reuse nothing is reused.
