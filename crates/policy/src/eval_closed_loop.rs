@@ -7,7 +7,9 @@
 //! - **collision**: the share of agent-steps in collision (the simulator's
 //!   box-overlap metric);
 //! - **off-road**: the share of agent-steps off the road (the simulator's
-//!   road-edge metric, where it applies);
+//!   road-edge metric, where it applies), over the vehicles on the road at
+//!   the start (parked cars beyond the mapped edges are not scored, as in
+//!   open loop, so the log scores about 0 on real data too);
 //! - **log displacement**: the mean distance to the logged position;
 //! - for MDG, plan consistency (the mean displacement between consecutive
 //!   plans over their overlap, [`crate::closed_loop::ClosedLoopStats`]);
@@ -153,6 +155,12 @@ pub fn closed_loop_table(
                 Err(e) => return Err(e.into()),
             };
             let driven = sim.selected().to_vec();
+            // Off-road counts vehicles on the road at the start (as in open
+            // loop: parked cars beyond the mapped edges are not scored).
+            let m0 = sim.metrics();
+            let on_road: Vec<bool> = (0..sim.states().len())
+                .map(|i| m0.offroad_valid[i] && !m0.offroad[i])
+                .collect();
             let mut policy = match d {
                 Driver::Mdg(o) => Some(MdgController::new(model.clone(), o.clone())?),
                 _ => None,
@@ -168,7 +176,7 @@ pub fn closed_loop_table(
                     }
                     sum.steps += 1;
                     sum.collided += usize::from(m.collision[i]);
-                    if m.offroad_valid[i] {
+                    if m.offroad_valid[i] && on_road[i] {
                         sum.offroad_valid += 1;
                         sum.offroad += usize::from(m.offroad[i]);
                     }
