@@ -225,7 +225,7 @@ class MdgPolicy:
 
 @final
 class MdgTraffic:
-    def options(self) -> dict[str, Any]: ...
+    def options_json(self) -> str: ...
 
 @final
 class MdgActor:

@@ -127,6 +127,14 @@ def _checkpoint(spec: str) -> Path:
     return path
 
 
+def _progress(args: argparse.Namespace) -> Any:
+    def on_scene(k: int) -> None:
+        if not args.quiet:
+            print(f"\r{_bar(k, args.scenes)} scene {k}/{args.scenes}", end="", file=sys.stderr, flush=True)
+
+    return on_scene
+
+
 def _render(args: argparse.Namespace) -> int:
     _writable_file(args.out, "--out")
     scenario = _scenario(args.scenario, args.index, args.format)
@@ -295,23 +303,14 @@ def _schedules(spec: str) -> list[tuple[str, str, int]]:
 
 
 def _eval_openloop(args: argparse.Namespace) -> int:
-    from .policy import MDGPolicy
-
-    checkpoint = MDGPolicy.pretrained().path if args.checkpoint == "pretrained" else Path(args.checkpoint)
-    if not checkpoint.exists():
-        raise ConfigError(f"no checkpoint at {checkpoint}")
+    checkpoint = _checkpoint(args.checkpoint)
     if args.json:
         _writable_file(args.json, "--json")
     data = _data(args.data, args.first_seed)
-
-    def on_scene(k: int) -> None:
-        if not args.quiet:
-            print(f"\r{_bar(k, args.scenes)} scene {k}/{args.scenes}", end="", file=sys.stderr, flush=True)
-
     scores = json.loads(
         _core.eval_openloop(
             str(checkpoint),
-            on_scene,
+            _progress(args),
             _schedules(args.schedules),
             scenes=args.scenes,
             first=0,
@@ -356,14 +355,6 @@ def _steps_list(text: str) -> list[int]:
     if not out or any(v < 1 or v > 1000 for v in out):
         raise ConfigError(f"--steps expects integers in [1, 1000], got {text!r}")
     return out
-
-
-def _progress(args: argparse.Namespace) -> Any:
-    def on_scene(k: int) -> None:
-        if not args.quiet:
-            print(f"\r{_bar(k, args.scenes)} scene {k}/{args.scenes}", end="", file=sys.stderr, flush=True)
-
-    return on_scene
 
 
 def _eval_guidance(args: argparse.Namespace) -> int:

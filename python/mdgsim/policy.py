@@ -346,7 +346,7 @@ class MDGTraffic:
     @property
     def options(self) -> dict[str, Any]:
         """The closed-loop settings."""
-        return dict(self._core.options())
+        return dict(json.loads(self._core.options_json()))
 
     def __repr__(self) -> str:
         o = self.options

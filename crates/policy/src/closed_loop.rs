@@ -35,17 +35,19 @@ use mdgsim_env::error::Error as EnvError;
 use mdgsim_env::scenario::Scenario;
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView};
 
+use crate::config::MdgConfig;
 use crate::guidance::{self, Guidance, RouteKeeping};
 use crate::model::Mdg;
 use crate::sampling::{InitialPlan, KnownRows, SampleOptions, named_schedule};
 use crate::scene::SceneBuilder;
+use crate::schedule::Schedule;
 
 /// Steps over which route guidance fades a driven agent's starting
 /// offset from its route's centreline (2 s).
 pub const ROUTE_SETTLE_STEPS: usize = 20;
 
 /// Settings of [`MdgController`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ControllerOptions {
     /// Simulator steps between replans, at least 1 and at most the model's
     /// horizon (10: 1 Hz).
@@ -69,6 +71,34 @@ pub struct ControllerOptions {
     pub route_guidance: bool,
     /// Guidance alpha of route guidance, in `(0, 1]`.
     pub guidance_alpha: f32,
+}
+
+impl ControllerOptions {
+    /// Checks the settings against a model of `c`: the interval within its
+    /// horizon, the reuse level within `1..=K`, alpha in `(0, 1]`, the
+    /// schedule's name and steps (now, not at the first replan). Returns
+    /// the schedule.
+    pub fn validate(&self, c: &MdgConfig) -> crate::Result<Schedule> {
+        if self.replan_every == 0 || self.replan_every > c.horizon {
+            return Err(crate::Error::Config(format!(
+                "replan_every must be between 1 and the model's horizon of {} steps, got {}",
+                c.horizon, self.replan_every
+            )));
+        }
+        if self.reuse && (self.reuse_level == 0 || self.reuse_level as usize > c.levels) {
+            return Err(crate::Error::Config(format!(
+                "reuse_level must be between 1 and K = {}, got {}",
+                c.levels, self.reuse_level
+            )));
+        }
+        if !(self.guidance_alpha > 0.0 && self.guidance_alpha <= 1.0) {
+            return Err(crate::Error::Config(format!(
+                "guidance_alpha must be in (0, 1], got {}",
+                self.guidance_alpha
+            )));
+        }
+        named_schedule(c, &self.schedule, self.steps, None, None)
+    }
 }
 
 impl Default for ControllerOptions {
@@ -132,6 +162,8 @@ struct LastPlan {
 pub struct MdgController {
     model: Arc<Mdg>,
     options: ControllerOptions,
+    /// The options' mask schedule.
+    schedule: Schedule,
     /// The scene builder of the scenario it last planned in.
     builder: Option<(String, Arc<SceneBuilder>)>,
     last: HashMap<usize, LastPlan>,
@@ -144,30 +176,11 @@ pub struct MdgController {
 impl MdgController {
     /// A controller of `model`; checks the options against it.
     pub fn new(model: Arc<Mdg>, options: ControllerOptions) -> crate::Result<Self> {
-        let c = &model.config;
-        if options.replan_every == 0 || options.replan_every > c.horizon {
-            return Err(crate::Error::Config(format!(
-                "replan_every must be between 1 and the model's horizon of {} steps, got {}",
-                c.horizon, options.replan_every
-            )));
-        }
-        if options.reuse && (options.reuse_level == 0 || options.reuse_level as usize > c.levels) {
-            return Err(crate::Error::Config(format!(
-                "reuse_level must be between 1 and K = {}, got {}",
-                c.levels, options.reuse_level
-            )));
-        }
-        if !(options.guidance_alpha > 0.0 && options.guidance_alpha <= 1.0) {
-            return Err(crate::Error::Config(format!(
-                "guidance_alpha must be in (0, 1], got {}",
-                options.guidance_alpha
-            )));
-        }
-        // The schedule's name and steps are checked now, not at the first replan.
-        named_schedule(c, &options.schedule, options.steps, None, None)?;
+        let schedule = options.validate(&model.config)?;
         Ok(Self {
             model,
             options,
+            schedule,
             builder: None,
             last: HashMap::new(),
             started: HashMap::new(),
@@ -241,7 +254,8 @@ impl MdgController {
                 view.dynamics.name()
             )));
         }
-        let c = self.model.config.clone();
+        let model = self.model.clone();
+        let c = &model.config;
         let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
         let builder = self.builder(view.scenario);
         let groups = self.groups(view);
@@ -282,34 +296,36 @@ impl MdgController {
                     if s >= ta {
                         continue;
                     }
-                    for j in 0..ta - s {
-                        let e = row * ta + j;
-                        init.actions[e * 2] = last.actions[j + s][0];
-                        init.actions[e * 2 + 1] = last.actions[j + s][1];
-                        init.levels[e] = self.options.reuse_level;
-                    }
-                    let start = (0..ta)
+                    // Kept steps from the old plan, the tail fresh (K).
+                    let start: Vec<[f32; 2]> = (0..ta)
+                        .map(|j| last.actions.get(j + s).copied().unwrap_or([0.0; 2]))
+                        .collect();
+                    let levels: Vec<u8> = (0..ta)
                         .map(|j| {
-                            let e = row * ta + j;
-                            [init.actions[e * 2], init.actions[e * 2 + 1]]
+                            if j + s < ta {
+                                self.options.reuse_level
+                            } else {
+                                k
+                            }
                         })
                         .collect();
-                    self.started
-                        .insert(i, (start, init.levels[row * ta..(row + 1) * ta].to_vec()));
+                    init.actions[row * ta * 2..(row + 1) * ta * 2]
+                        .copy_from_slice(start.as_flattened());
+                    init.levels[row * ta..(row + 1) * ta].copy_from_slice(&levels);
+                    self.started.insert(i, (start, levels));
                     reused += 1;
                 }
             }
         }
-        let schedule = named_schedule(&c, &self.options.schedule, self.options.steps, None, None)?;
         let seed = self.options.seed ^ (view.t as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        let mut opts = SampleOptions::new(schedule, 1, seed)?;
+        let mut opts = SampleOptions::new(self.schedule.clone(), 1, seed)?;
         if !known.rows.is_empty() {
             opts.known = Some(known);
         }
         if reused > 0 {
             opts.init = Some(init);
         }
-        let p = self.model.prepare(&scenes, &Device::Cpu)?;
+        let p = model.prepare(&scenes, &Device::Cpu)?;
         // Route guidance: every driven row with a route.
         let mut guided = Vec::new();
         let mut routes = Vec::new();
@@ -336,8 +352,7 @@ impl MdgController {
             objective: &mut keeping,
         };
         let use_guidance = !guidance.rows.is_empty();
-        let sample = self
-            .model
+        let sample = model
             .sample_with(&p, &opts, use_guidance.then_some(&mut guidance))?
             .remove(0)
             .flatten_all()?
@@ -360,15 +375,7 @@ impl MdgController {
                         [sample[e], sample[e + 1]]
                     })
                     .collect();
-                let phys: Vec<[f32; 2]> = norm
-                    .iter()
-                    .map(|a| {
-                        [
-                            a[0] * c.action_std[0] + c.action_mean[0],
-                            a[1] * c.action_std[1] + c.action_mean[1],
-                        ]
-                    })
-                    .collect();
+                let phys: Vec<[f32; 2]> = norm.iter().map(|&a| c.physical_action(a)).collect();
                 for (j, a) in phys.iter().enumerate() {
                     for q in 0..c.chunk {
                         actions[j * c.chunk + q][col] = [a[0], a[1], 0.0, 0.0];

@@ -190,6 +190,22 @@ impl MdgConfig {
         self.horizon / self.chunk
     }
 
+    /// The physical action (m/s^2, rad/s) of a normalised one.
+    pub fn physical_action(&self, a: [f32; 2]) -> [f32; 2] {
+        [
+            a[0] * self.action_std[0] + self.action_mean[0],
+            a[1] * self.action_std[1] + self.action_mean[1],
+        ]
+    }
+
+    /// The normalised action of a physical one (m/s^2, rad/s).
+    pub fn normalised_action(&self, a: [f32; 2]) -> [f32; 2] {
+        [
+            (a[0] - self.action_mean[0]) / self.action_std[0],
+            (a[1] - self.action_mean[1]) / self.action_std[1],
+        ]
+    }
+
     /// Whether `other` describes the same model: every setting equal except
     /// the optimiser's (learning rate and its schedule, weight decay,
     /// gradient clipping), which a resumed run may change (to anneal the

@@ -118,6 +118,11 @@ pub fn closed_loop_table(
     if scenes == 0 {
         return Err(Error::Config("scenes must be positive".into()));
     }
+    for d in drivers {
+        if let Driver::Mdg(o) = d {
+            o.validate(&model.config)?;
+        }
+    }
     #[derive(Default, Clone)]
     struct Sums {
         steps: usize,
@@ -226,28 +231,4 @@ pub fn closed_loop_table(
             scenes: s.scenes,
         })
         .collect())
-}
-
-/// The table as Markdown.
-pub fn markdown_table(rows: &[ClosedLoopRow]) -> String {
-    let mut out = String::from(
-        "| method | collision (%) | off-road (%) | log displacement (m) | plan consistency (m) | agent-steps/s | vehicles / scene |\n|---|---:|---:|---:|---:|---:|---:|\n",
-    );
-    for r in rows {
-        out.push_str(&format!(
-            "| {} | {:.2} | {:.2} | {:.2} | {} | {:.0} | {:.1} |\n",
-            r.method,
-            100.0 * r.collision_rate,
-            100.0 * r.offroad_rate,
-            r.log_displacement_m,
-            if r.plan_consistency_m.is_nan() {
-                "-".to_string()
-            } else {
-                format!("{:.3}", r.plan_consistency_m)
-            },
-            r.agent_steps_per_s,
-            r.agents_per_scene
-        ));
-    }
-    out
 }

@@ -388,25 +388,3 @@ fn predictor_future(
     }
     Ok(out)
 }
-
-/// The table as Markdown: method, CR %, GR %, SADE m (each with its
-/// spread over seeds), ms per scene.
-pub fn markdown_table(rows: &[GuidanceRow]) -> String {
-    let mut out = String::from(
-        "| method | CR (%) | GR (%) | SADE (m) | ms / scene |\n|---|---:|---:|---:|---:|\n",
-    );
-    for r in rows {
-        out.push_str(&format!(
-            "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.3} ± {:.3} | {:.1} |\n",
-            r.method,
-            100.0 * r.collision_rate,
-            100.0 * r.collision_rate_std,
-            100.0 * r.goal_reach_rate,
-            100.0 * r.goal_reach_rate_std,
-            r.sade,
-            r.sade_std,
-            r.ms_per_scene
-        ));
-    }
-    out
-}

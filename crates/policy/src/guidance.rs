@@ -48,6 +48,18 @@ pub trait Objective {
     ) -> Result<()>;
 }
 
+/// An objective's `what` (goals, routes) must number one per target.
+fn one_per_target(what: &str, have: usize, rows: &[usize]) -> Result<()> {
+    if have == rows.len() {
+        return Ok(());
+    }
+    Err(Error::Shape {
+        what: what.into(),
+        expected: format!("{} (one per target)", rows.len()),
+        got: have.to_string(),
+    })
+}
+
 /// Reach a goal position at the end of the horizon.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GoalReaching {
@@ -62,13 +74,7 @@ impl Objective for GoalReaching {
         states: &mut [Vec<[f32; 4]>],
         _rollouts: &Rollouts<'_>,
     ) -> Result<()> {
-        if self.goals.len() != rows.len() {
-            return Err(Error::Shape {
-                what: "goals".into(),
-                expected: format!("{} (one per target)", rows.len()),
-                got: self.goals.len().to_string(),
-            });
-        }
+        one_per_target("goals", self.goals.len(), rows)?;
         for (traj, goal) in states.iter_mut().zip(&self.goals) {
             let Some(last) = traj.last().copied() else {
                 continue;
@@ -152,13 +158,7 @@ impl Objective for RouteKeeping<'_> {
         states: &mut [Vec<[f32; 4]>],
         rollouts: &Rollouts<'_>,
     ) -> Result<()> {
-        if self.routes.len() != rows.len() {
-            return Err(Error::Shape {
-                what: "routes".into(),
-                expected: format!("{} (one per target)", rows.len()),
-                got: self.routes.len().to_string(),
-            });
-        }
+        one_per_target("routes", self.routes.len(), rows)?;
         let n = rollouts.rows_per_scene.max(1);
         for ((traj, &(path, hint)), &row) in states.iter_mut().zip(&self.routes).zip(rows) {
             if path.length() < WAITING_ROUTE_M {

@@ -74,12 +74,18 @@ impl SampleOptions {
         let seeds = (0..count as u64)
             .map(|s| seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ s)
             .collect();
-        Ok(Self {
+        Ok(Self::with_seeds(schedule, seeds))
+    }
+
+    /// One sample per seed of `seeds` along `schedule`, nothing known, no
+    /// initial plan.
+    pub fn with_seeds(schedule: Schedule, seeds: Vec<u64>) -> Self {
+        Self {
             schedule,
             seeds,
             known: None,
             init: None,
-        })
+        }
     }
 
     /// Checks the known rows and the initial plan against a batch of
@@ -172,18 +178,7 @@ pub fn trajectories(
 /// track ids `want` (each once, each among the scene's rows `ids`), then
 /// every other row of the model's `agents` in row order.
 pub fn rows_in_order(ids: &[i64], want: &[i64], agents: usize) -> Result<Vec<usize>> {
-    let mut order = Vec::with_capacity(agents);
-    for id in want {
-        let row = ids.iter().position(|x| x == id).ok_or_else(|| {
-            Error::Config(format!(
-                "order names track {id}, which is not among the scene's agent rows {ids:?}"
-            ))
-        })?;
-        if order.contains(&row) {
-            return Err(Error::Config(format!("order names track {id} twice")));
-        }
-        order.push(row);
-    }
+    let mut order = rows_of(ids, want, "order")?;
     order.extend(
         (0..agents)
             .filter(|r| !order.contains(r))
@@ -195,15 +190,21 @@ pub fn rows_in_order(ids: &[i64], want: &[i64], agents: usize) -> Result<Vec<usi
 /// The rows of the track ids `targets` among a scene's agent rows `ids`
 /// (guidance targets), each once.
 pub fn target_rows(ids: &[i64], targets: &[i64]) -> Result<Vec<usize>> {
-    let mut rows = Vec::with_capacity(targets.len());
-    for id in targets {
+    rows_of(ids, targets, "guidance")
+}
+
+/// The rows of the track ids `want` among `ids`, each once; errors name
+/// `what` asked for them.
+fn rows_of(ids: &[i64], want: &[i64], what: &str) -> Result<Vec<usize>> {
+    let mut rows = Vec::with_capacity(want.len());
+    for id in want {
         let row = ids.iter().position(|x| x == id).ok_or_else(|| {
             Error::Config(format!(
-                "guidance names track {id}, which is not among the scene's agent rows {ids:?}"
+                "{what} names track {id}, which is not among the scene's agent rows {ids:?}"
             ))
         })?;
         if rows.contains(&row) {
-            return Err(Error::Config(format!("guidance names track {id} twice")));
+            return Err(Error::Config(format!("{what} names track {id} twice")));
         }
         rows.push(row);
     }
@@ -263,12 +264,7 @@ impl Mdg {
     /// deterministic for `seed`.
     pub fn sample(&self, p: &Prepared, schedule: &Schedule, seed: u64) -> Result<Tensor> {
         let ctx = self.context(p)?;
-        let opts = SampleOptions {
-            schedule: schedule.clone(),
-            seeds: vec![seed],
-            known: None,
-            init: None,
-        };
+        let opts = SampleOptions::with_seeds(schedule.clone(), vec![seed]);
         self.sample_in(p, &ctx, &opts, seed, None)
     }
 
@@ -280,13 +276,11 @@ impl Mdg {
         schedule: &Schedule,
         seeds: &[u64],
     ) -> Result<Vec<Tensor>> {
-        let opts = SampleOptions {
-            schedule: schedule.clone(),
-            seeds: seeds.to_vec(),
-            known: None,
-            init: None,
-        };
-        self.sample_with(p, &opts, None)
+        self.sample_with(
+            p,
+            &SampleOptions::with_seeds(schedule.clone(), seeds.to_vec()),
+            None,
+        )
     }
 
     /// One sample per seed of `opts`, sharing one pass of the encoder, with
@@ -451,33 +445,26 @@ impl Mdg {
         let c = &self.config;
         let ta = c.action_steps();
         let values = x_hat.flatten_all()?.to_vec1::<f32>()?;
-        let starts = p.state.to_vec2::<f32>()?;
-        let phys = |v: &[f32]| -> Vec<[f32; 2]> {
-            v.chunks(2)
-                .map(|a| {
-                    [
-                        a[0] * c.action_std[0] + c.action_mean[0],
-                        a[1] * c.action_std[1] + c.action_mean[1],
-                    ]
-                })
-                .collect()
-        };
-        let start = |r: usize| [starts[r][0], starts[r][1], starts[r][2], starts[r][3]];
+        let starts: Vec<[f32; 4]> = p
+            .state
+            .to_vec2::<f32>()?
+            .into_iter()
+            .map(|s| [s[0], s[1], s[2], s[3]])
+            .collect();
         let roll = |r: usize| {
-            guidance::rollout(
-                start(r),
-                &phys(&values[r * ta * 2..(r + 1) * ta * 2]),
-                c.chunk,
-            )
+            let phys: Vec<[f32; 2]> = values[r * ta * 2..(r + 1) * ta * 2]
+                .chunks(2)
+                .map(|a| c.physical_action([a[0], a[1]]))
+                .collect();
+            guidance::rollout(starts[r], &phys, c.chunk)
         };
         let all: Vec<Vec<[f32; 4]>> = (0..p.present.len())
             .map(|r| if p.present[r] { roll(r) } else { Vec::new() })
             .collect();
         let mut states: Vec<Vec<[f32; 4]>> = g.rows.iter().map(|&r| all[r].clone()).collect();
-        let start_rows: Vec<[f32; 4]> = (0..starts.len()).map(start).collect();
         let rollouts = Rollouts {
             all: &all,
-            starts: &start_rows,
+            starts: &starts,
             rows_per_scene: c.agents,
         };
         g.objective.apply(&g.rows, &mut states, &rollouts)?;
@@ -490,9 +477,8 @@ impl Mdg {
                     ta * c.chunk
                 )));
             }
-            for a in guidance::actions_tracking(start(r), &states[k], c.chunk) {
-                moved.push((a[0] - c.action_mean[0]) / c.action_std[0]);
-                moved.push((a[1] - c.action_mean[1]) / c.action_std[1]);
+            for a in guidance::actions_tracking(starts[r], &states[k], c.chunk) {
+                moved.extend(c.normalised_action(a));
             }
         }
         put_rows(x_hat, &g.rows, &moved, ta)

@@ -8,10 +8,10 @@ use std::sync::Arc;
 
 use mdgsim_env::sim::{SimConfig, Simulator};
 use mdgsim_policy::checkpoint::{self, Metadata};
-use mdgsim_policy::closed_loop::{ControllerOptions, MdgController};
+use mdgsim_policy::closed_loop::ControllerOptions;
 use mdgsim_policy::data::{FileScenes, SceneSource};
 use mdgsim_policy::eval::{self, EvalOptions, Method};
-use mdgsim_policy::eval_closed_loop::{self, Driver};
+use mdgsim_policy::eval_closed_loop;
 use mdgsim_policy::eval_guidance::{GuidanceOptions, guidance_table, methods_for};
 use mdgsim_policy::guidance::{GoalReaching, Guidance, Objective, Rollouts};
 use mdgsim_policy::run::{self, TrainOptions};
@@ -98,6 +98,35 @@ where
             false
         })
     })
+}
+
+/// Loads the checkpoint at `path` with the GIL released.
+fn load(py: Python<'_>, path: &std::path::Path) -> PyResult<Mdg> {
+    py.detach(|| checkpoint::load_model(path))
+        .map(|(m, _)| m)
+        .map_err(policy_err)
+}
+
+/// Runs an evaluation with the GIL released, `on_scene(done)` called after
+/// each scene (a Python error stops it and is raised), and returns its
+/// result as JSON.
+fn eval_json<T: serde::Serialize + Send>(
+    py: Python<'_>,
+    on_scene: Bound<'_, PyAny>,
+    run: impl FnOnce(&mut dyn FnMut(usize) -> bool) -> mdgsim_policy::Result<T> + Send,
+) -> PyResult<String> {
+    let callback = on_scene.unbind();
+    let mut raised: Option<PyErr> = None;
+    let out = py
+        .detach(|| {
+            // Only an error stops an evaluation; the callback's result is not read.
+            run(&mut |k| call_back(&callback, k, &mut raised) || raised.is_none())
+        })
+        .map_err(policy_err)?;
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    serde_json::to_string(&out).map_err(|e| config_error(e.to_string()))
 }
 
 /// MDG loaded from a checkpoint.
@@ -473,9 +502,7 @@ pub fn eval_openloop(
     paths: Vec<PathBuf>,
     densities: Vec<f32>,
 ) -> PyResult<String> {
-    let (model, _) = py
-        .detach(|| checkpoint::load_model(&checkpoint))
-        .map_err(policy_err)?;
+    let model = load(py, &checkpoint)?;
     let mut methods = Vec::new();
     for (label, name, steps) in schedules {
         let s = named_schedule(&model.config, &name, steps, None, None).map_err(policy_err)?;
@@ -494,20 +521,9 @@ pub fn eval_openloop(
         samples,
         seed,
     };
-    let callback = on_scene.unbind();
-    let mut raised: Option<PyErr> = None;
-    let scores = py
-        .detach(|| {
-            eval::open_loop(&model, &methods, &mut src, &opts, |k| {
-                // Only an error stops an evaluation; the result is not read.
-                call_back(&callback, k, &mut raised) || raised.is_none()
-            })
-        })
-        .map_err(policy_err)?;
-    if let Some(e) = raised {
-        return Err(e);
-    }
-    serde_json::to_string(&scores).map_err(|e| config_error(e.to_string()))
+    eval_json(py, on_scene, |progress| {
+        eval::open_loop(&model, &methods, &mut src, &opts, progress)
+    })
 }
 
 /// JSON list of `mdgsim_policy::eval_guidance::GuidanceRow`: goal guidance
@@ -532,9 +548,7 @@ pub fn eval_guidance(
     first_seed: u64,
     paths: Vec<PathBuf>,
 ) -> PyResult<String> {
-    let (model, _) = py
-        .detach(|| checkpoint::load_model(&checkpoint))
-        .map_err(policy_err)?;
+    let model = load(py, &checkpoint)?;
     let builtin = data == "builtin";
     let mut src = source(data, families, first_seed, paths, Vec::new())?;
     let opts = GuidanceOptions {
@@ -546,19 +560,9 @@ pub fn eval_guidance(
         builtin,
     };
     let methods = methods_for(&steps);
-    let callback = on_scene.unbind();
-    let mut raised: Option<PyErr> = None;
-    let rows = py
-        .detach(|| {
-            guidance_table(&model, &methods, &mut src, &opts, |k| {
-                call_back(&callback, k, &mut raised) || raised.is_none()
-            })
-        })
-        .map_err(policy_err)?;
-    if let Some(e) = raised {
-        return Err(e);
-    }
-    serde_json::to_string(&rows).map_err(|e| config_error(e.to_string()))
+    eval_json(py, on_scene, |progress| {
+        guidance_table(&model, &methods, &mut src, &opts, progress)
+    })
 }
 
 /// JSON list of `mdgsim_policy::eval_closed_loop::ClosedLoopRow`: every
@@ -585,33 +589,12 @@ pub fn eval_closedloop(
     schedule: &str,
     steps: usize,
 ) -> PyResult<String> {
-    let (model, _) = py
-        .detach(|| checkpoint::load_model(&checkpoint))
-        .map_err(policy_err)?;
-    let model = Arc::new(model);
+    let model = Arc::new(load(py, &checkpoint)?);
     let mut src = source(data, families, first_seed, paths, densities)?;
     let drivers = eval_closed_loop::drivers_for(replan_every, schedule, steps);
-    // Checked before the first scene.
-    if let Driver::Mdg(o) = &drivers[0] {
-        MdgController::new(model.clone(), o.clone()).map_err(policy_err)?;
-    }
-    let callback = on_scene.unbind();
-    let mut raised: Option<PyErr> = None;
-    let rows = py
-        .detach(|| {
-            eval_closed_loop::closed_loop_table(
-                &model,
-                &drivers,
-                &mut src,
-                scenes,
-                first,
-                horizon,
-                |k| call_back(&callback, k, &mut raised) || raised.is_none(),
-            )
-        })
-        .map_err(policy_err)?;
-    if let Some(e) = raised {
-        return Err(e);
-    }
-    serde_json::to_string(&rows).map_err(|e| config_error(e.to_string()))
+    eval_json(py, on_scene, |progress| {
+        eval_closed_loop::closed_loop_table(
+            &model, &drivers, &mut src, scenes, first, horizon, progress,
+        )
+    })
 }

@@ -11,7 +11,6 @@ use mdgsim_policy::closed_loop::{ControllerOptions, MdgController};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use crate::env::Env;
 use crate::policy::policy_err;
@@ -26,7 +25,7 @@ pub struct MdgTraffic {
 impl MdgTraffic {
     /// A checked settings object (errors name the bad setting).
     pub fn new(model: Arc<Mdg>, options: ControllerOptions) -> PyResult<Self> {
-        MdgController::new(model.clone(), options.clone()).map_err(policy_err)?;
+        options.validate(&model.config).map_err(policy_err)?;
         Ok(Self { model, options })
     }
 
@@ -38,20 +37,10 @@ impl MdgTraffic {
 
 #[pymethods]
 impl MdgTraffic {
-    /// The settings as a dict.
-    fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = &self.options;
-        let d = PyDict::new(py);
-        d.set_item("replan_every", o.replan_every)?;
-        d.set_item("schedule", &o.schedule)?;
-        d.set_item("steps", o.steps)?;
-        d.set_item("reuse", o.reuse)?;
-        d.set_item("reuse_level", o.reuse_level)?;
-        d.set_item("known_log", o.known_log)?;
-        d.set_item("seed", o.seed)?;
-        d.set_item("route_guidance", o.route_guidance)?;
-        d.set_item("guidance_alpha", o.guidance_alpha)?;
-        Ok(d)
+    /// The settings (`ControllerOptions`) as JSON.
+    fn options_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.options)
+            .map_err(|e| crate::errors::raise("ConfigError", e.to_string(), &[]))
     }
 }
 

@@ -270,7 +270,7 @@ impl MultiAgentEnv {
                 "the episode is over: reset before stepping again".into(),
             ));
         }
-        if self.background.is_none() && !self.sim.live_agents(Controller::Policy).is_empty() {
+        if self.background.is_none() && self.sim.controllers().contains(&Controller::Policy) {
             return Err(Error::Config(
                 "the background is \"policy\" but no background policy was set (set_background)"
                     .into(),
