@@ -256,3 +256,87 @@ def test_eval_guidance_and_closed_loop_commands(tmp_path: Path) -> None:
     assert all(r["agent_steps"] > 0 for r in rows)
     assert rows[-1]["collision_rate"] <= 0.05
     assert main(["eval-guidance", "pretrained", "--scenes", "1", "--alpha", "2", "--quiet"]) == 1
+
+
+def _run(env, steps: int, seed: int) -> list:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(steps):
+        if not env.agents:
+            break
+        o, r, te, tr, _ = env.step({a: rng.uniform(-1, 1, 2).astype(np.float32) for a in env.agents})
+        out.append(({a: v.tobytes() for a, v in o.items()}, r, te, tr, env.state().tobytes()))
+    return out
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_an_env_with_mdg_traffic_copies_mid_episode_and_continues_bitwise(
+    policy: mdgsim.MDGPolicy, how: str
+) -> None:
+    import copy
+    import pickle
+
+    env = mdgsim.parallel_env(scenarios="intersection", background=policy.traffic(replan_every=5), horizon=40)
+    env.reset(seed=3)
+    _run(env, 12, seed=1)  # mid-plan: the last replan was at step 10
+    twin = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
+    assert twin.agents == env.agents and twin.state().tobytes() == env.state().tobytes()
+    a, b = _run(env, 20, seed=2), _run(twin, 20, seed=2)
+    assert len(a) >= 10 and a == b
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_ego_with_mdg_traffic_copies_mid_episode_and_continues_bitwise(how: str) -> None:
+    import copy
+    import pickle
+
+    ego = gymnasium.make("mdgsim/Ego-v0", scenarios="highway", background="mdg", horizon=30).unwrapped
+    ego.reset(seed=1)
+    for _ in range(7):
+        ego.step(np.array([0.2, 0.0], np.float32))
+    twin = pickle.loads(pickle.dumps(ego)) if how == "pickle" else copy.deepcopy(ego)
+    for k in range(15):
+        act = np.array([0.3, -0.1 * (k % 3)], np.float32)
+        oa, ra, ta, ua, _ = ego.step(act)
+        ob, rb, tb, ub, _ = twin.step(act)
+        assert (oa.tobytes(), ra, ta, ua) == (ob.tobytes(), rb, tb, ub)
+        if ta or ua:
+            break
+
+
+def test_policy_and_traffic_pickle_and_copy(policy: mdgsim.MDGPolicy) -> None:
+    import copy
+    import pickle
+
+    scene = mdgsim.embedded("t_junction", 5)
+    want, _ = policy.sample(scene, seed=4)
+    back = pickle.loads(pickle.dumps(policy))
+    got, _ = back.sample(scene, seed=4)
+    assert got.tobytes() == want.tobytes() and back.metadata == policy.metadata
+    assert copy.deepcopy(policy)._core is policy._core and copy.copy(policy._core) is policy._core
+    traffic = policy.traffic(replan_every=3, reuse=False, seed=9)
+    for twin in (pickle.loads(pickle.dumps(traffic)), copy.deepcopy(traffic)):
+        assert twin.options == traffic.options
+    # One copy of the weights however many settings share them.
+    blob = pickle.dumps([traffic, policy.traffic(seed=1), policy])
+    assert len(blob) < 1.5 * len(pickle.dumps(policy))
+
+
+def test_an_actor_deep_copies_with_its_plan_and_refuses_pickling(policy: mdgsim.MDGPolicy) -> None:
+    import copy
+    import pickle
+
+    env = mdgsim.parallel_env(scenarios="intersection", horizon=30)
+    env.reset(seed=0)
+    for _ in range(4):
+        env.step(policy.act(env))
+    env2, policy2 = copy.deepcopy((env, policy))
+    for _ in range(8):
+        if not env.agents:
+            break
+        a, b = policy.act(env), policy2.act(env2)
+        assert {k: v.tobytes() for k, v in a.items()} == {k: v.tobytes() for k, v in b.items()}
+        env.step(a)
+        env2.step(b)
+    with pytest.raises(mdgsim.ConfigError, match="deepcopy"):
+        pickle.dumps(policy.actor())

@@ -7,6 +7,7 @@ deep copies that continue bitwise, and misuse from several threads."""
 from __future__ import annotations
 
 import copy
+import math
 import pickle
 import threading
 
@@ -119,21 +120,55 @@ def test_terminated_and_truncated_together_on_the_last_step():
     assert all(term.values()) and all(trunc.values()), (term, trunc)
 
 
-def test_supersuit_vector_conversion():
+def test_supersuit_black_death_vector_env_runs_over_episode_ends():
     ss = pytest.importorskip("supersuit", reason="supersuit is not installed")
-    # SuperSuit's vector env needs every slot alive at every step: four
-    # vehicles per scene, no early terminations, all truncated at the horizon.
-    env = make(controlled="vehicles", max_agents=4, horizon=10, terminate_on_collision=False,
-               terminate_on_offroad=False, terminate_on_goal=False)
+    # As SuperSuit's docs use it for agents that finish at different times,
+    # on the default selectors: black_death takes one more step once every
+    # agent has finished, which the env answers with five empty dicts.
+    env = ss.black_death_v3(make(horizon=10))
     venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(env), 2, num_cpus=0, base_class="gymnasium")
+    rows = venv.num_envs
     obs, _ = venv.reset(seed=0)
-    assert obs.shape == (8, venv.observation_space.shape[0])
+    assert obs.shape == (rows, venv.observation_space.shape[0])
     ends = 0
-    for _ in range(25):  # across two episode ends (automatic resets)
-        obs, rew, term, trunc, _ = venv.step(np.stack([venv.action_space.sample() for _ in range(8)]))
-        ends += int(trunc.all())
-    assert obs.shape[0] == 8 and np.isfinite(rew).all() and ends == 2
+    rng = np.random.default_rng(0)
+    for _ in range(40):  # at least three episode ends of each scene (automatic resets)
+        obs, rew, term, trunc, _ = venv.step(rng.uniform(-1, 1, (rows, 2)).astype(np.float32))
+        ends += int(term[: rows // 2].all())
+        assert obs.shape[0] == rows and np.isfinite(obs).all() and np.isfinite(rew).all()
+    assert ends >= 3, ends
     venv.close()
+
+
+def test_infos_hold_a_nan_equal_to_itself_where_a_metric_does_not_apply():
+    env = make(controlled="all_valid", horizon=5)
+    _, infos = env.reset(seed=0)
+    values = [v for info in infos.values() for v in info.values()]
+    assert all(isinstance(v, (bool, int, float)) for v in values), "no None by default (TorchRL reads every entry)"
+    missing = [v for v in values if isinstance(v, float) and v != v + 0.0]
+    assert missing and all(v is mdgsim.NOT_APPLICABLE for v in missing)
+    na = mdgsim.NOT_APPLICABLE
+    assert na == na and math.isnan(na) and math.isnan(na + 1.0) and na != float("nan")
+    assert pickle.loads(pickle.dumps(na)) is na and copy.deepcopy(na) is na
+    assert mdgsim.EnvConfig(info_fill=float("nan")).info_fill is na
+    config = mdgsim.EnvConfig(horizon=20)
+    assert pickle.loads(pickle.dumps(config)) == config
+    _, none_infos = make(controlled="all_valid", horizon=5, info_fill=None).reset(seed=0)
+    assert any(v is None for info in none_infos.values() for v in info.values())
+    _, zero_infos = make(controlled="all_valid", horizon=5, info_fill=0.0).reset(seed=0)
+    assert not any(v is None or v is na for info in zero_infos.values() for v in info.values())
+
+
+def test_torchrl_check_env_specs_and_rollout_on_the_default_env():
+    pytest.importorskip("torchrl", reason="torchrl is not installed")
+    from torchrl.envs import PettingZooWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    env = PettingZooWrapper(env=mdgsim.parallel_env(), use_mask=True)
+    check_env_specs(env)
+    rollout = env.rollout(50)
+    group = next(iter(env.group_map))
+    assert rollout["next", group, "reward"].isfinite().all()
 
 
 def episode(env, action_seed):

@@ -86,11 +86,42 @@ def test_gpudrive_layout_still_needs_ids(tmp_path: Path) -> None:
         mdgsim.load_scenario(path, format="gpudrive")
 
 
+def test_zero_sizes_are_unknown_and_take_the_default_box_per_type(tmp_path: Path) -> None:
+    # Real Nocturne files hold width = length = 0 for some of their objects.
+    source = mdgsim.embedded("intersection", 2)
+    doc = nocturne_document(source)
+    types = [o["type"] for o in doc["objects"]]
+    zeroed = [i for i in range(len(types)) if any(doc["objects"][i]["valid"])][:3]
+    for i in zeroed:
+        doc["objects"][i].update(width=0.0, length=0.0)
+    path = tmp_path / "sizes.json"
+    path.write_text(json.dumps(doc))
+    s = mdgsim.load_scenario(path, format="nocturne")
+    traj, valid = s.trajectories(), s.valid()
+    boxes = {"vehicle": (4.5, 2.0), "pedestrian": (0.8, 0.8), "cyclist": (1.9, 0.8), "other": (1.0, 1.0)}
+    for i in zeroed:
+        length, width = boxes[types[i]]
+        assert np.allclose(traj[i][valid[i]][:, 6], length) and np.allclose(traj[i][valid[i]][:, 7], width)
+    assert s.summary()["unknown_sizes"] == int(sum(valid[i].sum() for i in zeroed))
+    assert mdgsim.load_scenario(tmp_path / "sizes.json").summary()["unknown_sizes"] == s.summary()["unknown_sizes"]
+
+
+def test_a_nocturne_file_loads_without_its_format_and_gpudrive_names_the_flavour(tmp_path: Path) -> None:
+    source = mdgsim.embedded("t_junction", 4)
+    path = tmp_path / "example_scenario.json"
+    path.write_text(json.dumps(nocturne_document(source)))
+    sniffed = mdgsim.load_scenario(path)
+    assert sniffed == mdgsim.load_scenario(path, format="nocturne")
+    assert len(list(mdgsim.load_scenarios(path))) == 1
+    with pytest.raises(mdgsim.SchemaError, match='looks like Nocturne.*format "nocturne"'):
+        mdgsim.load_scenario(path, format="gpudrive")
+
+
 @pytest.mark.parametrize(
     "edit, match",
     [
-        (lambda d: d["objects"][0].update(width=0.0), "length and width must be positive"),
-        (lambda d: d["objects"][0].update(length=-4.0), "length and width must be positive"),
+        (lambda d: d["objects"][0].update(width=-1.0), "must be non-negative and finite"),
+        (lambda d: d["objects"][0].update(length=-4.0), "must be non-negative and finite"),
         (lambda d: d["roads"].append({"geometry": [{"x": 1e400, "y": 0.0}], "type": "stop_sign"}), "."),
     ],
 )

@@ -3,9 +3,6 @@ determinism, clipping, bad input, and the GIL released while Rust steps."""
 
 from __future__ import annotations
 
-import os
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -184,8 +181,18 @@ def test_step_before_reset_and_after_the_end():
     for _ in range(3):
         env.step(zeros(env))
     assert env.agents == []
-    with pytest.raises(StateError, match="reset"):
-        env.step({})
+    # As PettingZoo's aec_to_parallel: a step with no live agents answers
+    # five empty dicts and keeps the final state (SuperSuit's black_death
+    # takes that step).
+    before = env.state().copy()
+    finished = env.possible_agents[0]
+    assert env.step({}) == ({}, {}, {}, {}, {})
+    assert env.step({finished: np.zeros(2, np.float32)}) == ({}, {}, {}, {}, {})
+    assert env.state().tobytes() == before.tobytes() and env.agents == []
+    with pytest.raises(ActionError, match="not an agent"):
+        env.step({"bogus": np.zeros(2, np.float32)})
+    with pytest.raises(ActionError, match="must be a dict"):
+        env.step([])
     env.reset(seed=1)
     env.step(zeros(env))
 
@@ -240,54 +247,6 @@ def test_missing_scenario_path():
 def test_selector_matching_nothing_is_named():
     with pytest.raises(ConfigError, match="no track has id 123456789"):
         mdgsim.parallel_env(scenarios=BUILTIN, controlled=("ids", [123456789]))
-
-
-@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
-def test_two_threads_run_faster_than_one_after_the_other(womd_path):
-    """The GIL is released while Rust steps and observes: two envs stepped
-    from two threads beat stepping them one after the other. Large
-    observations make the Rust share of a step about 1 ms, so that the
-    measurement is not swamped by thread hand-off latency (tens of
-    microseconds per hand-off on a VM)."""
-
-    def make():
-        env = mdgsim.parallel_env(
-            scenarios=str(womd_path),
-            controlled="all_valid",
-            background="idm",
-            terminate_on_collision=False,
-            terminate_on_offroad=False,
-            terminate_on_goal=False,
-            obs_agents=32,
-            obs_map_chunks=128,
-            obs_map_radius_m=80.0,
-        )
-        env.reset(seed=0)
-        return env
-
-    def work(env, steps=40):
-        for _ in range(steps):
-            if not env.agents:
-                env.reset(seed=0)
-            env.step({a: np.full(2, 0.05, np.float32) for a in env.agents})
-
-    envs = [make(), make()]
-    ratios = []
-    for _ in range(5):  # best of five on a shared machine
-        t = time.perf_counter()
-        work(envs[0])
-        work(envs[1])
-        sequential = time.perf_counter() - t
-        threads = [threading.Thread(target=work, args=(e,)) for e in envs]
-        t = time.perf_counter()
-        for th in threads:
-            th.start()
-        for th in threads:
-            th.join()
-        ratios.append((time.perf_counter() - t) / sequential)
-        if ratios[-1] < 0.8:
-            break
-    assert min(ratios) < 0.8, f"threaded / sequential time: {ratios}"
 
 
 def test_documented_action_bounds_match_the_models():

@@ -193,19 +193,28 @@ def test_one_vector_env_stepped_from_two_threads_is_refused():
                          obs_map_chunks=256, obs_map_radius_m=200.0)
     v.reset(seed=0)
     errors = []
+    start = threading.Barrier(3)
+    refused = threading.Event()
 
     def work():
-        for _ in range(20):
+        start.wait()
+        # The GIL is released inside a step, so the threads overlap within a
+        # few steps; stop once a refusal has been seen (bounded either way).
+        for _ in range(500):
+            if refused.is_set():
+                return
             try:
                 v.step(np.zeros((v.num_rows, 2), np.float32))
             except Exception as e:  # noqa: BLE001 - anything but StateError is the failure looked for
                 errors.append(e)
+                refused.set()
 
     threads = [threading.Thread(target=work) for _ in range(3)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
+    assert errors, "no call was refused: the threads never overlapped inside a step"
     assert all(isinstance(e, mdgsim.StateError) and "another thread" in str(e) for e in errors), errors
 
 

@@ -52,6 +52,7 @@ from .errors import (
 )
 from .config import Builtin, EnvConfig
 from .ego import EgoEnv
+from .infos import NOT_APPLICABLE
 from .loading import FAMILIES, FORMATS, embedded, load_scenario, load_scenarios, save_scenarios
 from .parallel import MdgsimParallelEnv, parallel_env
 from .policy import MDGActor, MDGPolicy, MDGTraffic
@@ -78,6 +79,7 @@ __all__ = [
     "MDGPolicy",
     "MdgsimParallelEnv",
     "VectorEnv",
+    "NOT_APPLICABLE",
     "ConfigError",
     "CorruptRecordError",
     "DataError",

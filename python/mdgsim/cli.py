@@ -81,7 +81,8 @@ def _human(summary: dict[str, Any], path: str, index: int) -> str:
         f"  timesteps        {summary['num_timesteps']} (current index {summary['current_time_index']})",
         f"  tracks           {summary['num_tracks']}: "
         + ", ".join(f"{tt[k]} {k}" for k in ("vehicle", "pedestrian", "cyclist", "other")),
-        f"  valid states     {summary['valid_states']}",
+        f"  valid states     {summary['valid_states']}"
+        + (f" ({summary['unknown_sizes']} of unknown size: default box per type)" if summary["unknown_sizes"] else ""),
         f"  SDC track        {'unknown' if sdc is None else sdc}",
         f"  to predict       {summary['tracks_to_predict']}",
         f"  map features     {summary['num_map_features']}: "

@@ -14,6 +14,7 @@ from ._core import Scenario, limits
 #: Size limits of the Rust core (``mdgsim_env::rl::limits``), checked before allocation.
 LIMITS: dict[str, float] = dict(limits())
 from .errors import ConfigError
+from .infos import NOT_APPLICABLE
 from .loading import FAMILIES
 
 SELECTOR_NAMES = ("sdc", "tracks_to_predict", "objects_of_interest", "all_valid", "vehicles")
@@ -110,6 +111,10 @@ def _selectors(value: Any) -> tuple[Selector, ...]:
     return tuple(out)
 
 
+def _is_nan(value: Any) -> bool:
+    return isinstance(value, float) and math.isnan(value)
+
+
 def _is_pair(value: Any) -> bool:
     return isinstance(value, tuple) and len(value) == 2 and value[0] in ("ids", "within_m")
 
@@ -151,9 +156,12 @@ class EnvConfig:
             outlines cut into pieces of at most this length, P points each).
         obs_route_lookahead_m: distances along the route of the route points.
         info_fill: what infos hold for a metric that does not apply (e.g.
-            off-road for a pedestrian): ``None`` by default, or a number
-            such as ``float("nan")`` (flags then read False) for clients that
-            build tensors from infos, such as TorchRL.
+            off-road for a pedestrian): by default
+            :data:`mdgsim.NOT_APPLICABLE`, a NaN that compares equal to
+            itself (flags then read False), which clients that build tensors
+            from infos, such as TorchRL, read as NaN and seed tests compare
+            equal (any NaN given is taken as it); another number; or
+            ``None`` for ``None`` in both float and flag entries.
         state_tracks: rows of the parallel env's ``state()`` (at least the
             number of agent slots; tracks beyond are left out).
         scenario_order: ``"cycle"`` (episode k of seed s plays scenario
@@ -186,7 +194,7 @@ class EnvConfig:
     obs_map_radius_m: float = 50.0
     obs_route_lookahead_m: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 50.0)
     state_tracks: int = 128
-    info_fill: float | None = None
+    info_fill: float | None = NOT_APPLICABLE
     scenario_order: str = "cycle"
     render_mode: str | None = None
     render_width: int = 400
@@ -245,8 +253,10 @@ class EnvConfig:
         if len(look) > LIMITS["obs_route_points"]:
             raise ConfigError(f"obs_route_lookahead_m has {len(look)} points, over the limit of {int(LIMITS['obs_route_points'])}")
         set_("obs_route_lookahead_m", look)
-        if self.info_fill is not None:
-            set_("info_fill", _number("info_fill", self.info_fill) if not (isinstance(self.info_fill, float) and math.isnan(self.info_fill)) else self.info_fill)
+        if _is_nan(self.info_fill):
+            set_("info_fill", NOT_APPLICABLE)
+        elif self.info_fill is not None:
+            set_("info_fill", _number("info_fill", self.info_fill))
         set_("state_tracks", _count("state_tracks", self.state_tracks, minimum=1, limit="state_rows"))
         for name in ("render_width", "render_height"):
             v = _count(name, getattr(self, name), minimum=1)

@@ -32,8 +32,11 @@ def load_scenarios(path: str | os.PathLike[str], format: str | None = None) -> I
             ``training.tfrecord-00000-of-01000`` too; gzip is detected from
             the content), or a GPUDrive / Nocturne ``.json`` file.
         format: ``"womd"``, ``"gpudrive"`` or ``"nocturne"``; ``None`` infers
-            it from the file name. Nocturne JSON cannot be told apart from
-            GPUDrive JSON and is never inferred.
+            it from the file name, and a ``.json`` file's flavour from its
+            objects (GPUDrive's carry ``id`` and ``height``, Nocturne's
+            neither). A zero length or width is an unknown size: such
+            states take their type's default box (``summary()["unknown_sizes"]``
+            counts them); negative or non-finite sizes are refused.
 
     Returns:
         An iterator of :class:`Scenario`; it has no ``len()``, and memory use

@@ -20,8 +20,9 @@ _LIMITS = dict(_core.limits())
 
 #: Per-agent info keys besides ``track_id`` (booleans: collision, offroad,
 #: at_fault_collision, goal_reached, comfortable, kinematic_infeasible; the
-#: others floats; ``None`` where a metric does not apply, e.g. off-road for
-#: a pedestrian, or the config's ``info_fill``).
+#: others floats; where a metric does not apply, e.g. off-road for a
+#: pedestrian, the config's ``info_fill``: :data:`mdgsim.NOT_APPLICABLE`, a
+#: NaN equal to itself, and False by default).
 INFO_NAMES: tuple[str, ...] = tuple(_core.Env.info_names())
 
 
@@ -205,8 +206,11 @@ class MdgsimParallelEnv(EpisodeCopies, FrameRendering, ParallelEnv):
     ``at_fault_collision``, ``goal_reached``, ``comfortable``,
     ``kinematic_infeasible`` (bools), ``progress_m``, ``goal_distance_m``,
     ``log_displacement_m``, ``ttc_s``, ``speed_excess_mps``, ``wrong_way_m``
-    (floats); ``None`` where a metric does not apply, or with ``info_fill``
-    set (e.g. ``float("nan")`` for TorchRL) that number and False for flags.
+    (floats). Where a metric does not apply, floats hold ``info_fill``
+    (default :data:`mdgsim.NOT_APPLICABLE`, a NaN that compares equal to
+    itself, so that infos of two equal runs compare equal) and flags
+    False, so that tensor-building clients such as TorchRL read them as
+    they are; ``info_fill=None`` puts ``None`` there instead.
 
     ## Arguments
 
@@ -321,10 +325,16 @@ class MdgsimParallelEnv(EpisodeCopies, FrameRendering, ParallelEnv):
         with self._exclusive("step()"):
             if not self._started:
                 raise StateError("step() called before reset()")
-            if not self.agents:
-                raise StateError("every agent has finished: call reset() to start a new episode")
             if not isinstance(actions, dict):
                 raise ActionError(f"actions must be a dict from agent name to action, got {type(actions).__name__}")
+            if not self.agents:
+                # As PettingZoo's aec_to_parallel answers a step with no live
+                # agents (SuperSuit's black_death takes one more): five empty
+                # dicts, the final state kept. Only finished agents may be named.
+                unknown = [a for a in actions if a not in self.possible_agents]
+                if unknown:
+                    raise ActionError(f"action for {unknown[0]!r}, which is not an agent of this env", agent=unknown[0])
+                return {}, {}, {}, {}, {}
             # Checks (unknown, finished and missing agents, shapes, dtypes,
             # non-finite values, all naming the agent), the step and the output
             # dicts happen in Rust; other array-likes go through check_action.

@@ -16,6 +16,7 @@ order. Positions are in the scenario frame (metres, radians), one row per
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import weakref
@@ -53,6 +54,12 @@ class MDGPolicy:
     Load one with :meth:`load` (a ``.safetensors`` file written by
     ``mdgsim train``, with its ``.json`` metadata beside it) or
     :meth:`pretrained` (the ``cpu-small`` checkpoint shipped with mdgsim).
+
+    The model pickles as its checkpoint's bytes (an unpickled copy needs no
+    file); the actors :meth:`act` keeps per env are left out. A deep copy
+    shares the (immutable) model and copies those actors, each keyed by the
+    copy of its env where the same ``deepcopy`` call copied the env too:
+    ``copy.deepcopy((env, policy))`` continues bitwise like the original.
     """
 
     def __init__(self, core: Any) -> None:
@@ -61,6 +68,19 @@ class MDGPolicy:
         #: The model's settings (``MdgConfig``), e.g. ``config["agents"]``.
         self.config: dict[str, Any] = self.metadata["config"]
         self._actors: weakref.WeakKeyDictionary[Any, MDGActor] = weakref.WeakKeyDictionary()
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"core": self._core}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        MDGPolicy.__init__(self, state["core"])
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> MDGPolicy:
+        new = MDGPolicy(self._core)
+        memo[id(self)] = new
+        for env, actor in list(self._actors.items()):
+            new._actors[memo.get(id(env), env)] = copy.deepcopy(actor, memo)
+        return new
 
     @classmethod
     def load(cls, path: str | Path) -> MDGPolicy:
@@ -372,6 +392,19 @@ class MDGActor:
     def __init__(self, traffic: MDGTraffic) -> None:
         self.traffic = traffic
         self._core = _core.MdgActor(traffic._core)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> MDGActor:
+        new = MDGActor.__new__(MDGActor)
+        memo[id(self)] = new
+        new.traffic = copy.deepcopy(self.traffic, memo)
+        new._core = self._core.copy()
+        return new
+
+    def __reduce__(self) -> Any:
+        raise ConfigError(
+            "an MDGActor's current plan does not pickle: deep-copy it (copy.deepcopy), "
+            "or pickle its MDGTraffic and make a new actor from it"
+        )
 
     def act(self, env: Any) -> Any:
         """The actions of ``env``'s agents for its current step (a dict for

@@ -14,7 +14,7 @@ use mdgsim_env::io::{
     parse_json_scenario,
 };
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/it/common/mod.rs"]
 mod common;
 
 fn shared(rel: &str) -> Option<PathBuf> {

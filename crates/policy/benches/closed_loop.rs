@@ -15,8 +15,8 @@ use std::sync::Arc;
 use criterion::{Criterion, Throughput, criterion_group};
 use mdgsim_env::builtin::{Family, generate_with_density};
 use mdgsim_env::sim::{Controller, Policy, Selector, SimConfig, Simulator};
-use mdgsim_policy::checkpoint;
-use mdgsim_policy::closed_loop::{ControllerOptions, MdgController};
+use mdgsim_policy::closed_loop::controller::{ControllerOptions, MdgController};
+use mdgsim_policy::model::checkpoint;
 
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

@@ -14,8 +14,8 @@ use std::hint::black_box;
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use criterion::{Criterion, Throughput, criterion_group};
-use mdgsim_policy::data::BuiltinScenes;
-use mdgsim_policy::train::Trainer;
+use mdgsim_policy::data::sources::BuiltinScenes;
+use mdgsim_policy::train::trainer::Trainer;
 use mdgsim_policy::{Mdg, MdgConfig, Schedule};
 
 /// The allocator of the Python extension (`crates/python`), which runs

@@ -7,7 +7,8 @@ use std::sync::Arc;
 
 use mdgsim_env::render::{RenderConfig, View, render};
 use mdgsim_env::rl::{
-    INFO_NAMES, MapChunks, MultiAgentEnv, STATE_FEATURES, SceneSnapshot, VecEnv as CoreVecEnv,
+    INFO_IS_FLAG, INFO_NAMES, MapChunks, MultiAgentEnv, STATE_FEATURES, SceneSnapshot,
+    VecEnv as CoreVecEnv,
 };
 use mdgsim_env::sim::MapIndex;
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -16,7 +17,8 @@ use numpy::{
     PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyFloat, PyList, PyString};
 
 use crate::config::parse_env_config;
 use crate::errors::{raise, to_py};
@@ -44,10 +46,10 @@ type StepArrays<'py> = (
     Bound<'py, PyList>,
 );
 
-/// Which of [`INFO_NAMES`] are booleans.
-const INFO_IS_BOOL: [bool; INFO_NAMES.len()] = [
-    true, true, true, true, false, false, false, false, false, false, true, true,
-];
+/// `mdgsim.infos.NOT_APPLICABLE`: the NaN that infos hold for measures
+/// that do not apply, equal to itself so that the infos of two equal runs
+/// compare equal.
+static NOT_APPLICABLE: PyOnceLock<Py<PyFloat>> = PyOnceLock::new();
 
 /// One scene with controlled agents (see `mdgsim_env::rl::MultiAgentEnv`).
 #[pyclass(module = "mdgsim._core")]
@@ -58,8 +60,9 @@ pub struct Env {
     rows: std::collections::HashMap<String, usize>,
     /// Scratch for the actions of [`Env::step_named`].
     batch: Vec<f32>,
-    /// What infos hold for metrics that do not apply (`None`: `None`).
-    info_fill: Option<f64>,
+    /// What infos hold for measures that do not apply (flags: false), or
+    /// `None` for `None` in both; NaN is [`NOT_APPLICABLE`].
+    info_fill: Option<Py<PyAny>>,
 }
 
 /// The per-step outputs of [`Env::step_named`]: dicts keyed by agent name
@@ -125,8 +128,9 @@ impl Env {
 
     /// One fresh dict per agent: `track_id`, booleans for the flag
     /// metrics, floats for the others; a metric that does not apply (e.g.
-    /// off-road for a pedestrian) is `None`, or with `info_fill` set that
-    /// number (flags: false), for clients that build tensors from infos.
+    /// off-road for a pedestrian) holds `info_fill` (`NOT_APPLICABLE` by default;
+    /// flags false), for clients that build tensors from infos, or `None`
+    /// without a fill.
     fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let keys: Vec<Bound<'py, PyString>> =
             INFO_NAMES.iter().map(|k| PyString::new(py, k)).collect();
@@ -135,11 +139,11 @@ impl Env {
         for (k, &i) in self.inner.agents().iter().enumerate() {
             let d = PyDict::new(py);
             d.set_item("track_id", tracks[i].id)?;
-            for ((key, v), is_bool) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_BOOL) {
-                match (v.is_nan(), self.info_fill, is_bool) {
+            for ((key, v), is_flag) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_FLAG) {
+                match (v.is_nan(), &self.info_fill, is_flag) {
                     (true, None, _) => d.set_item(key, py.None())?,
                     (true, Some(_), true) => d.set_item(key, false)?,
-                    (true, Some(fill), false) => d.set_item(key, fill)?,
+                    (true, Some(fill), false) => d.set_item(key, fill.bind(py))?,
                     (false, _, true) => d.set_item(key, v != 0.0)?,
                     (false, _, false) => d.set_item(key, v)?,
                 }
@@ -159,6 +163,19 @@ impl Env {
     /// The environment.
     pub fn core(&self) -> &MultiAgentEnv {
         &self.inner
+    }
+}
+
+/// The object infos hold for `fill`: [`NOT_APPLICABLE`] for NaN, else a float.
+fn info_fill_object(py: Python<'_>, fill: f64) -> PyResult<Py<PyAny>> {
+    if fill.is_nan() {
+        Ok(NOT_APPLICABLE
+            .import(py, "mdgsim.infos", "NOT_APPLICABLE")?
+            .clone()
+            .into_any()
+            .unbind())
+    } else {
+        Ok(PyFloat::new(py, fill).into_any().unbind())
     }
 }
 
@@ -188,13 +205,16 @@ impl Env {
     #[new]
     fn new(py: Python<'_>, scenario: &Scenario, config: &Bound<'_, PyDict>) -> PyResult<Self> {
         let info_fill = match config.get_item("info_fill")? {
-            Some(v) if !v.is_none() => Some(v.extract::<f64>().map_err(|_| {
-                raise(
-                    "ConfigError",
-                    "info_fill must be a number or None".into(),
-                    &[],
-                )
-            })?),
+            Some(v) if !v.is_none() => Some(info_fill_object(
+                py,
+                v.extract::<f64>().map_err(|_| {
+                    raise(
+                        "ConfigError",
+                        "info_fill must be a number or None".into(),
+                        &[],
+                    )
+                })?,
+            )?),
             _ => None,
         };
         let background = background_policy(config)?;
@@ -505,7 +525,7 @@ impl Env {
             names: self.names.iter().map(|n| n.clone_ref(py)).collect(),
             rows: self.rows.clone(),
             batch: Vec::new(),
-            info_fill: self.info_fill,
+            info_fill: self.info_fill.as_ref().map(|f| f.clone_ref(py)),
         }
     }
 

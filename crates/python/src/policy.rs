@@ -7,23 +7,23 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use mdgsim_env::sim::{SimConfig, Simulator};
-use mdgsim_policy::checkpoint::{self, Metadata};
-use mdgsim_policy::closed_loop::ControllerOptions;
-use mdgsim_policy::data::{FileScenes, SceneSource};
+use mdgsim_policy::closed_loop::controller::ControllerOptions;
+use mdgsim_policy::data::sources::{FileScenes, SceneSource};
 use mdgsim_policy::eval::{self, EvalOptions, Method};
-use mdgsim_policy::eval_closed_loop;
-use mdgsim_policy::eval_guidance::{GuidanceOptions, guidance_table, methods_for};
-use mdgsim_policy::guidance::{GoalReaching, Guidance, Objective, Rollouts};
-use mdgsim_policy::run::{self, TrainOptions};
-use mdgsim_policy::sampling::{
+use mdgsim_policy::model::checkpoint::{self, Metadata};
+
+use mdgsim_policy::data::scene::SceneBuilder;
+use mdgsim_policy::eval::{GuidanceOptions, guidance_table, methods_for};
+use mdgsim_policy::sampling::guidance::{GoalReaching, Guidance, Objective, Rollouts};
+use mdgsim_policy::sampling::sampler::{
     SampleOptions, Trajectories, named_schedule, rows_in_order, target_rows, trajectories,
 };
-use mdgsim_policy::scene::SceneBuilder;
+use mdgsim_policy::train::run::{self, TrainOptions};
 use mdgsim_policy::{Error, Mdg, MdgConfig};
 use numpy::ndarray::{Array1, Array3, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray4, PyReadonlyArray3};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict, PyTuple};
 
 use crate::env::Env;
 use crate::errors::{raise, to_py};
@@ -129,12 +129,16 @@ fn eval_json<T: serde::Serialize + Send>(
     serde_json::to_string(&out).map_err(|e| config_error(e.to_string()))
 }
 
-/// MDG loaded from a checkpoint.
+/// MDG loaded from a checkpoint. Immutable: copies share it; it pickles
+/// as its checkpoint's bytes and metadata (so an unpickled copy needs no
+/// file).
 #[pyclass(module = "mdgsim._core", frozen)]
 pub struct MdgPolicy {
     pub(crate) model: Arc<Mdg>,
     meta: Metadata,
     path: PathBuf,
+    /// The safetensors bytes the weights were loaded from.
+    weights: Arc<Vec<u8>>,
 }
 
 #[pymethods]
@@ -143,14 +147,75 @@ impl MdgPolicy {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         let p = path.clone();
-        let (model, meta) = py
-            .detach(move || checkpoint::load_model(&p))
+        let (model, meta, weights) = py
+            .detach(move || -> mdgsim_policy::Result<_> {
+                let meta = checkpoint::read_metadata(&p)?;
+                let bytes = std::fs::read(&p).map_err(|e| Error::Checkpoint {
+                    file: p.display().to_string(),
+                    detail: e.to_string(),
+                })?;
+                let model = checkpoint::model_from_buffer(&bytes, &meta, &p)?;
+                Ok((model, meta, bytes))
+            })
             .map_err(policy_err)?;
         Ok(Self {
             model: Arc::new(model),
             meta,
             path,
+            weights: Arc::new(weights),
         })
+    }
+
+    /// A policy from a checkpoint's `weights` (safetensors bytes) and
+    /// `metadata_json`, checked as [`MdgPolicy::load`] checks a file
+    /// (what unpickling calls); `path` is where it was loaded from.
+    #[staticmethod]
+    fn from_bytes(
+        py: Python<'_>,
+        weights: Vec<u8>,
+        metadata_json: &str,
+        path: PathBuf,
+    ) -> PyResult<Self> {
+        let meta: Metadata = serde_json::from_str(metadata_json).map_err(|e| {
+            policy_err(Error::Checkpoint {
+                file: path.display().to_string(),
+                detail: format!("metadata: {e}"),
+            })
+        })?;
+        let p = path.clone();
+        let (model, meta, weights) = py
+            .detach(move || -> mdgsim_policy::Result<_> {
+                let model = checkpoint::model_from_buffer(&weights, &meta, &p)?;
+                Ok((model, meta, weights))
+            })
+            .map_err(policy_err)?;
+        Ok(Self {
+            model: Arc::new(model),
+            meta,
+            path,
+            weights: Arc::new(weights),
+        })
+    }
+
+    /// Pickles as `MdgPolicy.from_bytes(weights, metadata, path)`.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let me = slf.get();
+        let meta = serde_json::to_string(&me.meta).map_err(|e| config_error(e.to_string()))?;
+        let args = (PyBytes::new(py, &me.weights), meta, me.path.clone()).into_pyobject(py)?;
+        Ok((slf.get_type().getattr("from_bytes")?, args))
+    }
+
+    /// The policy itself: it is immutable.
+    fn __copy__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    /// The policy itself: it is immutable.
+    fn __deepcopy__(slf: Py<Self>, _memo: &Bound<'_, PyAny>) -> Py<Self> {
+        slf
     }
 
     /// The checkpoint's metadata (config, step, seed, notes) as JSON.
@@ -165,11 +230,11 @@ impl MdgPolicy {
         self.path.clone()
     }
 
-    /// Closed-loop settings of this model (`mdgsim_policy::closed_loop::ControllerOptions`).
+    /// Closed-loop settings of this model (`mdgsim_policy::closed_loop::controller::ControllerOptions`).
     #[pyo3(signature = (replan_every=10, reuse=true, schedule="one_step", steps=1, reuse_level=1, known_log=true, seed=0, route_guidance=true, guidance_alpha=0.8))]
     #[allow(clippy::too_many_arguments)]
     fn traffic(
-        &self,
+        slf: &Bound<'_, Self>,
         replan_every: usize,
         reuse: bool,
         schedule: &str,
@@ -181,7 +246,7 @@ impl MdgPolicy {
         guidance_alpha: f32,
     ) -> PyResult<MdgTraffic> {
         MdgTraffic::new(
-            self.model.clone(),
+            slf.clone().unbind(),
             ControllerOptions {
                 replan_every,
                 schedule: schedule.to_string(),
@@ -389,7 +454,7 @@ impl Objective for PyObjective<'_> {
     }
 }
 
-/// Runs `mdgsim_policy::run::train`; `on_step(dict)` is called after every
+/// Runs `mdgsim_policy::train::run::train`; `on_step(dict)` is called after every
 /// step and stops the run (with a checkpoint) by returning False or raising.
 #[pyfunction]
 #[pyo3(signature = (out_dir, on_step, preset_name="cpu-small", steps=1000, batch_size=4, seed=0,
@@ -526,7 +591,7 @@ pub fn eval_openloop(
     })
 }
 
-/// JSON list of `mdgsim_policy::eval_guidance::GuidanceRow`: goal guidance
+/// JSON list of `mdgsim_policy::eval::guidance::GuidanceRow`: goal guidance
 /// with `steps` (e.g. `[1, 5, 10]`) against unguided MDG, the predictor's
 /// goal mode and constant velocity; `on_scene(done)` after each scene.
 #[pyfunction]
@@ -565,7 +630,7 @@ pub fn eval_guidance(
     })
 }
 
-/// JSON list of `mdgsim_policy::eval_closed_loop::ClosedLoopRow`: every
+/// JSON list of `mdgsim_policy::eval::closed_loop::ClosedLoopRow`: every
 /// vehicle driven by MDG (`replan_every` steps between plans, with and
 /// without reuse), by IDM and by the log; `on_scene(done)` after each scene.
 #[pyfunction]
@@ -591,10 +656,8 @@ pub fn eval_closedloop(
 ) -> PyResult<String> {
     let model = Arc::new(load(py, &checkpoint)?);
     let mut src = source(data, families, first_seed, paths, densities)?;
-    let drivers = eval_closed_loop::drivers_for(replan_every, schedule, steps);
+    let drivers = eval::drivers_for(replan_every, schedule, steps);
     eval_json(py, on_scene, |progress| {
-        eval_closed_loop::closed_loop_table(
-            &model, &drivers, &mut src, scenes, first, horizon, progress,
-        )
+        eval::closed_loop_table(&model, &drivers, &mut src, scenes, first, horizon, progress)
     })
 }

@@ -564,6 +564,7 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
             dynamic
         },
         origin: Origin::default(),
+        unknown_sizes: 0,
     }
 }
 

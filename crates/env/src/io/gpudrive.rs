@@ -1,8 +1,10 @@
 //! GPUDrive JSON scenarios (WOMD converted by GPUDrive's tooling) and the
 //! older Nocturne flavour of the same layout.
 //!
-//! The two flavours cannot be told apart by their keys, so the caller picks
-//! one ([`JsonFlavor`]). Differences handled here:
+//! The caller names the flavour ([`JsonFlavor`]) or lets it be sniffed
+//! ([`JsonFlavor::sniff`], [`parse_json_scenario_sniffed`]): GPUDrive
+//! objects carry `id` and `height`, Nocturne's carry neither. Differences
+//! handled here:
 //! - GPUDrive: headings in radians, 3-D positions, `metadata` with the SDC
 //!   index, objects of interest and tracks to predict.
 //! - Nocturne: headings in degrees (-10000 at invalid steps), positions
@@ -40,6 +42,23 @@ pub enum JsonFlavor {
     GpuDrive,
     /// Nocturne: degrees, 2-D.
     Nocturne,
+}
+
+impl JsonFlavor {
+    /// The flavour of a parsed document, told by its first object: one
+    /// with neither `id` nor `height` is Nocturne's, anything else
+    /// GPUDrive's (whose errors then name what is missing).
+    pub fn sniff(doc: &Value) -> JsonFlavor {
+        let first = doc
+            .get("objects")
+            .and_then(Value::as_array)
+            .and_then(|o| o.first())
+            .and_then(Value::as_object);
+        match first {
+            Some(o) if !o.contains_key("id") && !o.contains_key("height") => JsonFlavor::Nocturne,
+            _ => JsonFlavor::GpuDrive,
+        }
+    }
 }
 
 /// Time between steps in both JSON flavours (s).
@@ -142,9 +161,11 @@ fn parse_object(
     };
     let length = n.get("length")?.f64()?;
     let width = n.get("width")?.f64()?;
-    if valid.contains(&true) && !(length > 0.0 && width > 0.0 && height >= 0.0) {
+    // Zero is an unknown size (real Nocturne files hold width = length = 0):
+    // the scenario gives such states their type's default box.
+    if valid.contains(&true) && !(length >= 0.0 && width >= 0.0 && height >= 0.0) {
         return Err(n.error(format!(
-            "object size {length} x {width} x {height} m: length and width must be positive, height non-negative"
+            "object size {length} x {width} x {height} m: sizes must be non-negative and finite (0 is unknown)"
         )));
     }
     Ok(RawObject {
@@ -173,17 +194,39 @@ fn subtype<T>(road: &Node<'_>, offset: i64, from: fn(i32) -> Option<T>, default:
         })
 }
 
-/// Parses one JSON scenario document; `file` names it in errors.
-pub fn parse_json_scenario(text: &str, file: &str, flavor: JsonFlavor) -> Result<Scenario> {
-    let doc: Value = serde_json::from_str(text).map_err(|e| Error::Format {
+fn parse_document(text: &str, file: &str) -> Result<Value> {
+    serde_json::from_str(text).map_err(|e| Error::Format {
         file: file.to_string(),
         detail: format!(
             "invalid JSON at line {}, column {}: {e}",
             e.line(),
             e.column()
         ),
-    })?;
-    from_json(&Node::root(&doc, file), file, flavor)
+    })
+}
+
+/// Parses one JSON scenario document of the given flavour; `file` names it
+/// in errors. A document named GPUDrive that looks like Nocturne's
+/// ([`JsonFlavor::sniff`]) is refused with an error that says so.
+pub fn parse_json_scenario(text: &str, file: &str, flavor: JsonFlavor) -> Result<Scenario> {
+    let doc = parse_document(text, file)?;
+    let root = Node::root(&doc, file);
+    if flavor == JsonFlavor::GpuDrive && JsonFlavor::sniff(&doc) == JsonFlavor::Nocturne {
+        let first = root.get("objects")?.items()?.remove(0);
+        return Err(first.error(
+            "missing keys id and height: the file looks like Nocturne's layout (objects \
+             without ids or heights, headings in degrees); load it with format \"nocturne\" \
+             or leave the format out to have it detected",
+        ));
+    }
+    from_json(&root, file, flavor)
+}
+
+/// Parses one JSON scenario document whose flavour is told by its objects
+/// ([`JsonFlavor::sniff`]); `file` names it in errors.
+pub fn parse_json_scenario_sniffed(text: &str, file: &str) -> Result<Scenario> {
+    let doc = parse_document(text, file)?;
+    from_json(&Node::root(&doc, file), file, JsonFlavor::sniff(&doc))
 }
 
 fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario> {
@@ -346,7 +389,7 @@ fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario
         None => Vec::new(),
     };
 
-    let scenario = Scenario {
+    let mut scenario = Scenario {
         scenario_id,
         timestamps: (0..t).map(|i| i as f64 * JSON_STEP_SECONDS).collect(),
         current_time_index,
@@ -357,7 +400,9 @@ fn from_json(root: &Node<'_>, file: &str, flavor: JsonFlavor) -> Result<Scenario
         map,
         dynamic_map_states,
         origin,
+        unknown_sizes: 0,
     };
+    scenario.fill_unknown_sizes();
     scenario.validate(file, 0)?;
     Ok(scenario)
 }

@@ -9,7 +9,10 @@ mod womd;
 pub mod womd_proto;
 mod write;
 
-pub use gpudrive::{JSON_CURRENT_TIME_INDEX, JSON_STEP_SECONDS, JsonFlavor, parse_json_scenario};
+pub use gpudrive::{
+    JSON_CURRENT_TIME_INDEX, JSON_STEP_SECONDS, JsonFlavor, parse_json_scenario,
+    parse_json_scenario_sniffed,
+};
 pub use open::{Format, ScenarioReader, load_scenario};
 pub use tfrecord::{TfRecordReader, TfRecordWriter, masked_crc32c};
 pub use womd::{

@@ -3,7 +3,7 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use super::gpudrive::{JsonFlavor, parse_json_scenario};
+use super::gpudrive::{JsonFlavor, parse_json_scenario, parse_json_scenario_sniffed};
 use super::tfrecord::TfRecordReader;
 use super::womd::decode_scenario;
 use crate::error::{Error, Result};
@@ -16,7 +16,8 @@ pub enum Format {
     Womd,
     /// GPUDrive JSON, one scenario per file.
     GpuDrive,
-    /// Nocturne JSON (degrees, 2-D), one scenario per file. Never inferred.
+    /// Nocturne JSON (degrees, 2-D), one scenario per file. Never inferred
+    /// from a name; an inferred `.json` file's flavour is told by its objects.
     Nocturne,
 }
 
@@ -33,8 +34,9 @@ impl Format {
 
     /// Infers the format from a file name: a name containing `.tfrecord`
     /// (`x.tfrecord`, `x.tfrecord.gz`, WOMD's `training.tfrecord-00000-of-01000`)
-    /// is [`Format::Womd`]; `.json` is [`Format::GpuDrive`]. Nocturne JSON
-    /// cannot be told from GPUDrive JSON and must be asked for explicitly.
+    /// is [`Format::Womd`]; `.json` is [`Format::GpuDrive`] (a reader of an
+    /// inferred `.json` file tells Nocturne's flavour by its objects,
+    /// [`JsonFlavor::sniff`]).
     pub fn infer(path: &Path) -> Result<Self> {
         let name = path
             .file_name()
@@ -62,7 +64,8 @@ enum Source {
     },
     Json {
         path: PathBuf,
-        flavor: JsonFlavor,
+        /// `None`: told by the document's objects.
+        flavor: Option<JsonFlavor>,
         done: bool,
     },
 }
@@ -76,6 +79,7 @@ impl ScenarioReader {
     /// Opens `path`; `format` `None` infers it from the file name.
     pub fn open(path: impl AsRef<Path>, format: Option<Format>) -> Result<Self> {
         let path = path.as_ref();
+        let sniff = format.is_none();
         let format = match format {
             Some(f) => f,
             None => Format::infer(path)?,
@@ -89,10 +93,10 @@ impl ScenarioReader {
                 std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
                 Source::Json {
                     path: path.to_path_buf(),
-                    flavor: if format == Format::Nocturne {
-                        JsonFlavor::Nocturne
-                    } else {
-                        JsonFlavor::GpuDrive
+                    flavor: match format {
+                        _ if sniff => None,
+                        Format::Nocturne => Some(JsonFlavor::Nocturne),
+                        _ => Some(JsonFlavor::GpuDrive),
                     },
                     done: false,
                 }
@@ -140,7 +144,10 @@ impl Iterator for ScenarioReader {
                     std::fs::read(&*path)
                         .map_err(|e| Error::io(&*path, e))
                         .and_then(|bytes| json_text(bytes, &file))
-                        .and_then(|text| parse_json_scenario(&text, &file, *flavor)),
+                        .and_then(|text| match flavor {
+                            Some(f) => parse_json_scenario(&text, &file, *f),
+                            None => parse_json_scenario_sniffed(&text, &file),
+                        }),
                 )
             }
         }

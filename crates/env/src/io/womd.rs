@@ -325,7 +325,7 @@ fn from_proto_at(p: &pb::Scenario, file: &str, record: usize, origin: Origin) ->
         });
     }
 
-    let scenario = Scenario {
+    let mut scenario = Scenario {
         scenario_id: p.scenario_id.clone(),
         timestamps: p.timestamps_seconds.clone(),
         current_time_index: cx.index(p.current_time_index, || "current_time_index".into())?,
@@ -340,7 +340,9 @@ fn from_proto_at(p: &pb::Scenario, file: &str, record: usize, origin: Origin) ->
         map,
         dynamic_map_states,
         origin: o,
+        unknown_sizes: 0,
     };
+    scenario.fill_unknown_sizes();
     scenario.validate(file, record)?;
     Ok(scenario)
 }

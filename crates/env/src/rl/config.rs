@@ -147,8 +147,8 @@ impl EnvConfig {
             let lo_ok = if zero_ok { v >= 0.0 } else { v > 0.0 };
             if !(v.is_finite() && lo_ok && v <= limits::DISTANCE_M) {
                 Err(Error::Config(format!(
-                    "{name} must be a finite distance in {}(0, {}] m, got {v}",
-                    if zero_ok { "[0 or " } else { "" },
+                    "{name} must be a finite distance in {}{}] m, got {v}",
+                    if zero_ok { "[0, " } else { "(0, " },
                     limits::DISTANCE_M
                 )))
             } else {

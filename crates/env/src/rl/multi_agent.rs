@@ -34,6 +34,11 @@ pub const INFO_NAMES: [&str; 12] = [
     "kinematic_infeasible",
 ];
 
+/// Which of [`INFO_NAMES`] are flags (0 / 1), the others being measures.
+pub const INFO_IS_FLAG: [bool; INFO_NAMES.len()] = [
+    true, true, true, true, false, false, false, false, false, false, true, true,
+];
+
 /// Columns of [`MultiAgentEnv::state`]: x, y (m, scenario frame), heading
 /// (rad), vx, vy (m/s), length, width (m), valid (0 / 1).
 pub const STATE_FEATURES: usize = 8;

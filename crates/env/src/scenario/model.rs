@@ -61,6 +61,10 @@ pub struct Scenario {
     pub dynamic_map_states: Vec<DynamicMapState>,
     /// The global position of the scenario frame's origin.
     pub origin: Origin,
+    /// Valid states whose source recorded no size (zero length or width)
+    /// and that took their type's [`super::ObjectType::default_box`]
+    /// (set by [`Scenario::fill_unknown_sizes`], which every loader calls).
+    pub unknown_sizes: usize,
 }
 
 /// Farthest a valid state or map point may lie from the scenario origin
@@ -81,6 +85,19 @@ impl Scenario {
     /// Index of the track with this id.
     pub fn track_index(&self, id: i64) -> Option<usize> {
         self.tracks.iter().position(|t| t.id == id)
+    }
+
+    /// Gives every valid state with a zero length or width its type's
+    /// default box ([`super::TrackState::fill_unknown_size`]) and adds the
+    /// number of such states to [`Scenario::unknown_sizes`]. Loaders call
+    /// it before [`Scenario::validate`], which still refuses negative and
+    /// non-finite sizes.
+    pub fn fill_unknown_sizes(&mut self) {
+        for track in &mut self.tracks {
+            for s in &mut track.states {
+                self.unknown_sizes += usize::from(s.fill_unknown_size(track.object_type));
+            }
+        }
     }
 
     /// Checks the invariants listed on [`Scenario`]; `file` and `record`
@@ -171,7 +188,7 @@ impl Scenario {
                 return err(
                     format!("tracks[{i}].states[{k}]"),
                     format!(
-                        "track id {} has a valid state of size {} x {} x {} m: length and width must be positive, height non-negative",
+                        "track id {} has a valid state of size {} x {} x {} m: sizes must be non-negative and finite (a zero length or width is unknown and takes the type's default box)",
                         track.id, s.length, s.width, s.height
                     ),
                 );

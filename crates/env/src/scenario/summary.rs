@@ -66,6 +66,9 @@ pub struct Summary {
     pub dynamic_map_states_steps: usize,
     /// Signal lane states summed over all timesteps.
     pub signal_lane_states: usize,
+    /// Valid states whose source recorded no size and that took their
+    /// type's default box ([`Scenario::unknown_sizes`]).
+    pub unknown_sizes: usize,
     /// Where lane connectivity comes from: `"recorded"` or `"derived_from_geometry"`.
     pub lane_connectivity: &'static str,
 }
@@ -113,6 +116,7 @@ impl Scenario {
                 .iter()
                 .map(|d| d.lane_states.len())
                 .sum(),
+            unknown_sizes: self.unknown_sizes,
             lane_connectivity: match m.connectivity {
                 super::map::ConnectivitySource::Recorded => "recorded",
                 super::map::ConnectivitySource::DerivedFromGeometry => "derived_from_geometry",

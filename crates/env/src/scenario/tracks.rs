@@ -22,6 +22,21 @@ impl ObjectType {
         ObjectType::Other,
     ];
 
+    /// The box `(length, width, height)` in metres given to a valid state
+    /// whose source records no size (a zero length or width, as in real
+    /// Nocturne and WOMD logs): a mid-size car 4.5 x 2.0 x 1.5, a
+    /// pedestrian 0.8 x 0.8 x 1.8, a cyclist with the bicycle 1.9 x 0.8 x
+    /// 1.8, anything else 1.0 x 1.0 x 1.0. Only the unknown dimensions are
+    /// replaced (see [`TrackState::fill_unknown_size`]).
+    pub fn default_box(self) -> (f32, f32, f32) {
+        match self {
+            ObjectType::Vehicle => (4.5, 2.0, 1.5),
+            ObjectType::Pedestrian => (0.8, 0.8, 1.8),
+            ObjectType::Cyclist => (1.9, 0.8, 1.8),
+            ObjectType::Other => (1.0, 1.0, 1.0),
+        }
+    }
+
     /// Lower-case name (`"vehicle"`, `"pedestrian"`, `"cyclist"`, `"other"`).
     pub fn as_str(self) -> &'static str {
         match self {
@@ -64,6 +79,28 @@ pub struct TrackState {
 }
 
 impl TrackState {
+    /// Takes a zero length or width of a valid state as unknown and gives
+    /// it that dimension of `object_type`'s [`ObjectType::default_box`]
+    /// (with the default height when the height is zero too); returns
+    /// whether anything was replaced. Negative and non-finite sizes are
+    /// left for [`crate::scenario::Scenario::validate`] to refuse.
+    pub fn fill_unknown_size(&mut self, object_type: ObjectType) -> bool {
+        if !self.valid || (self.length != 0.0 && self.width != 0.0) {
+            return false;
+        }
+        let (length, width, height) = object_type.default_box();
+        if self.length == 0.0 {
+            self.length = length;
+        }
+        if self.width == 0.0 {
+            self.width = width;
+        }
+        if self.height == 0.0 {
+            self.height = height;
+        }
+        true
+    }
+
     /// Speed (m/s), the norm of `(vx, vy)`.
     pub fn speed(&self) -> f32 {
         self.vx.hypot(self.vy)

@@ -1,0 +1,247 @@
+//! IDM behaviour on hand-built scenes: car following, stopping, signals,
+//! stop signs, yielding to crossing traffic.
+
+use crate::common;
+
+use std::sync::Arc;
+
+use common::scenes::{cruising, edge, lane, line, straight_road};
+use mdgsim_env::idm::IdmParams;
+use mdgsim_env::scenario::*;
+use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
+
+fn idm_on(track_ids: Vec<i64>) -> SimConfig {
+    SimConfig {
+        controlled: vec![Selector::TrackIds(track_ids)],
+        controller: Controller::Idm,
+        ..Default::default()
+    }
+}
+
+fn run(sim: &mut Simulator, mut each: impl FnMut(&Simulator)) {
+    while !sim.done() {
+        sim.step(&[], &[], None).unwrap();
+        each(sim);
+    }
+}
+
+/// Gap from the follower's front bumper to the leader's rear bumper (along x).
+fn gap(f: &TrackState, l: &TrackState) -> f32 {
+    (l.x - 0.5 * l.length) - (f.x + 0.5 * f.length)
+}
+
+#[test]
+fn follower_converges_to_the_equilibrium_gap_behind_a_slower_leader() {
+    let steps = 900;
+    let s = straight_road(
+        vec![
+            cruising(1, 0.0, 0.0, 0.0, 14.0, 4.5, steps),
+            cruising(2, 40.0, 0.0, 0.0, 8.0, 4.5, steps),
+        ],
+        steps,
+    );
+    let mut sim = Simulator::new(Arc::new(s), idm_on(vec![1])).unwrap();
+    let mut collided = false;
+    run(&mut sim, |sim| collided |= sim.metrics().collision[0]);
+    assert!(!collided);
+    let st = sim.states();
+    let p = IdmParams::default();
+    let want = p.equilibrium_gap(8.0, 15.0);
+    let got = gap(&st[0], &st[1]);
+    assert!(
+        (got - want).abs() <= 0.05 * want,
+        "gap {got:.2} m, equilibrium {want:.2} m"
+    );
+    assert!((st[0].vx - 8.0).abs() < 0.1, "speed {}", st[0].vx);
+}
+
+#[test]
+fn stops_behind_a_stopped_vehicle_at_the_minimum_gap_without_overlap() {
+    let steps = 400;
+    let s = straight_road(
+        vec![
+            cruising(1, 0.0, 0.0, 0.0, 15.0, 4.5, steps),
+            cruising(2, 150.0, 0.0, 0.0, 0.0, 4.5, steps),
+        ],
+        steps,
+    );
+    let mut sim = Simulator::new(Arc::new(s), idm_on(vec![1])).unwrap();
+    let mut min_gap = f32::MAX;
+    run(&mut sim, |sim| {
+        assert!(!sim.metrics().collision[0], "overlap at step {}", sim.t());
+        min_gap = min_gap.min(gap(&sim.states()[0], &sim.states()[1]));
+    });
+    let st = sim.states();
+    let g = gap(&st[0], &st[1]);
+    assert!(st[0].vx.abs() < 0.05, "still moving at {}", st[0].vx);
+    let s0 = IdmParams::default().min_gap;
+    assert!(
+        g >= 0.9 * s0 && g <= s0 + 0.3,
+        "stopped at a gap of {g:.3} m (s0 = {s0})"
+    );
+    assert!(min_gap > 0.0);
+}
+
+#[test]
+fn stops_before_a_red_signal_and_goes_on_green() {
+    let steps = 500;
+    let mut s = straight_road(vec![cruising(1, 0.0, 0.0, 0.0, 12.0, 4.5, steps)], steps);
+    let green_at = 300;
+    s.dynamic_map_states = (0..steps)
+        .map(|t| DynamicMapState {
+            lane_states: vec![SignalLaneState {
+                lane_id: 2,
+                state: if t < green_at {
+                    SignalState::Stop
+                } else {
+                    SignalState::Go
+                },
+                stop_point: MapPoint::new(100.0, 0.0, 0.0),
+            }],
+        })
+        .collect();
+    let mut sim = Simulator::new(Arc::new(s), idm_on(vec![1])).unwrap();
+    let mut front_before_green = f32::MIN;
+    let mut speed_at_green = f32::MAX;
+    run(&mut sim, |sim| {
+        let st = sim.states()[0];
+        if sim.t() < green_at {
+            front_before_green = front_before_green.max(st.x + 0.5 * st.length);
+        }
+        if sim.t() == green_at {
+            speed_at_green = st.vx;
+        }
+    });
+    assert!(
+        front_before_green <= 100.0,
+        "front bumper reached x = {front_before_green}"
+    );
+    assert!(
+        front_before_green > 95.0,
+        "stopped too early, at {front_before_green}"
+    );
+    assert!(speed_at_green < 0.05);
+    assert!(
+        sim.states()[0].x > 150.0,
+        "did not go on green: x = {}",
+        sim.states()[0].x
+    );
+}
+
+#[test]
+fn stops_at_a_stop_sign_then_proceeds() {
+    let steps = 400;
+    let mut s = straight_road(vec![cruising(1, 0.0, 0.0, 0.0, 12.0, 4.5, steps)], steps);
+    s.map.stop_signs.push(StopSign {
+        id: 30,
+        controlled_lanes: vec![1],
+        position: MapPoint::new(100.0, -3.0, 0.0),
+    });
+    let mut sim = Simulator::new(Arc::new(s), idm_on(vec![1])).unwrap();
+    let mut stopped_near_line = false;
+    run(&mut sim, |sim| {
+        let st = sim.states()[0];
+        let front = st.x + 0.5 * st.length;
+        if st.vx < 0.3 && front > 95.0 && front <= 100.0 {
+            stopped_near_line = true;
+        }
+    });
+    assert!(stopped_near_line, "never stopped before the line");
+    assert!(
+        sim.states()[0].x > 200.0,
+        "did not proceed: x = {}",
+        sim.states()[0].x
+    );
+}
+
+#[test]
+fn yields_to_a_crossing_vehicle_in_its_corridor() {
+    let steps = 400;
+    // Crossing road along +y at x = 80; a slow crosser occupies the corridor from 2.5 s to 9.5 s.
+    let crosser = cruising(2, 80.0, -6.0, std::f32::consts::FRAC_PI_2, 1.0, 4.5, steps);
+    let mut s = straight_road(
+        vec![cruising(1, 0.0, 0.0, 0.0, 10.0, 4.5, steps), crosser],
+        steps,
+    );
+    s.map.lanes.push(lane(
+        3,
+        &line((80.0, -60.0), (80.0, 60.0), 2.0),
+        10.0,
+        vec![],
+        vec![],
+    ));
+    s.map.road_edges.clear();
+    s.map
+        .road_edges
+        .push(edge(12, &line((-60.0, -4.0), (2010.0, -4.0), 5.0)));
+    let mut sim = Simulator::new(Arc::new(s), idm_on(vec![1])).unwrap();
+    let mut min_speed = f32::MAX;
+    run(&mut sim, |sim| {
+        assert!(!sim.metrics().collision[0], "collided at step {}", sim.t());
+        min_speed = min_speed.min(sim.states()[0].vx);
+    });
+    assert!(
+        min_speed < 3.0,
+        "never slowed for the crossing vehicle (min speed {min_speed})"
+    );
+    assert!(sim.states()[0].x > 150.0, "stuck behind the crossing");
+}
+
+#[test]
+fn per_agent_parameters_override_the_default() {
+    let steps = 400;
+    let s = straight_road(vec![cruising(1, 0.0, 0.0, 0.0, 10.0, 4.5, steps)], steps);
+    let config = SimConfig {
+        idm_overrides: vec![(
+            1,
+            IdmParams {
+                desired_speed: Some(6.0),
+                ..Default::default()
+            },
+        )],
+        ..idm_on(vec![1])
+    };
+    let mut sim = Simulator::new(Arc::new(s), config).unwrap();
+    run(&mut sim, |_| {});
+    assert!(
+        (sim.states()[0].vx - 6.0).abs() < 0.05,
+        "{}",
+        sim.states()[0].vx
+    );
+    assert!(
+        Simulator::new(
+            Arc::new(straight_road(
+                vec![cruising(1, 0.0, 0.0, 0.0, 10.0, 4.5, 91)],
+                91
+            )),
+            SimConfig {
+                idm_overrides: vec![(77, IdmParams::default())],
+                ..idm_on(vec![1])
+            }
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn lane_context_agrees_with_the_separate_queries() {
+    use mdgsim_env::builtin::{Family, generate};
+    use mdgsim_env::lanes::LaneIndex;
+    for fam in Family::ALL {
+        let s = generate(fam, 3);
+        let lanes = LaneIndex::new(&s.map);
+        let mut hits = 0;
+        for track in &s.tracks {
+            for st in track.states.iter().filter(|st| st.valid) {
+                for dh in [0.0f32, 0.5, 3.0] {
+                    let h = st.heading + dh;
+                    let (lane, dir) = lanes.lane_context(st.x, st.y, h);
+                    assert_eq!(lane, lanes.nearest_lane(st.x, st.y, h).map(|l| l.0));
+                    assert_eq!(dir, lanes.nearest_centreline(st.x, st.y).map(|c| c.2));
+                    hits += lane.is_some() as usize;
+                }
+            }
+        }
+        assert!(hits > 100, "{fam:?}: {hits} matches");
+    }
+}

@@ -1,0 +1,124 @@
+//! The whole model: the total loss reaches every variable, and sampling is
+//! seeded, shaped and follows any schedule.
+
+use crate::common;
+
+use common::{scene, tiny};
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use mdgsim_env::builtin::Family;
+use mdgsim_env::builtin::rng::Rng;
+use mdgsim_policy::{Mdg, Schedule, training_masks};
+
+fn model() -> (VarMap, Mdg, mdgsim_policy::model::mdg::Prepared) {
+    let c = tiny();
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let m = Mdg::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let scenes = [
+        scene(&c, Family::Intersection, 3),
+        scene(&c, Family::TJunction, 1),
+    ];
+    let p = m.prepare(&scenes, &dev).unwrap();
+    (vm, m, p)
+}
+
+#[test]
+fn the_total_loss_reaches_every_variable() {
+    let (vm, m, p) = model();
+    let c = &m.config;
+    let rows = 2 * c.agents;
+    let levels = training_masks(
+        1,
+        rows,
+        c.action_steps(),
+        c.levels as u8,
+        &mut Rng::new(1, 0),
+    )[0]
+    .mask
+    .levels
+    .clone();
+    let eps = Tensor::randn(0f32, 1.0, (rows, c.action_steps(), 2), &Device::Cpu).unwrap();
+    let l = m.loss(&p, &levels, &eps).unwrap();
+    assert!(l.denoise.is_finite() && l.predict.is_finite() && l.denoise > 0.0);
+    let grads = l.total.backward().unwrap();
+    common::assert_every_variable_has_a_gradient(&vm, &grads, 1);
+}
+
+#[test]
+fn samples_are_seeded_and_follow_the_schedule() {
+    let (_vm, m, p) = model();
+    let c = &m.config;
+    let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
+    let schedules = [
+        Schedule::one_step(n, ta, k),
+        Schedule::along_time(n, ta, k, 5).unwrap(),
+        Schedule::along_agents(&[2, 0, 1, 3], ta, k, 2).unwrap(),
+    ];
+    for s in &schedules {
+        let a = m.sample(&p, s, 7).unwrap();
+        assert_eq!(a.dims(), [2, n, ta, 2]);
+        let b = m.sample(&p, s, 7).unwrap();
+        let c2 = m.sample(&p, s, 8).unwrap();
+        let d = |x: &Tensor, y: &Tensor| common::max_abs_diff(x, y);
+        assert_eq!(d(&a, &b), 0.0, "same seed, same samples");
+        assert!(d(&a, &c2) > 0.0, "another seed, other samples");
+        assert!(
+            a.flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+                .iter()
+                .all(|v| v.is_finite())
+        );
+    }
+    assert!(m.sample(&p, &Schedule::one_step(n + 1, ta, k), 0).is_err());
+}
+
+#[test]
+fn dropout_changes_training_outputs_and_not_eval_outputs() {
+    let c = mdgsim_policy::MdgConfig {
+        dropout: 0.5,
+        ..tiny()
+    };
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let m = Mdg::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    // The same variables without dropout.
+    let plain = Mdg::new(
+        &mdgsim_policy::MdgConfig {
+            dropout: 0.0,
+            ..c.clone()
+        },
+        VarBuilder::from_varmap(&vm, DType::F32, &dev),
+    )
+    .unwrap();
+    let scenes = [scene(&c, Family::Intersection, 3)];
+    let p = m.prepare(&scenes, &dev).unwrap();
+    let rows = c.agents;
+    let levels = vec![c.levels as u8; rows * c.action_steps()];
+    let eps = Tensor::ones((rows, c.action_steps(), 2), DType::F32, &dev).unwrap();
+    let loss = |model: &Mdg, seeded: Option<(u64, u64)>| {
+        model.set_training(seeded);
+        let l = model.loss(&p, &levels, &eps).unwrap().denoise;
+        model.set_training(None);
+        l
+    };
+    let eval = loss(&m, None);
+    assert_eq!(eval, loss(&plain, None), "no dropout outside training");
+    let a = loss(&m, Some((1, 0)));
+    assert_ne!(a, eval, "dropout changes the training loss");
+    assert_eq!(
+        a,
+        loss(&m, Some((1, 0))),
+        "seeded masks: the same step drops the same units"
+    );
+    assert_ne!(a, loss(&m, Some((1, 1))), "another step, other masks");
+    assert_eq!(loss(&plain, Some((1, 0))), eval, "dropout 0 drops nothing");
+    // Sampling never drops.
+    let s = Schedule::one_step(c.agents, c.action_steps(), c.levels as u8);
+    let x = m.sample(&p, &s, 3).unwrap();
+    let y = plain.sample(&p, &s, 3).unwrap();
+    assert_eq!(common::max_abs_diff(&x, &y), 0.0);
+}
