@@ -17,6 +17,7 @@ from typing import Any
 from . import _core
 from .errors import ConfigError, MdgsimError
 from .loading import FAMILIES, FORMATS, embedded, load_scenario
+from .selectors import LIMITS, NAMES
 
 
 def _bounded(lo: int, hi: int) -> Callable[[str], int]:
@@ -162,14 +163,15 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _densities(text: str) -> list[float]:
-    """``0.5,1,2`` as traffic densities in (0, 16]."""
+    """``0.5,1,2`` as traffic densities in (0, LIMITS["density"]]."""
     try:
         out = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise ConfigError(f"--densities expects comma-separated numbers, got {text!r}") from None
-    bad = [d for d in out if not (math.isfinite(d) and 0 < d <= 16)]
+    top = LIMITS["density"]
+    bad = [d for d in out if not (math.isfinite(d) and 0 < d <= top)]
     if bad or not out:
-        raise ConfigError(f"--densities must be numbers in (0, 16], got {text!r}")
+        raise ConfigError(f"--densities must be numbers in (0, {top:g}], got {text!r}")
     return out
 
 
@@ -292,7 +294,7 @@ def _schedules(spec: str) -> list[tuple[str, str, int]]:
     out = []
     for item in spec.split(","):
         name, _, steps = item.partition(":")
-        if name not in ("one_step", "time", "agents"):
+        if name not in NAMES["closed_loop_schedules"]:
             raise ConfigError(f"unknown schedule {name!r} in {spec!r}: expected one_step, time:L or agents:L")
         try:
             n = 1 if name == "one_step" else int(steps)
@@ -457,7 +459,7 @@ def _parser() -> argparse.ArgumentParser:
     ren.add_argument("--checkpoint", default="pretrained", help="the MDG checkpoint of --background mdg")
     ren.add_argument("--replan-every", type=_bounded(1, 1000), default=10,
                      help="steps between MDG's plans with --background mdg (default 10: 1 Hz)")
-    ren.add_argument("--view", choices=("sdc", "scene"), default="sdc", help="centre on the SDC or show everything")
+    ren.add_argument("--view", choices=NAMES["render_views"], default="sdc", help="centre on the SDC or show everything")
     ren.add_argument("--radius", type=_positive_float, default=50.0, help="metres from the SDC to the nearer border (view sdc)")
     ren.add_argument("--width", type=_bounded(1, 8192), default=400)
     ren.add_argument("--height", type=_bounded(1, 8192), default=400)

@@ -9,19 +9,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Union
 
-from ._core import Scenario, limits
-
-#: Size limits of the Rust core (``mdgsim_env::rl::limits``), checked before allocation.
-LIMITS: dict[str, float] = dict(limits())
+from ._core import Scenario
 from .errors import ConfigError
 from .infos import NOT_APPLICABLE
 from .loading import FAMILIES
+from .policy import MDGTraffic
+from .selectors import LIMITS, NAMES, Selector, choice, core_selectors, count, number, selectors
 
-SELECTOR_NAMES = ("sdc", "tracks_to_predict", "objects_of_interest", "all_valid", "vehicles")
-BACKGROUNDS = ("log", "idm")
-DYNAMICS = ("unicycle", "bicycle", "delta")
+#: What ``background`` names: Rust's log and IDM modes, and ``"mdg"`` for
+#: an :class:`MDGTraffic` with its defaults (Rust's ``policy`` mode).
+BACKGROUNDS = tuple(b for b in NAMES["backgrounds"] if b != "policy")
+#: The dynamics an env can normalise actions of (the simulator also has ``state``).
+DYNAMICS = NAMES["env_dynamics"]
 RENDER_MODES = (None, "rgb_array", "human")
-RENDER_VIEWS = ("sdc", "scene")
+RENDER_VIEWS = NAMES["render_views"]
 SCENARIO_ORDERS = ("cycle", "sample")
 
 
@@ -56,67 +57,10 @@ class Builtin:
 
 
 ScenarioSource = Union[str, "os.PathLike[str]", Builtin, Sequence[Scenario], None]
-Selector = Union[str, tuple[str, Any]]
-
-
-def _number(name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
-    if positive and (value < 0 or (value == 0 and not allow_zero)):
-        raise ConfigError(f"{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
-    return float(value)
-
-
-def _count(
-    name: str, value: Any, *, minimum: int = 0, optional: bool = False, limit: str | None = None
-) -> int | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        kind = "an int or None" if optional else "an int"
-        raise ConfigError(f"{name} must be {kind} >= {minimum}, got {value!r}")
-    if limit is not None and value > LIMITS[limit]:
-        raise ConfigError(f"{name} = {value} is over the limit of {int(LIMITS[limit])}")
-    return value
-
-
-def _selectors(value: Any) -> tuple[Selector, ...]:
-    if isinstance(value, str) or _is_pair(value):
-        items: tuple[Any, ...] = (value,)
-    else:
-        try:
-            items = tuple(value)
-        except TypeError:
-            raise ConfigError(f"controlled must be a selector or a sequence of selectors, got {value!r}") from None
-    if not items:
-        raise ConfigError("controlled needs at least one selector")
-    out: list[Selector] = []
-    for it in items:
-        if isinstance(it, str):
-            if it not in SELECTOR_NAMES:
-                raise ConfigError(
-                    f"unknown selector {it!r} in controlled: expected one of {', '.join(SELECTOR_NAMES)}, "
-                    '("ids", [track ids]) or ("within_m", radius)'
-                )
-            out.append(it)
-        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "ids":
-            ids = list(it[1])
-            if not ids or any(isinstance(i, bool) or not isinstance(i, int) for i in ids):
-                raise ConfigError(f'selector ("ids", ...) needs a non-empty list of int track ids, got {it[1]!r}')
-            out.append(("ids", tuple(ids)))
-        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "within_m":
-            out.append(("within_m", _number('selector ("within_m", r)', it[1], positive=True, allow_zero=False)))
-        else:
-            raise ConfigError(f"cannot read selector {it!r} in controlled")
-    return tuple(out)
 
 
 def _is_nan(value: Any) -> bool:
     return isinstance(value, float) and math.isnan(value)
-
-
-def _is_pair(value: Any) -> bool:
-    return isinstance(value, tuple) and len(value) == 2 and value[0] in ("ids", "within_m")
 
 
 @dataclass(frozen=True)
@@ -141,7 +85,9 @@ class EnvConfig:
             1 Hz with reuse and route guidance) or an
             :class:`mdgsim.MDGTraffic` (a model and its closed-loop settings).
         dynamics: ``"unicycle"`` (acceleration, yaw rate), ``"bicycle"``
-            (acceleration, steering angle) or ``"delta"`` (dx, dy, dheading).
+            (acceleration, steering angle) or ``"delta"`` (dx, dy, dheading);
+            the simulator's ``"state"`` model has unbounded actions, which an
+            env cannot normalise.
         horizon: steps per episode; ``None`` runs to the end of the log.
         goal_radius_m: distance to the goal (the agent's last logged position)
             that counts as reaching it.
@@ -204,10 +150,8 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("controlled", _selectors(self.controlled))
-        set_("max_agents", _count("max_agents", self.max_agents, minimum=1, optional=True, limit="agents_per_scene"))
-        from .policy import MDGTraffic  # noqa: PLC0415 - policy imports this module lazily
-
+        set_("controlled", selectors(self.controlled, "controlled"))
+        set_("max_agents", count("max_agents", self.max_agents, minimum=1, optional=True, limit="agents_per_scene"))
         if isinstance(self.background, str) and self.background == "mdg":
             set_("background", MDGTraffic())
         if not isinstance(self.background, (str, MDGTraffic)):
@@ -219,15 +163,13 @@ class EnvConfig:
         if isinstance(self.background, str):
             choices.append(("background", BACKGROUNDS))
         for name, allowed in choices:
-            v = getattr(self, name)
-            if v not in allowed:
-                raise ConfigError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {v!r}")
+            choice(name, getattr(self, name), allowed)
         if self.render_mode not in RENDER_MODES:
             raise ConfigError(f"render_mode must be None, 'rgb_array' or 'human', got {self.render_mode!r}")
-        set_("horizon", _count("horizon", self.horizon, minimum=1, optional=True, limit="horizon"))
-        set_("goal_radius_m", _number("goal_radius_m", self.goal_radius_m, positive=True))
+        set_("horizon", count("horizon", self.horizon, minimum=1, optional=True, limit="horizon"))
+        set_("goal_radius_m", number("goal_radius_m", self.goal_radius_m, positive=True))
         for name in ("reward_progress", "reward_collision", "reward_offroad", "reward_goal"):
-            w = _number(name, getattr(self, name))
+            w = number(name, getattr(self, name))
             if abs(w) > LIMITS["reward_weight"]:
                 raise ConfigError(
                     f"{name} = {w} is over the limit of {LIMITS['reward_weight']:g} in magnitude (rewards would overflow)"
@@ -236,16 +178,16 @@ class EnvConfig:
         for name in ("terminate_on_collision", "terminate_on_offroad", "terminate_on_goal"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        set_("obs_agents", _count("obs_agents", self.obs_agents, limit="obs_agents"))
-        set_("obs_map_chunks", _count("obs_map_chunks", self.obs_map_chunks, limit="obs_map_chunks"))
-        set_("obs_chunk_points", _count("obs_chunk_points", self.obs_chunk_points, minimum=2, limit="obs_chunk_points"))
+        set_("obs_agents", count("obs_agents", self.obs_agents, limit="obs_agents"))
+        set_("obs_map_chunks", count("obs_map_chunks", self.obs_map_chunks, limit="obs_map_chunks"))
+        set_("obs_chunk_points", count("obs_chunk_points", self.obs_chunk_points, minimum=2, limit="obs_chunk_points"))
         for name in ("obs_agent_radius_m", "obs_chunk_length_m", "obs_map_radius_m", "render_radius_m"):
-            v = _number(name, getattr(self, name), positive=True, allow_zero=False)
+            v = number(name, getattr(self, name), positive=True, allow_zero=False)
             if v > LIMITS["distance_m"]:
                 raise ConfigError(f"{name} = {v} is over the limit of {LIMITS['distance_m']:g} m")
             set_(name, v)
         try:
-            look = tuple(_number("obs_route_lookahead_m", v) for v in self.obs_route_lookahead_m)
+            look = tuple(number("obs_route_lookahead_m", v) for v in self.obs_route_lookahead_m)
         except TypeError:
             raise ConfigError(
                 f"obs_route_lookahead_m must be a sequence of distances, got {self.obs_route_lookahead_m!r}"
@@ -256,12 +198,12 @@ class EnvConfig:
         if _is_nan(self.info_fill):
             set_("info_fill", NOT_APPLICABLE)
         elif self.info_fill is not None:
-            set_("info_fill", _number("info_fill", self.info_fill))
-        set_("state_tracks", _count("state_tracks", self.state_tracks, minimum=1, limit="state_rows"))
+            set_("info_fill", number("info_fill", self.info_fill))
+        set_("state_tracks", count("state_tracks", self.state_tracks, minimum=1, limit="state_rows"))
         for name in ("render_width", "render_height"):
-            v = _count(name, getattr(self, name), minimum=1)
-            if v is not None and v > 8192:
-                raise ConfigError(f"{name} must be at most 8192, got {v}")
+            v = count(name, getattr(self, name), minimum=1)
+            if v is not None and v > LIMITS["render_side"]:
+                raise ConfigError(f"{name} must be at most {int(LIMITS['render_side'])}, got {v}")
 
     @classmethod
     def build(cls, config: EnvConfig | None = None, **kwargs: Any) -> EnvConfig:
@@ -290,9 +232,7 @@ class EnvConfig:
     def to_core(self) -> dict[str, Any]:
         """The flat dict the Rust core reads."""
         return {
-            "controlled": [
-                s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in self.controlled
-            ],
+            "controlled": core_selectors(self.controlled),
             "max_agents": self.max_agents,
             **self._background_core(),
             "dynamics": self.dynamics,

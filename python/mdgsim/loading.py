@@ -7,8 +7,10 @@ from collections.abc import Iterable, Iterator
 
 from . import _core
 from ._core import Scenario
+from .selectors import LIMITS, NAMES
 
-FORMATS = ("womd", "gpudrive", "nocturne")
+#: File formats (Rust's names; ``tfrecord`` and ``json`` are also read as womd and gpudrive).
+FORMATS = NAMES["formats"]
 
 
 def _path(path: object) -> str:
@@ -74,7 +76,8 @@ def save_scenarios(path: str | os.PathLike[str], scenarios: Iterable[Scenario], 
     return _core.save_scenarios(_path(path), items, gzip)
 
 
-FAMILIES = ("intersection", "t_junction", "highway")
+#: Built-in scenario families (Rust's names).
+FAMILIES = NAMES["families"]
 
 
 def embedded(family: str = "intersection", seed: int = 0, density: float = 1.0) -> Scenario:
@@ -93,6 +96,7 @@ def embedded(family: str = "intersection", seed: int = 0, density: float = 1.0) 
         raise ConfigError(f"unknown built-in family {family!r}: expected one of {', '.join(FAMILIES)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
         raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
-    if isinstance(density, bool) or not isinstance(density, (int, float)) or not 0 < density <= 16:
-        raise ConfigError(f"density must be a number in (0, 16], got {density!r}")
+    top = LIMITS["density"]
+    if isinstance(density, bool) or not isinstance(density, (int, float)) or not 0 < density <= top:
+        raise ConfigError(f"density must be a number in (0, {top:g}], got {density!r}")
     return _core.embedded(family, seed, float(density))

@@ -30,22 +30,19 @@ import numpy.typing as npt
 
 from . import _core
 from .errors import CheckpointError, ConfigError
+from .selectors import LIMITS, NAMES, alpha, core_selectors, int_in, selectors
 
 #: File name of the checkpoint shipped inside the package.
 PRETRAINED_FILE = "mdg_cpu_small.safetensors"
 
-SCHEDULES = ("one_step", "time", "agents", "custom")
+#: Schedules :meth:`MDGPolicy.sample` takes, and those MDG traffic replans with (Rust's names).
+SCHEDULES = NAMES["schedules"]
+CLOSED_LOOP_SCHEDULES = NAMES["closed_loop_schedules"]
 
 #: Most samples one call draws (``mdgsim_policy::config::limits::SAMPLES``).
-MAX_SAMPLES = 1024
-#: Most denoising steps of a schedule.
-MAX_STEPS = 1000
-
-
-def _int_arg(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
-        raise ConfigError(f"{name} must be an int in [{lo}, {hi}], got {value!r}")
-    return int(value)
+MAX_SAMPLES = int(LIMITS["samples"])
+#: Most denoising steps of a schedule (``mdgsim_policy::config::limits::SCHEDULE_STEPS``).
+MAX_STEPS = int(LIMITS["schedule_steps"])
 
 
 class MDGPolicy:
@@ -173,12 +170,12 @@ class MDGPolicy:
             raise ConfigError(f"unknown schedule {schedule!r}: expected one of {', '.join(SCHEDULES)}")
         source = getattr(scene_or_env, "unwrapped", scene_or_env)
         source = getattr(source, "_core", source)
-        steps = _int_arg("steps", steps, 1, MAX_STEPS)
-        num_samples = _int_arg("num_samples", num_samples, 1, MAX_SAMPLES)
-        seed = _int_arg("seed", seed, 0, 2**64 - 1)
+        steps = int_in("steps", steps, 1, MAX_STEPS)
+        num_samples = int_in("num_samples", num_samples, 1, MAX_SAMPLES)
+        seed = int_in("seed", seed, 0, 2**64 - 1)
         if order is not None:
             try:
-                order = [_int_arg("order[i]", i, -(2**63), 2**63 - 1) for i in order]
+                order = [int_in("order[i]", i, -(2**63), 2**63 - 1) for i in order]
             except TypeError:
                 raise ConfigError(f"order must be a list of track ids, got {order!r}") from None
         m = None
@@ -196,7 +193,7 @@ class MDGPolicy:
             m = np.ascontiguousarray(raw, dtype=np.uint8)
         target_ids, goal_xy = _guidance_args(goals, objective, targets)
         if target_ids is not None:
-            guidance_alpha = _alpha_arg(guidance_alpha)
+            guidance_alpha = alpha("guidance_alpha", guidance_alpha)
         traj, ids = self._core.sample(
             source,
             schedule=schedule,
@@ -242,14 +239,6 @@ class MDGPolicy:
         )
 
 
-def _alpha_arg(alpha: Any) -> float:
-    if isinstance(alpha, bool) or not isinstance(alpha, (int, float, np.floating)):
-        raise ConfigError(f"guidance_alpha must be a number in (0, 1], got {alpha!r}")
-    if not 0.0 < float(alpha) <= 1.0:
-        raise ConfigError(f"guidance_alpha must be in (0, 1], got {alpha!r}")
-    return float(alpha)
-
-
 def _guidance_args(
     goals: Mapping[int, tuple[float, float]] | None,
     objective: Any,
@@ -267,7 +256,7 @@ def _guidance_args(
         if targets is None:
             raise ConfigError("an objective needs its targets: pass goals= or targets=")
         try:
-            ids = [_int_arg("targets[i]", t, -(2**63), 2**63 - 1) for t in targets]
+            ids = [int_in("targets[i]", t, -(2**63), 2**63 - 1) for t in targets]
         except TypeError:
             raise ConfigError(f"targets must be a list of track ids, got {targets!r}") from None
         if not ids:
@@ -281,7 +270,7 @@ def _guidance_args(
         raise ConfigError("pass goals= or targets=, not both (the goals' keys are the targets)")
     ids, xy = [], []
     for k, v in goals.items():
-        ids.append(_int_arg("a goal's track id", k, -(2**63), 2**63 - 1))
+        ids.append(int_in("a goal's track id", k, -(2**63), 2**63 - 1))
         try:
             x, y = (float(c) for c in v)
         except (TypeError, ValueError):
@@ -290,12 +279,6 @@ def _guidance_args(
             raise ConfigError(f"the goal of track {k} must be finite, got {v!r}")
         xy.append((x, y))
     return ids, xy
-
-
-def _selector_list(agents: Any) -> list[Any]:
-    from .config import _selectors  # noqa: PLC0415 - config imports this module
-
-    return [s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in _selectors(agents)]
 
 
 class MDGTraffic:
@@ -344,23 +327,23 @@ class MDGTraffic:
             policy = MDGPolicy.pretrained()
         if not isinstance(policy, MDGPolicy):
             raise ConfigError(f"policy must be an MDGPolicy, got {type(policy).__name__}")
-        if schedule not in ("one_step", "time", "agents"):
-            raise ConfigError(f"unknown schedule {schedule!r}: expected one_step, time or agents")
+        if schedule not in CLOSED_LOOP_SCHEDULES:
+            raise ConfigError(f"unknown schedule {schedule!r}: expected one of {', '.join(CLOSED_LOOP_SCHEDULES)}")
         for name, v in (("reuse", reuse), ("known_log", known_log), ("route_guidance", route_guidance)):
             if not isinstance(v, bool):
                 raise ConfigError(f"{name} must be a bool, got {v!r}")
         self.policy = policy
-        self.agents = None if agents is None else _selector_list(agents)
+        self.agents = None if agents is None else core_selectors(selectors(agents, "agents"))
         self._core = policy._core.traffic(
-            replan_every=_int_arg("replan_every", replan_every, 1, policy.horizon),
+            replan_every=int_in("replan_every", replan_every, 1, policy.horizon),
             reuse=reuse,
             schedule=schedule,
-            steps=_int_arg("steps", steps, 1, MAX_STEPS),
-            reuse_level=_int_arg("reuse_level", reuse_level, 1, 255),
+            steps=int_in("steps", steps, 1, MAX_STEPS),
+            reuse_level=int_in("reuse_level", reuse_level, 1, 255),
             known_log=known_log,
-            seed=_int_arg("seed", seed, 0, 2**64 - 1),
+            seed=int_in("seed", seed, 0, 2**64 - 1),
             route_guidance=route_guidance,
-            guidance_alpha=_alpha_arg(guidance_alpha),
+            guidance_alpha=alpha("guidance_alpha", guidance_alpha),
         )
 
     @property

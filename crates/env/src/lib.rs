@@ -25,6 +25,7 @@ pub mod idm;
 pub mod io;
 pub mod lanes;
 pub mod metrics;
+pub mod names;
 pub mod render;
 pub mod rl;
 pub mod scenario;

@@ -322,4 +322,6 @@ pub mod limits {
     pub const MODES: usize = 64;
     /// Samples per call of the sampler.
     pub const SAMPLES: usize = 1024;
+    /// Denoising steps of a schedule.
+    pub const SCHEDULE_STEPS: usize = 1000;
 }

@@ -1,42 +1,24 @@
-//! `Env` (one scene) and `VecEnv` (a batch with automatic resets): the
-//! Rust side of `mdgsim.parallel_env`, `mdgsim/Ego-v0` and
-//! `mdgsim.VectorEnv`. Every call that simulates, observes or renders runs
-//! with the GIL released.
+//! `Env` (one scene with controlled agents): the Rust side of
+//! `mdgsim.parallel_env` and `mdgsim/Ego-v0`. Every call that simulates,
+//! observes or renders runs with the GIL released.
 
 use std::sync::Arc;
 
 use mdgsim_env::render::{RenderConfig, View, render};
-use mdgsim_env::rl::{
-    INFO_IS_FLAG, INFO_NAMES, MapChunks, MultiAgentEnv, STATE_FEATURES, SceneSnapshot,
-    VecEnv as CoreVecEnv,
-};
+use mdgsim_env::rl::{INFO_IS_FLAG, INFO_NAMES, MapChunks, MultiAgentEnv, STATE_FEATURES};
 use mdgsim_env::sim::MapIndex;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3,
-    PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyFloat, PyList, PyString};
 
-use crate::config::parse_env_config;
+use crate::arrays::read_row;
+use crate::config::{background_policy, env_config};
 use crate::errors::{raise, to_py};
 use crate::scenario::Scenario;
-use crate::traffic::MdgTraffic;
-
-/// Parses a render view: "sdc" (with a radius) or "scene".
-pub fn parse_view(view: &str, radius_m: f32) -> PyResult<View> {
-    match view {
-        "sdc" => Ok(View::Sdc { radius_m }),
-        "scene" => Ok(View::Scene),
-        other => Err(raise(
-            "ConfigError",
-            format!("unknown render view {other:?}: expected \"sdc\" or \"scene\""),
-            &[],
-        )),
-    }
-}
 
 type StepArrays<'py> = (
     Bound<'py, PyArray2<f32>>,
@@ -75,28 +57,6 @@ type NamedOutputs<'py> = (
     Bound<'py, PyDict>,
     Bound<'py, PyList>,
 );
-
-/// Copies `value` into `row` clipped to [-1, 1] when it is a contiguous 1-D
-/// array of `T` with `row.len()` finite values; false otherwise.
-fn read_row<T: numpy::Element + Copy + Into<f64>>(
-    value: &Bound<'_, PyAny>,
-    row: &mut [f32],
-) -> bool {
-    let Ok(a) = value.cast::<numpy::PyArray1<T>>() else {
-        return false;
-    };
-    let a = a.readonly();
-    let Ok(s) = a.as_slice() else {
-        return false;
-    };
-    if s.len() != row.len() || !s.iter().all(|&v| v.into().is_finite()) {
-        return false;
-    }
-    for (r, &v) in row.iter_mut().zip(s) {
-        *r = v.into().clamp(-1.0, 1.0) as f32;
-    }
-    true
-}
 
 fn action_error(message: String, agent: &Bound<'_, PyAny>) -> PyErr {
     raise("ActionError", message, &[("agent", agent.clone().unbind())])
@@ -179,26 +139,6 @@ fn info_fill_object(py: Python<'_>, fill: f64) -> PyResult<Py<PyAny>> {
     }
 }
 
-/// The background policy of a config dict's `background_policy` (an
-/// `MdgTraffic`), if any.
-fn background_policy(
-    config: &Bound<'_, PyDict>,
-) -> PyResult<Option<Box<dyn mdgsim_env::sim::Policy>>> {
-    match config.get_item("background_policy")? {
-        Some(v) if !v.is_none() => {
-            let t = v.cast::<MdgTraffic>().map_err(|_| {
-                raise(
-                    "ConfigError",
-                    "background_policy must be an MDGTraffic".into(),
-                    &[],
-                )
-            })?;
-            Ok(Some(Box::new(t.get().controller())))
-        }
-        _ => Ok(None),
-    }
-}
-
 #[pymethods]
 impl Env {
     /// An env over `scenario` with the flat `config` dict of `mdgsim.env.EnvConfig`.
@@ -218,9 +158,7 @@ impl Env {
             _ => None,
         };
         let background = background_policy(config)?;
-        let config = parse_env_config(config)?;
-        // Sizes are checked before the map pieces of that size are cut.
-        config.validate().map_err(to_py)?;
+        let config = env_config(config)?;
         let s = scenario.inner.clone();
         let inner = py
             .detach(|| {
@@ -542,7 +480,7 @@ impl Env {
         let config = RenderConfig {
             width,
             height,
-            view: parse_view(view, radius_m)?,
+            view: View::from_name(view, radius_m).map_err(to_py)?,
         };
         let sim = self.inner.sim();
         let rgb = py
@@ -554,341 +492,12 @@ impl Env {
     }
 }
 
-/// Many scenes stepped together into caller-owned NumPy buffers (see
-/// `mdgsim_env::rl::VecEnv`).
-#[pyclass(module = "mdgsim._core")]
-pub struct VecEnv {
-    inner: CoreVecEnv,
-}
-
-/// Borrows `value` for writing as the `name` buffer: a writeable,
-/// C-contiguous NumPy array of `T` that overlaps no other buffer of the
-/// call; anything else is a `ConfigError` naming the buffer.
-fn writable<'py, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    value: &Bound<'py, PyAny>,
-    name: &str,
-) -> PyResult<numpy::PyReadwriteArray<'py, T, D>> {
-    let bad = |why: String| raise("ConfigError", format!("the {name} buffer {why}"), &[]);
-    let Ok(a) = value.cast::<numpy::PyArray<T, D>>() else {
-        let got = match value.cast::<numpy::PyUntypedArray>() {
-            Ok(u) => format!(
-                "an array of dtype {} and {} dimensions",
-                u.dtype(),
-                u.ndim()
-            ),
-            Err(_) => format!("a {}", value.get_type().name()?),
-        };
-        return Err(bad(format!(
-            "must be a {}-D {} NumPy array, got {got}",
-            D::NDIM.unwrap_or(0),
-            numpy::dtype::<T>(value.py())
-        )));
-    };
-    if !a.is_c_contiguous() {
-        return Err(bad(
-            "must be C-contiguous (a Fortran-ordered or strided view was given)".into(),
-        ));
-    }
-    a.try_readwrite().map_err(|e| {
-        bad(format!(
-            "cannot be written ({e}): it is read-only, or it overlaps another buffer of this call"
-        ))
-    })
-}
-
-fn slice_mut<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    a: &'a mut numpy::PyReadwriteArray<'_, T, D>,
-) -> &'a mut [T] {
-    a.as_slice_mut().expect("checked C-contiguous")
-}
-
-#[pymethods]
-impl VecEnv {
-    /// `num_envs` scenes drawn from `scenarios`, `slots` rows each.
-    #[new]
-    fn new(
-        py: Python<'_>,
-        scenarios: Vec<PyRef<'_, Scenario>>,
-        config: &Bound<'_, PyDict>,
-        num_envs: usize,
-        slots: usize,
-        seed: u64,
-        threads: usize,
-    ) -> PyResult<Self> {
-        let background = background_policy(config)?;
-        let config = parse_env_config(config)?;
-        let list: Vec<_> = scenarios.iter().map(|s| s.inner.clone()).collect();
-        let inner = py
-            .detach(|| {
-                let mut v = CoreVecEnv::new(list, config, num_envs, slots, seed, threads)?;
-                if let Some(p) = background {
-                    v.set_background(p)?;
-                }
-                Ok(v)
-            })
-            .map_err(to_py)?;
-        Ok(Self { inner })
-    }
-
-    /// Length of an observation row.
-    #[getter]
-    fn obs_dim(&self) -> usize {
-        self.inner.layout().dim
-    }
-
-    /// Components of an action row.
-    #[getter]
-    fn action_dim(&self) -> usize {
-        self.inner.action_dim()
-    }
-
-    /// Number of scenes.
-    #[getter]
-    fn num_envs(&self) -> usize {
-        self.inner.num_envs()
-    }
-
-    /// Rows per scene.
-    #[getter]
-    fn slots(&self) -> usize {
-        self.inner.slots()
-    }
-
-    /// Index of the scenario each scene is playing, `[num_envs]`.
-    fn scenario_indices(&self) -> Vec<usize> {
-        self.inner.scenario_indices().to_vec()
-    }
-
-    /// `(low, high)` of every observation feature.
-    fn obs_bounds<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
-        let (lo, hi) = self.inner.envs()[0].bounds();
-        (
-            Array1::from_vec(lo.to_vec()).into_pyarray(py),
-            Array1::from_vec(hi.to_vec()).into_pyarray(py),
-        )
-    }
-
-    /// Restarts every scene for `seed`, writing into `obs` `[rows, obs_dim]` and `mask` `[rows]`.
-    fn reset(
-        &mut self,
-        py: Python<'_>,
-        seed: u64,
-        obs: &Bound<'_, PyAny>,
-        mask: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let mut obs: PyReadwriteArray2<'_, f32> = writable(obs, "observation")?;
-        let mut mask: PyReadwriteArray1<'_, bool> = writable(mask, "mask")?;
-        let (o, m) = (slice_mut(&mut obs), slice_mut(&mut mask));
-        let inner = &mut self.inner;
-        py.detach(|| inner.reset(seed, o, m)).map_err(to_py)
-    }
-
-    /// Where every scene stands: `(scenario index, episodes finished,
-    /// actions of the current episode [steps * rows * action_dim] float32)`
-    /// per scene.
-    fn snapshot<'py>(&self, py: Python<'py>) -> Vec<(usize, u64, Bound<'py, PyArray1<f32>>)> {
-        self.inner
-            .snapshot()
-            .into_iter()
-            .map(|s| (s.scenario, s.episode, s.actions.into_pyarray(py)))
-            .collect()
-    }
-
-    /// Rebuilds every scene from `snapshot`'s output, with `seed`.
-    fn restore(
-        &mut self,
-        py: Python<'_>,
-        seed: u64,
-        scenes: Vec<(usize, u64, numpy::PyReadonlyArray1<'_, f32>)>,
-    ) -> PyResult<()> {
-        let snaps: Vec<SceneSnapshot> = scenes
-            .iter()
-            .map(|(scenario, episode, a)| SceneSnapshot {
-                scenario: *scenario,
-                episode: *episode,
-                actions: a.as_array().to_vec(),
-            })
-            .collect();
-        let inner = &mut self.inner;
-        py.detach(|| inner.restore(seed, &snaps)).map_err(to_py)
-    }
-
-    /// An independent copy in the current state (continues bitwise like this batch).
-    fn copy(&self, py: Python<'_>) -> PyResult<Self> {
-        let inner = &self.inner;
-        let inner = py.detach(|| inner.try_clone()).map_err(to_py)?;
-        Ok(Self { inner })
-    }
-
-    /// Steps every scene with `actions` `[rows, action_dim]`, writing the
-    /// outputs into the given buffers.
-    #[allow(clippy::too_many_arguments)]
-    fn step(
-        &mut self,
-        py: Python<'_>,
-        actions: &Bound<'_, PyAny>,
-        obs: &Bound<'_, PyAny>,
-        rewards: &Bound<'_, PyAny>,
-        terminated: &Bound<'_, PyAny>,
-        truncated: &Bound<'_, PyAny>,
-        mask: &Bound<'_, PyAny>,
-        episode_done: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let actions = actions
-            .cast::<numpy::PyArray2<f32>>()
-            .ok()
-            .filter(|a| a.is_c_contiguous())
-            .ok_or_else(|| {
-                raise(
-                    "ActionError",
-                    "actions must be a C-contiguous 2-D float32 array".into(),
-                    &[],
-                )
-            })?
-            .try_readonly()
-            .map_err(|e| {
-                raise(
-                    "ConfigError",
-                    format!("the actions buffer overlaps an output buffer ({e})"),
-                    &[],
-                )
-            })?;
-        let a = actions.as_slice().expect("checked C-contiguous");
-        let mut obs: PyReadwriteArray2<'_, f32> = writable(obs, "observation")?;
-        let mut rewards: PyReadwriteArray1<'_, f32> = writable(rewards, "reward")?;
-        let mut terminated: PyReadwriteArray1<'_, bool> = writable(terminated, "terminated")?;
-        let mut truncated: PyReadwriteArray1<'_, bool> = writable(truncated, "truncated")?;
-        let mut mask: PyReadwriteArray1<'_, bool> = writable(mask, "mask")?;
-        let mut episode_done: PyReadwriteArray1<'_, bool> = writable(episode_done, "episode_done")?;
-        let out = mdgsim_env::rl::vector::VecOutputs {
-            obs: slice_mut(&mut obs),
-            rewards: slice_mut(&mut rewards),
-            terminated: slice_mut(&mut terminated),
-            truncated: slice_mut(&mut truncated),
-            mask: slice_mut(&mut mask),
-            episode_done: slice_mut(&mut episode_done),
-        };
-        let inner = &mut self.inner;
-        py.detach(|| inner.step(a, out)).map_err(to_py)
-    }
-}
-
-/// Runs `scenario` closed loop with built-in controllers and writes a GIF:
-/// the SDC driven by `sdc` (log, idm, constant_velocity, static), everyone
-/// else by `background` (log, idm, or policy: `traffic` drives the
-/// vehicles); returns the number of frames.
-#[pyfunction]
-#[pyo3(signature = (scenario, path, sdc="idm", background="idm", width=400, height=400, view="sdc", radius_m=50.0, horizon=None, fps=10, traffic=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn render_rollout(
-    py: Python<'_>,
-    scenario: &Scenario,
-    path: std::path::PathBuf,
-    sdc: &str,
-    background: &str,
-    width: usize,
-    height: usize,
-    view: &str,
-    radius_m: f32,
-    horizon: Option<usize>,
-    fps: u32,
-    traffic: Option<PyRef<'_, MdgTraffic>>,
-) -> PyResult<usize> {
-    use mdgsim_env::sim::{BackgroundMode, Controller, Policy, Selector, SimConfig, Simulator};
-    let controller = match sdc {
-        "log" => Controller::Log,
-        "idm" => Controller::Idm,
-        "constant_velocity" => Controller::ConstantVelocity,
-        "static" => Controller::Static,
-        other => {
-            return Err(raise(
-                "ConfigError",
-                format!(
-                    "unknown SDC controller {other:?}: expected log, idm, constant_velocity or static"
-                ),
-                &[],
-            ));
-        }
-    };
-    if fps == 0 || fps > 100 {
-        return Err(raise(
-            "ConfigError",
-            format!("fps must be between 1 and 100, got {fps}"),
-            &[],
-        ));
-    }
-    let config = SimConfig {
-        controlled: if scenario.inner.sdc_track_index.is_some() {
-            vec![Selector::Sdc]
-        } else {
-            vec![]
-        },
-        controller,
-        background: crate::config::parse_background(background)?,
-        horizon,
-        ..Default::default()
-    };
-    let render_config = RenderConfig {
-        width,
-        height,
-        view: parse_view(view, radius_m)?,
-    };
-    let mut controller = match (config.background, traffic) {
-        (BackgroundMode::Policy, Some(t)) => Some(t.controller()),
-        (BackgroundMode::Policy, None) => {
-            return Err(raise(
-                "ConfigError",
-                "background \"policy\" needs traffic (an MDGTraffic)".into(),
-                &[],
-            ));
-        }
-        _ => None,
-    };
-    let s = scenario.inner.clone();
-    py.detach(|| -> mdgsim_env::Result<usize> {
-        let mut sim = Simulator::new(s, config)?;
-        let mut frames = vec![render(&sim, &render_config)?];
-        while !sim.done() {
-            let policy = controller.as_mut().map(|c| c as &mut dyn Policy);
-            sim.step(&[], &[], policy)?;
-            frames.push(render(&sim, &render_config)?);
-        }
-        mdgsim_env::render::write_gif(&path, &frames, (100 / fps) as u16)?;
-        Ok(frames.len())
-    })
-    .map_err(to_py)
-}
-
 /// How many agents `config` (the flat dict of `EnvConfig.to_core`)
 /// controls in `scenario` at its current step.
 #[pyfunction]
 pub fn controlled_count(scenario: &Scenario, config: &Bound<'_, PyDict>) -> PyResult<usize> {
-    let config = parse_env_config(config)?;
+    let config = env_config(config)?;
     MultiAgentEnv::controlled(&scenario.inner, &config)
         .map(|a| a.len())
         .map_err(to_py)
-}
-
-/// The size limits of the RL layer (`mdgsim_env::rl::limits`), by name.
-#[pyfunction]
-pub fn limits() -> Vec<(&'static str, f64)> {
-    use mdgsim_env::rl::limits as l;
-    vec![
-        ("obs_agents", l::OBS_AGENTS as f64),
-        ("obs_map_chunks", l::OBS_MAP_CHUNKS as f64),
-        ("obs_chunk_points", l::OBS_CHUNK_POINTS as f64),
-        ("obs_route_points", l::OBS_ROUTE_POINTS as f64),
-        ("distance_m", l::DISTANCE_M as f64),
-        ("agents_per_scene", l::AGENTS_PER_SCENE as f64),
-        ("horizon", l::HORIZON as f64),
-        ("reward_weight", l::REWARD_WEIGHT as f64),
-        ("num_envs", l::NUM_ENVS as f64),
-        ("batch_rows", l::BATCH_ROWS as f64),
-        ("batch_obs_values", l::BATCH_OBS_VALUES as f64),
-        ("threads", l::THREADS as f64),
-        ("state_rows", l::STATE_ROWS as f64),
-    ]
 }

@@ -1,7 +1,9 @@
-//! Mapping `mdgsim_env::Error` onto the Python exception tree defined in
-//! `python/mdgsim/errors.py` (one base class, `MdgsimError`).
+//! Mapping `mdgsim_env::Error` and `mdgsim_policy::Error` onto the Python
+//! exception tree defined in `python/mdgsim/errors.py` (one base class,
+//! `MdgsimError`).
 
 use mdgsim_env::Error;
+use mdgsim_policy::Error as PolicyError;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyType};
@@ -119,4 +121,33 @@ pub fn to_py(err: Error) -> PyErr {
             ),
         }
     })
+}
+
+/// Maps a policy-crate error onto `mdgsim.errors`.
+pub fn policy_err(err: PolicyError) -> PyErr {
+    // candle appends a backtrace to its errors where RUST_BACKTRACE is set:
+    // the message keeps only what precedes it.
+    let full = err.to_string();
+    let message = match full
+        .find("\nstack backtrace:")
+        .or_else(|| full.find("\n   0: "))
+    {
+        Some(k) => full[..k].to_string(),
+        None => full,
+    };
+    match err {
+        PolicyError::Env(e) => to_py(e),
+        PolicyError::Config(_) | PolicyError::Shape { .. } | PolicyError::Schedule(_) => {
+            raise("ConfigError", message, &[])
+        }
+        PolicyError::Checkpoint { file, .. } => Python::attach(|py| {
+            let f = file.into_pyobject(py).expect("str").into_any().unbind();
+            raise("CheckpointError", message, &[("file", f)])
+        }),
+        PolicyError::Io { path, .. } => Python::attach(|py| {
+            let p = path.into_pyobject(py).expect("str").into_any().unbind();
+            raise("MdgsimIOError", message, &[("filename", p)])
+        }),
+        PolicyError::Candle(_) => raise("PolicyError", message, &[]),
+    }
 }

@@ -15,13 +15,18 @@ use pyo3::prelude::*;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+mod actor;
+mod arrays;
 mod config;
 mod env;
 mod errors;
 mod loading;
+mod names;
 mod policy;
+mod render;
 mod scenario;
 mod traffic;
+mod vector;
 
 /// The native module.
 #[pymodule]
@@ -37,13 +42,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(loading::save_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(loading::embedded, m)?)?;
     m.add_class::<env::Env>()?;
-    m.add_class::<env::VecEnv>()?;
-    m.add_function(wrap_pyfunction!(env::render_rollout, m)?)?;
+    m.add_class::<vector::VecEnv>()?;
+    m.add_function(wrap_pyfunction!(render::render_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(env::controlled_count, m)?)?;
-    m.add_function(wrap_pyfunction!(env::limits, m)?)?;
+    m.add_function(wrap_pyfunction!(names::limits, m)?)?;
+    m.add_function(wrap_pyfunction!(names::names, m)?)?;
     m.add_class::<policy::MdgPolicy>()?;
     m.add_class::<traffic::MdgTraffic>()?;
-    m.add_class::<traffic::MdgActor>()?;
+    m.add_class::<actor::MdgActor>()?;
     m.add_function(wrap_pyfunction!(policy::train, m)?)?;
     m.add_function(wrap_pyfunction!(policy::eval_openloop, m)?)?;
     m.add_function(wrap_pyfunction!(policy::eval_guidance, m)?)?;

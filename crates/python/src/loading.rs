@@ -106,13 +106,7 @@ pub fn save_scenarios(
 #[pyo3(signature = (family, seed, density=1.0))]
 pub fn embedded(py: Python<'_>, family: &str, seed: u64, density: f32) -> PyResult<Scenario> {
     let family = mdgsim_env::builtin::Family::from_name(family).map_err(to_py)?;
-    if !(density.is_finite() && density > 0.0 && density <= 16.0) {
-        return Err(crate::errors::raise(
-            "ConfigError",
-            format!("density must be in (0, 16], got {density}"),
-            &[],
-        ));
-    }
+    let density = mdgsim_env::builtin::check_density(density).map_err(to_py)?;
     Ok(Scenario::new(py.detach(|| {
         mdgsim_env::builtin::generate_with_density(family, seed, density)
     })))

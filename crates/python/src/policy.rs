@@ -6,19 +6,15 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use mdgsim_env::sim::{SimConfig, Simulator};
-use mdgsim_policy::closed_loop::controller::ControllerOptions;
-use mdgsim_policy::data::sources::{FileScenes, SceneSource};
-use mdgsim_policy::eval::{self, EvalOptions, Method};
-use mdgsim_policy::model::checkpoint::{self, Metadata};
-
+use mdgsim_policy::closed_loop::ControllerOptions;
 use mdgsim_policy::data::scene::SceneBuilder;
-use mdgsim_policy::eval::{GuidanceOptions, guidance_table, methods_for};
-use mdgsim_policy::sampling::guidance::{GoalReaching, Guidance, Objective, Rollouts};
-use mdgsim_policy::sampling::sampler::{
-    SampleOptions, Trajectories, named_schedule, rows_in_order, target_rows, trajectories,
+use mdgsim_policy::data::{SceneSource, scene_of};
+use mdgsim_policy::eval::{
+    self, EvalOptions, GuidanceOptions, guidance_table, methods_for, table_methods,
 };
-use mdgsim_policy::train::run::{self, TrainOptions};
+use mdgsim_policy::model::checkpoint::{self, Metadata};
+use mdgsim_policy::sampling::{Objective, Rollouts, SampleRequest, SceneSample};
+use mdgsim_policy::train::TrainOptions;
 use mdgsim_policy::{Error, Mdg, MdgConfig};
 use numpy::ndarray::{Array1, Array3, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray4, PyReadonlyArray3};
@@ -26,44 +22,15 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 
 use crate::env::Env;
-use crate::errors::{raise, to_py};
+use crate::errors::{policy_err, raise};
 use crate::scenario::Scenario;
 use crate::traffic::MdgTraffic;
-
-/// Maps a policy-crate error onto `mdgsim.errors`.
-pub fn policy_err(err: Error) -> PyErr {
-    // candle appends a backtrace to its errors where RUST_BACKTRACE is set:
-    // the message keeps only what precedes it.
-    let full = err.to_string();
-    let message = match full
-        .find("\nstack backtrace:")
-        .or_else(|| full.find("\n   0: "))
-    {
-        Some(k) => full[..k].to_string(),
-        None => full,
-    };
-    match err {
-        Error::Env(e) => to_py(e),
-        Error::Config(_) | Error::Shape { .. } | Error::Schedule(_) => {
-            raise("ConfigError", message, &[])
-        }
-        Error::Checkpoint { file, .. } => Python::attach(|py| {
-            let f = file.into_pyobject(py).expect("str").into_any().unbind();
-            raise("CheckpointError", message, &[("file", f)])
-        }),
-        Error::Io { path, .. } => Python::attach(|py| {
-            let p = path.into_pyobject(py).expect("str").into_any().unbind();
-            raise("MdgsimIOError", message, &[("filename", p)])
-        }),
-        Error::Candle(_) => raise("PolicyError", message, &[]),
-    }
-}
 
 fn config_error(message: String) -> PyErr {
     raise("ConfigError", message, &[])
 }
 
-/// A scene source from `("builtin", families, first_seed)` or `("files", paths)`.
+/// A scene source from `("builtin", families, first_seed, densities)` or `("files", paths)`.
 fn source(
     kind: &str,
     families: Vec<String>,
@@ -71,15 +38,7 @@ fn source(
     paths: Vec<PathBuf>,
     densities: Vec<f32>,
 ) -> PyResult<SceneSource> {
-    match kind {
-        "builtin" => SceneSource::builtin(&families, first_seed, densities).map_err(policy_err),
-        "files" => Ok(SceneSource::Files(
-            FileScenes::new(paths).map_err(policy_err)?,
-        )),
-        other => Err(config_error(format!(
-            "unknown data kind {other:?}: expected \"builtin\" or \"files\""
-        ))),
-    }
+    SceneSource::from_spec(kind, &families, first_seed, paths, densities).map_err(policy_err)
 }
 
 /// Calls `callback(arg)` with the GIL; on a Python error keeps it in
@@ -245,19 +204,33 @@ impl MdgPolicy {
         route_guidance: bool,
         guidance_alpha: f32,
     ) -> PyResult<MdgTraffic> {
+        let options = ControllerOptions {
+            replan_every,
+            schedule: schedule.parse().map_err(policy_err)?,
+            steps,
+            reuse,
+            reuse_level,
+            known_log,
+            seed,
+            route_guidance,
+            guidance_alpha,
+        };
         MdgTraffic::new(
-            slf.clone().unbind(),
-            ControllerOptions {
-                replan_every,
-                schedule: schedule.to_string(),
-                steps,
-                reuse,
-                reuse_level,
-                known_log,
-                seed,
-                route_guidance,
-                guidance_alpha,
-            },
+            slf.clone().into_any().unbind(),
+            slf.get().model.clone(),
+            options,
+        )
+    }
+
+    /// This model with the closed-loop settings of `options_json` (what an
+    /// unpickled `MdgTraffic` is rebuilt with), checked as `traffic` checks them.
+    fn traffic_from_json(slf: &Bound<'_, Self>, options_json: &str) -> PyResult<MdgTraffic> {
+        let options: ControllerOptions = serde_json::from_str(options_json)
+            .map_err(|e| config_error(format!("MDG traffic settings: {e}")))?;
+        MdgTraffic::new(
+            slf.clone().into_any().unbind(),
+            slf.get().model.clone(),
+            options,
         )
     }
 
@@ -284,114 +257,65 @@ impl MdgPolicy {
         guidance_alpha: f32,
         objective: Option<Py<PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray4<f32>>, Bound<'py, PyArray1<i64>>)> {
-        let max = mdgsim_policy::config::limits::SAMPLES;
-        if num_samples == 0 || num_samples > max {
-            return Err(config_error(format!(
-                "num_samples must be between 1 and {max}, got {num_samples}"
-            )));
-        }
-        let c = self.model.config.clone();
+        let request = SampleRequest {
+            schedule: schedule.to_string(),
+            steps,
+            num_samples,
+            seed,
+            order,
+            masks: masks.map(|m| {
+                m.as_array()
+                    .outer_iter()
+                    .map(|x| x.iter().copied().collect::<Vec<u8>>())
+                    .collect()
+            }),
+            targets,
+            goals,
+            alpha: guidance_alpha,
+        };
+        request.check(objective.is_some()).map_err(policy_err)?;
+        let model = self.model.clone();
         // The scene tensors, from a scenario's current step or an env's state.
-        let tensors = if let Ok(s) = source.cast::<Scenario>() {
+        let (scenario, tensors) = if let Ok(s) = source.cast::<Scenario>() {
             let scenario = s.get().inner.clone();
-            let c = c.clone();
-            py.detach(move || -> mdgsim_policy::Result<_> {
-                let sim = Simulator::new(scenario.clone(), SimConfig::replay())?;
-                Ok((
-                    SceneBuilder::new(&scenario, &c).build(&sim.view(&[])),
-                    scenario,
-                ))
-            })
-            .map_err(policy_err)?
+            let c = model.config.clone();
+            py.detach(|| scene_of(scenario.clone(), &c).map(|(_, t)| (scenario, t)))
+                .map_err(policy_err)?
         } else if let Ok(e) = source.cast::<Env>() {
             let env = e.borrow();
             let sim = env.sim();
             let scenario = sim.scenario().clone();
-            (
-                SceneBuilder::new(&scenario, &c).build(&sim.view(&[])),
-                scenario,
-            )
+            let tensors = SceneBuilder::new(&scenario, &model.config).build(&sim.view(&[]));
+            (scenario, tensors)
         } else {
             return Err(config_error(format!(
                 "sample() takes an mdgsim Scenario or env, got {}",
                 source.get_type().name()?
             )));
         };
-        let (tensors, scenario) = tensors;
-        let rows: Vec<usize> = tensors.agents.iter().flatten().copied().collect();
-        let ids: Vec<i64> = rows.iter().map(|&i| scenario.tracks[i].id).collect();
-        let order = order
-            .map(|want| rows_in_order(&ids, &want, c.agents))
-            .transpose()
-            .map_err(policy_err)?;
-        let masks = masks.map(|m| {
-            m.as_array()
-                .outer_iter()
-                .map(|x| x.iter().copied().collect::<Vec<u8>>())
-                .collect::<Vec<_>>()
-        });
-        let guided = targets
-            .as_ref()
-            .map(|t| target_rows(&ids, t))
-            .transpose()
-            .map_err(policy_err)?;
-        let target_ids = targets.unwrap_or_default();
-        if guided.is_some() && objective.is_none() {
-            match &goals {
-                Some(g) if g.len() == target_ids.len() => {}
-                _ => {
-                    return Err(config_error(
-                        "guidance needs one goal per target, or an objective".into(),
-                    ));
-                }
-            }
-        }
-        if let Some(g) = goals
-            .iter()
-            .flatten()
-            .find(|g| !g.iter().all(|v| v.is_finite()))
-        {
-            return Err(config_error(format!("goals must be finite, got {g:?}")));
-        }
-        let model = self.model.clone();
-        let schedule_name = schedule.to_string();
+        let target_ids = request.targets.clone().unwrap_or_default();
         let mut raised: Option<PyErr> = None;
-        let result = py.detach(|| -> mdgsim_policy::Result<Trajectories> {
-            let sched = named_schedule(&model.config, &schedule_name, steps, order, masks)?;
-            let opts = SampleOptions::new(sched, num_samples, seed)?;
-            let Some(rows) = guided else {
-                return trajectories(&model, &tensors, &opts, None);
-            };
-            let mut goal_reaching = GoalReaching {
-                goals: goals.unwrap_or_default(),
-            };
+        let result = py.detach(|| -> mdgsim_policy::Result<SceneSample> {
             let mut callable = objective.as_ref().map(|f| PyObjective {
                 callable: f,
                 ids: &target_ids,
                 raised: &mut raised,
             });
-            let objective: &mut dyn Objective = match callable.as_mut() {
-                Some(c) => c,
-                None => &mut goal_reaching,
-            };
-            let mut g = Guidance {
-                rows,
-                alpha: guidance_alpha,
-                objective,
-            };
-            trajectories(&model, &tensors, &opts, Some(&mut g))
+            let objective = callable.as_mut().map(|c| c as &mut dyn Objective);
+            request.run(&model, &scenario, &tensors, objective)
         });
         if let Some(e) = raised {
             return Err(e);
         }
-        let out = result.map_err(policy_err)?;
-        let (num_samples, n, t) = (out.samples, out.rows, out.steps);
-        let flat = out.values;
-        let traj =
-            Array4::from_shape_vec((num_samples, n, t, 3), flat).expect("S x N x T x 3 values");
+        let SceneSample {
+            trajectories: out,
+            track_ids,
+        } = result.map_err(policy_err)?;
+        let traj = Array4::from_shape_vec((out.samples, out.rows, out.steps, 3), out.values)
+            .expect("S x N x T x 3 values");
         Ok((
             traj.into_pyarray(py),
-            Array1::from_vec(ids).into_pyarray(py),
+            Array1::from_vec(track_ids).into_pyarray(py),
         ))
     }
 }
@@ -509,7 +433,7 @@ pub fn train<'py>(
     let callback = on_step.unbind();
     let mut raised: Option<PyErr> = None;
     let summary = py.detach(|| {
-        run::train(&opts, &mut src, |p| {
+        mdgsim_policy::train::train(&opts, &mut src, |p| {
             let d = Python::attach(|py| -> PyResult<Py<PyDict>> {
                 let d = PyDict::new(py);
                 d.set_item("step", p.step)?;
@@ -568,17 +492,7 @@ pub fn eval_openloop(
     densities: Vec<f32>,
 ) -> PyResult<String> {
     let model = load(py, &checkpoint)?;
-    let mut methods = Vec::new();
-    for (label, name, steps) in schedules {
-        let s = named_schedule(&model.config, &name, steps, None, None).map_err(policy_err)?;
-        methods.push(Method::Mdg {
-            name: label,
-            schedule: s,
-        });
-    }
-    if baselines {
-        methods.extend([Method::ConstantVelocity, Method::Idm, Method::Log]);
-    }
+    let methods = table_methods(&model.config, &schedules, baselines).map_err(policy_err)?;
     let mut src = source(data, families, first_seed, paths, densities)?;
     let opts = EvalOptions {
         scenes,
@@ -656,7 +570,7 @@ pub fn eval_closedloop(
 ) -> PyResult<String> {
     let model = Arc::new(load(py, &checkpoint)?);
     let mut src = source(data, families, first_seed, paths, densities)?;
-    let drivers = eval::drivers_for(replan_every, schedule, steps);
+    let drivers = eval::drivers_for(replan_every, schedule.parse().map_err(policy_err)?, steps);
     eval_json(py, on_scene, |progress| {
         eval::closed_loop_table(&model, &drivers, &mut src, scenes, first, horizon, progress)
     })

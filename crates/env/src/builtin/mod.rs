@@ -44,11 +44,28 @@ impl Family {
 
     /// Parses [`Family::name`]'s names.
     pub fn from_name(name: &str) -> Result<Self> {
-        Self::ALL.iter().copied().find(|f| f.name() == name).ok_or_else(|| {
-            Error::Config(format!(
-                "unknown built-in family {name:?}: expected one of intersection, t_junction, highway"
-            ))
-        })
+        Self::ALL
+            .iter()
+            .copied()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                crate::names::unknown("built-in family", name, &Self::ALL.map(Family::name))
+            })
+    }
+}
+
+/// The busiest traffic density a built-in scene may be generated at (times
+/// the family's arrival rates).
+pub const MAX_DENSITY: f32 = 16.0;
+
+/// Checks a traffic density: finite, in `(0, MAX_DENSITY]`.
+pub fn check_density(density: f32) -> Result<f32> {
+    if density.is_finite() && density > 0.0 && density <= MAX_DENSITY {
+        Ok(density)
+    } else {
+        Err(Error::Config(format!(
+            "density must be in (0, {MAX_DENSITY}], got {density}"
+        )))
     }
 }
 
@@ -58,7 +75,7 @@ pub fn generate(family: Family, seed: u64) -> Scenario {
 }
 
 /// Like [`generate`] with every arrival rate multiplied by `density`
-/// (busier scenes for benchmarks and stress tests).
+/// (busier scenes for benchmarks and stress tests; see [`check_density`]).
 pub fn generate_with_density(family: Family, seed: u64, density: f32) -> Scenario {
     let mut spec = match family {
         Family::Intersection => intersection::spec(),

@@ -41,6 +41,28 @@ pub enum DynamicsModel {
     State,
 }
 
+impl DynamicsModel {
+    /// Names of the models (each with its default bounds).
+    pub const NAMES: [&'static str; 4] = ["unicycle", "bicycle", "delta", "state"];
+    /// The models with bounded actions, which an RL env can normalise to
+    /// `[-1, 1]` (`state` sets the next state itself, unbounded).
+    pub const NORMALISABLE: [&'static str; 3] = ["unicycle", "bicycle", "delta"];
+}
+
+impl std::str::FromStr for DynamicsModel {
+    type Err = crate::Error;
+    /// `unicycle`, `bicycle`, `delta` or `state`, with default bounds.
+    fn from_str(name: &str) -> crate::Result<Self> {
+        Ok(match name {
+            "unicycle" => DynamicsModel::Unicycle(Default::default()),
+            "bicycle" => DynamicsModel::Bicycle(Default::default()),
+            "delta" => DynamicsModel::Delta(Default::default()),
+            "state" => DynamicsModel::State,
+            other => return Err(crate::names::unknown("dynamics", other, &Self::NAMES)),
+        })
+    }
+}
+
 impl Default for DynamicsModel {
     fn default() -> Self {
         DynamicsModel::Unicycle(UnicycleConfig::default())

@@ -7,7 +7,6 @@ use crate::dynamics::{DT, signed_speed};
 use crate::geometry::{distance_to_polygon, point_in_polygon};
 use crate::lanes::{LaneIndex, Route};
 use crate::scenario::{ObjectType, SignalState, TrackState};
-use crate::sim::SceneView;
 use crate::spatial::PointGrid;
 
 /// Distance over which the lateral offset from the route decays by 1/e (m):
@@ -39,7 +38,8 @@ pub type SignalRow = (usize, SignalState, [f32; 2]);
 /// Signal states of one step, sorted by lane index.
 pub type SignalTable = [SignalRow];
 
-/// What an IDM agent sees of the world at one step.
+/// What an IDM agent sees of the world at one step (built by the
+/// simulator from its view of the step, `SceneView::idm_world`).
 pub struct World<'a> {
     /// Every agent's state at the current step.
     pub states: &'a [TrackState],
@@ -63,26 +63,6 @@ pub struct World<'a> {
     pub t: u32,
     /// Largest half diagonal of any agent's box (m).
     pub max_radius: f32,
-}
-
-impl<'a> World<'a> {
-    /// The world of `view`'s step for IDM agents stepping to the next one,
-    /// with their stop-line bookkeeping (`waiting`, `cleared_at`, `[num_tracks]`).
-    pub fn new(view: &SceneView<'a>, waiting: &'a [u32], cleared_at: &'a [u32]) -> Self {
-        Self {
-            states: view.states,
-            grid: view.grid,
-            lanes: &view.map.lanes,
-            signals: view.signals(),
-            stop_lanes: &view.map.stop_lanes,
-            types: view.types,
-            crosswalks: &view.map.crosswalks,
-            waiting,
-            cleared_at,
-            t: view.t as u32 + 1,
-            max_radius: view.max_radius(),
-        }
-    }
 }
 
 /// An agent driven by IDM along a route.

@@ -22,6 +22,9 @@ pub enum Format {
 }
 
 impl Format {
+    /// The formats' names (each also accepted by [`Format::from_name`]).
+    pub const NAMES: [&'static str; 3] = ["womd", "gpudrive", "nocturne"];
+
     /// Parses a format name: `womd` (or `tfrecord`), `gpudrive` (or `json`), `nocturne`.
     pub fn from_name(name: &str) -> Option<Self> {
         match name.to_ascii_lowercase().as_str() {

@@ -20,6 +20,20 @@ pub enum View {
     Scene,
 }
 
+impl View {
+    /// Names of the views.
+    pub const NAMES: [&'static str; 2] = ["sdc", "scene"];
+
+    /// The view `name` (`"sdc"` with `radius_m`, or `"scene"`).
+    pub fn from_name(name: &str, radius_m: f32) -> crate::Result<Self> {
+        match name {
+            "sdc" => Ok(View::Sdc { radius_m }),
+            "scene" => Ok(View::Scene),
+            other => Err(crate::names::unknown("render view", other, &Self::NAMES)),
+        }
+    }
+}
+
 /// Frame size and view.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderConfig {
@@ -29,6 +43,11 @@ pub struct RenderConfig {
     pub height: usize,
     /// What to show.
     pub view: View,
+}
+
+impl RenderConfig {
+    /// The longest side of a frame (px).
+    pub const MAX_SIDE: usize = 8192;
 }
 
 impl Default for RenderConfig {
@@ -45,9 +64,10 @@ impl Default for RenderConfig {
 /// signals at their stop points, the SDC's route, then every valid agent as
 /// its oriented box coloured by its controller (the SDC outlined).
 pub fn render(sim: &Simulator, config: &RenderConfig) -> Result<Canvas> {
-    if config.width == 0 || config.height == 0 || config.width > 8192 || config.height > 8192 {
+    let max = RenderConfig::MAX_SIDE;
+    if config.width == 0 || config.height == 0 || config.width > max || config.height > max {
         return Err(Error::Config(format!(
-            "frame size {}x{} must be between 1x1 and 8192x8192",
+            "frame size {}x{} must be between 1x1 and {max}x{max}",
             config.width, config.height
         )));
     }

@@ -19,8 +19,9 @@ impl ActionScale {
         let (lo, hi) = model.bounds();
         if lo.iter().chain(&hi).any(|v| !v.is_finite()) {
             return Err(Error::Config(format!(
-                "the {} dynamics model has unbounded actions, which cannot be normalised: use unicycle, bicycle or delta",
-                model.name()
+                "the {} dynamics model has unbounded actions, which cannot be normalised: use {}",
+                model.name(),
+                DynamicsModel::NORMALISABLE.join(", ")
             )));
         }
         Ok(Self { lo, hi })

@@ -4,6 +4,7 @@
 //! ([`VecEnv`]). The Python PettingZoo / Gymnasium layer sits on these.
 //!
 //! - [`config`]: observation, reward and termination settings;
+//! - [`spec`]: the same settings by name, as configs and the Python layer spell them;
 //! - [`map_chunks`]: map polylines cut into fixed-size pieces for observations;
 //! - [`observation`]: the observation layout, its bounds, and its computation;
 //! - [`actions`]: scaling of normalised actions to the dynamics model's units;
@@ -15,6 +16,7 @@ pub mod config;
 pub mod map_chunks;
 pub mod multi_agent;
 pub mod observation;
+pub mod spec;
 pub mod vector;
 
 pub use actions::ActionScale;
@@ -22,4 +24,5 @@ pub use config::{EnvConfig, ObsConfig, RewardConfig, TerminationConfig, limits};
 pub use map_chunks::{ChunkKind, MapChunks};
 pub use multi_agent::{INFO_IS_FLAG, INFO_NAMES, MultiAgentEnv, STATE_FEATURES};
 pub use observation::ObsLayout;
+pub use spec::EnvSpec;
 pub use vector::{SceneSnapshot, VecEnv};

@@ -2,6 +2,8 @@
 //!
 //! - [`config`]: [`SimConfig`], agent [`Selector`]s, [`BackgroundMode`], [`Controller`].
 //! - [`select`]: resolving selectors to track indices.
+//! - `assignment`: the controller of every agent, and its goal.
+//! - [`view`]: [`SceneView`], the one read-only view of a step every controller reads.
 //! - [`policy`]: the [`Policy`] trait a learned model implements.
 //! - [`simulator`]: [`Simulator`] (reset / step).
 //! - [`map_index`]: [`MapIndex`], the static indexes of a scenario's map.
@@ -12,6 +14,7 @@
 //! - [`batch`]: [`BatchSimulator`], many simulations stepped in parallel.
 
 pub mod action_check;
+mod assignment;
 pub mod batch;
 pub mod config;
 pub mod map_index;
@@ -21,11 +24,13 @@ mod reference;
 pub mod select;
 pub mod simulator;
 pub mod step_metrics;
+pub mod view;
 
 pub use batch::BatchSimulator;
-pub use config::{BackgroundMode, Controller, MetricSet, Selector, SimConfig};
+pub use config::{BackgroundMode, Controller, MetricSet, NamedSelector, Selector, SimConfig};
 pub use map_index::MapIndex;
 pub use plan_cache::PlanCache;
-pub use policy::{Plan, Policy, SceneView};
+pub use policy::{Plan, Policy};
 pub use select::select_agents;
 pub use simulator::Simulator;
+pub use view::SceneView;

@@ -21,7 +21,7 @@ pub fn select_agents(
         .filter(|st| st.valid)
         .map(|st| (st.x, st.y));
     let err = |sel: &Selector, detail: String| Error::Selection {
-        selector: format!("{sel:?}"),
+        selector: sel.describe(),
         detail,
     };
     let mut chosen: Vec<usize> = Vec::new();

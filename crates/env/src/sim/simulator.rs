@@ -2,16 +2,17 @@
 
 use std::sync::Arc;
 
-use super::config::{BackgroundMode, Controller, SimConfig};
+use super::assignment::{Assignment, assign_controllers, goal_positions};
+use super::config::{Controller, SimConfig};
 use super::map_index::MapIndex;
 use super::plan_cache::PlanCache;
-use super::policy::{Policy, SceneView};
+use super::policy::Policy;
 use super::reference::Reference;
-use super::select::select_agents;
+use super::view::SceneView;
 use crate::dynamics::{Action, DT};
 use crate::error::{Error, Result};
 use crate::geometry::Path;
-use crate::idm::{IdmAgent, World};
+use crate::idm::IdmAgent;
 use crate::lanes::Route;
 use crate::metrics::{AgentSummary, OffroadState, StepMetrics};
 use crate::scenario::{ObjectType, Scenario, TrackState};
@@ -81,66 +82,10 @@ impl Simulator {
         config: SimConfig,
     ) -> Result<Self> {
         let n = scenario.tracks.len();
-        let selected = if config.controlled.is_empty() {
-            Vec::new()
-        } else {
-            select_agents(&scenario, &config.controlled, config.max_controlled)?
-        };
-        let policy_agents = match config.background {
-            BackgroundMode::Policy if !config.policy_agents.is_empty() => {
-                Some(select_agents(&scenario, &config.policy_agents, None)?)
-            }
-            _ => None,
-        };
-        let mut controllers: Vec<Controller> = scenario
-            .tracks
-            .iter()
-            .enumerate()
-            .map(|(i, t)| match config.background {
-                BackgroundMode::Idm if config.idm_types.contains(&t.object_type) => Controller::Idm,
-                BackgroundMode::Policy => match &policy_agents {
-                    Some(chosen) if chosen.contains(&i) => Controller::Policy,
-                    None if config.idm_types.contains(&t.object_type) => Controller::Policy,
-                    _ => Controller::Log,
-                },
-                _ => Controller::Log,
-            })
-            .collect();
-        for &i in &selected {
-            controllers[i] = config.controller;
-        }
-        for &(id, c) in &config.overrides {
-            let i = scenario.track_index(id).ok_or_else(|| {
-                Error::Config(format!(
-                    "override names track id {id}, which does not exist"
-                ))
-            })?;
-            controllers[i] = c;
-        }
-        let selected: Vec<usize> = selected
-            .into_iter()
-            .filter(|&i| controllers[i] == config.controller)
-            .collect();
-        for (id, _) in &config.idm_overrides {
-            if scenario.track_index(*id).is_none() {
-                return Err(Error::Config(format!(
-                    "IDM override names track id {id}, which does not exist"
-                )));
-            }
-        }
-        for &(id, _) in &config.goals {
-            if scenario.track_index(id).is_none() {
-                return Err(Error::Config(format!(
-                    "goal names track id {id}, which does not exist"
-                )));
-            }
-        }
-        if controllers.contains(&Controller::Idm) && map.lanes.is_empty() {
-            return Err(Error::CannotRoute {
-                scenario: scenario.scenario_id.clone(),
-                detail: "IDM agents need lanes and the map has none (log replay needs none)".into(),
-            });
-        }
+        let Assignment {
+            controllers,
+            selected,
+        } = assign_controllers(&scenario, &map, &config)?;
         let start = scenario.current_time_index;
         let end = match config.horizon {
             Some(h) => start + h,
@@ -152,25 +97,7 @@ impl Simulator {
             )));
         }
         let types = scenario.tracks.iter().map(|t| t.object_type).collect();
-        let goal_xy = scenario
-            .tracks
-            .iter()
-            .map(|track| {
-                config
-                    .goals
-                    .iter()
-                    .find(|g| g.0 == track.id)
-                    .map(|g| g.1)
-                    .or_else(|| {
-                        track
-                            .states
-                            .iter()
-                            .rev()
-                            .find(|st| st.valid)
-                            .map(|st| [st.x, st.y])
-                    })
-            })
-            .collect();
+        let goal_xy = goal_positions(&scenario, &config);
         let mut sim = Self {
             scenario,
             map,
@@ -471,7 +398,7 @@ impl Simulator {
         // then empty: the world reads only the states and the map).
         let mut idm = std::mem::take(&mut self.idm);
         let view = self.view(&[]);
-        let world = World::new(&view, &waiting, &cleared_at);
+        let world = view.idm_world(&waiting, &cleared_at);
         let in_log = t1 < self.scenario.num_timesteps();
         for (i, out) in next.iter_mut().enumerate() {
             let cur = &self.states[i];

@@ -104,11 +104,11 @@ fn selectors_matching_nothing_name_the_selector() {
         (Selector::TrackIds(vec![1234]), "no track has id 1234"),
         (
             Selector::TracksToPredict,
-            "TracksToPredict: matches no track",
+            "tracks_to_predict: matches no track",
         ),
         (
             Selector::WithinRadiusOfSdc(-1.0),
-            "WithinRadiusOfSdc(-1.0): matches no track",
+            "(\"within_m\", -1): matches no track",
         ),
     ] {
         let config = SimConfig {
@@ -157,4 +157,81 @@ fn a_policy_agent_without_a_policy_is_an_error() {
         "{err}"
     );
     assert_eq!(sim.t(), 10);
+}
+
+#[test]
+fn every_name_parses_back_to_its_value_and_unknown_names_list_the_accepted_ones() {
+    use mdgsim_env::builtin::Family;
+    use mdgsim_env::dynamics::DynamicsModel;
+    use mdgsim_env::names::Named;
+    use mdgsim_env::render::View;
+    use mdgsim_env::sim::{BackgroundMode, Controller, NamedSelector};
+    for (name, v) in Controller::NAMES {
+        assert_eq!(name.parse::<Controller>().unwrap(), *v);
+        assert_eq!(v.name(), *name);
+    }
+    for (name, v) in BackgroundMode::NAMES {
+        assert_eq!(name.parse::<BackgroundMode>().unwrap(), *v);
+    }
+    for (name, v) in NamedSelector::NAMES {
+        let sel: Selector = name.parse().unwrap();
+        assert_eq!(sel, Selector::from(*v));
+        assert_eq!(sel.describe(), *name);
+    }
+    for name in DynamicsModel::NAMES {
+        assert_eq!(name.parse::<DynamicsModel>().unwrap().name(), name);
+    }
+    for name in View::NAMES {
+        View::from_name(name, 10.0).unwrap();
+    }
+    for f in Family::ALL {
+        assert_eq!(Family::from_name(f.name()).unwrap(), f);
+    }
+    for name in mdgsim_env::Format::NAMES {
+        assert!(mdgsim_env::Format::from_name(name).is_some());
+    }
+    let err = "rocket".parse::<DynamicsModel>().unwrap_err().to_string();
+    assert!(
+        err.contains("\"unicycle\", \"bicycle\", \"delta\", \"state\""),
+        "{err}"
+    );
+    let err = "everyone".parse::<Selector>().unwrap_err().to_string();
+    assert!(
+        err.contains("\"vehicles\"") && err.contains("within_m"),
+        "{err}"
+    );
+    let err = "bogus".parse::<BackgroundMode>().unwrap_err().to_string();
+    assert!(err.contains("\"log\", \"idm\", \"policy\""), "{err}");
+}
+
+#[test]
+fn env_specs_name_the_bad_key() {
+    use mdgsim_env::rl::EnvSpec;
+    let read = |json: &str| {
+        EnvSpec::from_deserializer(&mut serde_json::Deserializer::from_str(json))
+            .and_then(EnvSpec::into_config)
+    };
+    let c = read(
+        r#"{"controlled": ["sdc", ["ids", [3, 4]], ["within_m", 20.0]], "dynamics": "bicycle"}"#,
+    )
+    .unwrap();
+    assert_eq!(
+        c.sim.controlled,
+        vec![
+            Selector::Sdc,
+            Selector::TrackIds(vec![3, 4]),
+            Selector::WithinRadiusOfSdc(20.0)
+        ]
+    );
+    for (json, says) in [
+        (r#"{"obs_agents": "many"}"#, "obs_agents"),
+        (r#"{"controlled": ["sdc", "everyone"]}"#, "controlled[1]"),
+        (r#"{"controlled": [["ids", []]]}"#, "non-empty list"),
+        (r#"{"bogus": 1}"#, "bogus"),
+        (r#"{"dynamics": "rocket"}"#, "unknown dynamics"),
+        (r#"{"obs_chunk_points": 1}"#, "obs_chunk_points"),
+    ] {
+        let err = read(json).unwrap_err().to_string();
+        assert!(err.contains(says), "{json}: {err}");
+    }
 }

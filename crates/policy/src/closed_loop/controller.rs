@@ -40,7 +40,7 @@ use crate::data::scene::SceneBuilder;
 use crate::model::mdg::Mdg;
 use crate::sampling::guidance::{self, Guidance, RouteKeeping};
 use crate::sampling::sampler::{InitialPlan, KnownRows, SampleOptions, named_schedule};
-use crate::sampling::schedule::Schedule;
+use crate::sampling::schedule::{Schedule, ScheduleKind};
 
 /// Steps over which route guidance fades a driven agent's starting
 /// offset from its route's centreline (2 s).
@@ -53,8 +53,9 @@ pub struct ControllerOptions {
     /// Simulator steps between replans, at least 1 and at most the model's
     /// horizon (10: 1 Hz).
     pub replan_every: usize,
-    /// Mask schedule: `"one_step"`, `"time"` or `"agents"`.
-    pub schedule: String,
+    /// Mask schedule: one step, along time or along agents
+    /// ([`ScheduleKind::CLOSED_LOOP`]).
+    pub schedule: ScheduleKind,
     /// Denoising steps of the `time` and `agents` schedules.
     pub steps: usize,
     /// Start each plan from the previous one.
@@ -98,7 +99,14 @@ impl ControllerOptions {
                 self.guidance_alpha
             )));
         }
-        named_schedule(c, &self.schedule, self.steps, None, None)
+        if !ScheduleKind::CLOSED_LOOP.contains(&self.schedule) {
+            return Err(crate::Error::Config(format!(
+                "a closed-loop schedule is one of {}, got {}",
+                ScheduleKind::CLOSED_LOOP.map(ScheduleKind::name).join(", "),
+                self.schedule.name()
+            )));
+        }
+        named_schedule(c, self.schedule.name(), self.steps, None, None)
     }
 }
 
@@ -106,7 +114,7 @@ impl Default for ControllerOptions {
     fn default() -> Self {
         Self {
             replan_every: 10,
-            schedule: "one_step".into(),
+            schedule: ScheduleKind::OneStep,
             steps: 1,
             reuse: true,
             reuse_level: 1,

@@ -13,7 +13,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use mdgsim_env::builtin::{Family, generate_with_density};
+use mdgsim_env::builtin::{Family, check_density, generate_with_density};
 use mdgsim_env::sim::{SimConfig, Simulator};
 use mdgsim_env::{Scenario, ScenarioReader};
 
@@ -75,14 +75,8 @@ impl BuiltinScenes {
         if self.families.is_empty() {
             return Err(Error::Config("no built-in families given".into()));
         }
-        if let Some(d) = self
-            .densities
-            .iter()
-            .find(|d| !(d.is_finite() && **d > 0.0 && **d <= 16.0))
-        {
-            return Err(Error::Config(format!(
-                "built-in densities must be in (0, 16], got {d}"
-            )));
+        for &d in &self.densities {
+            check_density(d)?;
         }
         let (f, seed) = self.family_seed(k);
         Ok(Arc::new(generate_with_density(f, seed, self.density(k))))
@@ -227,6 +221,31 @@ impl SceneSource {
                 densities
             },
         }))
+    }
+
+    /// Names of the kinds of source [`SceneSource::from_spec`] takes.
+    pub const KINDS: [&'static str; 2] = ["builtin", "files"];
+
+    /// A source by kind: `"builtin"` (the named `families`, from
+    /// `first_seed`, cycling `densities`, each checked) or `"files"` (the
+    /// scenario files at `paths`, streamed in order).
+    pub fn from_spec(
+        kind: &str,
+        families: &[String],
+        first_seed: u64,
+        paths: Vec<std::path::PathBuf>,
+        densities: Vec<f32>,
+    ) -> Result<Self> {
+        match kind {
+            "builtin" => {
+                for &d in &densities {
+                    check_density(d)?;
+                }
+                Self::builtin(families, first_seed, densities)
+            }
+            "files" => Ok(Self::Files(FileScenes::new(paths)?)),
+            other => Err(mdgsim_env::names::unknown("data kind", other, &Self::KINDS).into()),
+        }
     }
 
     /// The scenario of scene `k`. Files are read in order: `k` must not be

@@ -24,6 +24,7 @@ use crate::closed_loop::controller::{ControllerOptions, MdgController};
 use crate::data::sources::SceneSource;
 use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
+use crate::sampling::ScheduleKind;
 
 /// What drives the vehicles.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,13 +60,13 @@ impl Driver {
 /// The table's drivers: MDG replanning every `replan_every` steps along
 /// `schedule` with `steps` denoising steps, with and without route
 /// guidance and reuse (the default, both on, first), then IDM and the log.
-pub fn drivers_for(replan_every: usize, schedule: &str, steps: usize) -> Vec<Driver> {
+pub fn drivers_for(replan_every: usize, schedule: ScheduleKind, steps: usize) -> Vec<Driver> {
     let mdg = |reuse, route_guidance| {
         Driver::Mdg(ControllerOptions {
             replan_every,
             reuse,
             route_guidance,
-            schedule: schedule.to_string(),
+            schedule,
             steps,
             ..Default::default()
         })

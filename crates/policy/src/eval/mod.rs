@@ -10,5 +10,5 @@ pub mod scoring;
 
 pub use closed_loop::{ClosedLoopRow, Driver, closed_loop_table, drivers_for};
 pub use guidance::{GuidanceMethod, GuidanceOptions, GuidanceRow, guidance_table, methods_for};
-pub use open_loop::{ClassScores, EvalOptions, Method, Scores, open_loop};
+pub use open_loop::{ClassScores, EvalOptions, Method, Scores, open_loop, table_methods};
 pub use scoring::AgentClass;

@@ -29,10 +29,11 @@ use mdgsim_env::scenario::{ObjectType, Scenario};
 use mdgsim_env::sim::{Controller, SimConfig, Simulator};
 
 use super::scoring::{AgentClass, CLASSES, Future, Tally, constant_velocity, mdg_future, score};
+use crate::config::MdgConfig;
 use crate::data::{SceneSource, scene_of};
 use crate::error::{Error, Result};
 use crate::model::Mdg;
-use crate::sampling::Schedule;
+use crate::sampling::{Schedule, named_schedule};
 /// What predicts the future.
 #[derive(Clone, Debug)]
 pub enum Method {
@@ -61,6 +62,27 @@ impl Method {
             Self::Log => "log".into(),
         }
     }
+}
+
+/// The methods of an open-loop table: MDG under each `(label, schedule
+/// name, steps)` of `schedules`, then, with `baselines`, constant velocity,
+/// IDM and the log. Schedules are checked against the model's `config`.
+pub fn table_methods(
+    config: &MdgConfig,
+    schedules: &[(String, String, usize)],
+    baselines: bool,
+) -> Result<Vec<Method>> {
+    let mut methods = Vec::with_capacity(schedules.len() + 3);
+    for (label, name, steps) in schedules {
+        methods.push(Method::Mdg {
+            name: label.clone(),
+            schedule: named_schedule(config, name, *steps, None, None)?,
+        });
+    }
+    if baselines {
+        methods.extend([Method::ConstantVelocity, Method::Idm, Method::Log]);
+    }
+    Ok(methods)
 }
 
 /// Scores of one method.

@@ -24,7 +24,7 @@ use crate::model::denoiser::DenoiserContext;
 use crate::model::masks::Mask;
 use crate::model::mdg::{Mdg, Prepared};
 use crate::sampling::guidance::{self, Guidance, Rollouts};
-use crate::sampling::schedule::Schedule;
+use crate::sampling::schedule::{Schedule, ScheduleKind};
 
 /// How to sample: the schedule, one seed per sample, and optionally known
 /// rows and an initial plan.
@@ -222,14 +222,14 @@ pub fn named_schedule(
     masks: Option<Vec<Vec<u8>>>,
 ) -> Result<Schedule> {
     let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
-    match name {
-        "one_step" => Ok(Schedule::one_step(n, ta, k)),
-        "time" => Schedule::along_time(n, ta, k, steps),
-        "agents" => {
+    match name.parse::<ScheduleKind>()? {
+        ScheduleKind::OneStep => Ok(Schedule::one_step(n, ta, k)),
+        ScheduleKind::Time => Schedule::along_time(n, ta, k, steps),
+        ScheduleKind::Agents => {
             let order = order.unwrap_or_else(|| (0..n).collect());
             Schedule::along_agents(&order, ta, k, steps)
         }
-        "custom" => {
+        ScheduleKind::Custom => {
             let masks = masks.ok_or_else(|| {
                 Error::Config("schedule \"custom\" needs masks [L + 1, N, T_a]".into())
             })?;
@@ -250,9 +250,6 @@ pub fn named_schedule(
                 k,
             )
         }
-        other => Err(Error::Config(format!(
-            "unknown schedule {other:?}: expected \"one_step\", \"time\", \"agents\" or \"custom\""
-        ))),
     }
 }
 

@@ -14,8 +14,65 @@
 //! - user-given: any list of masks that starts fully noised, ends clean and
 //!   never raises a level.
 
+use mdgsim_env::names::{Named, parse};
+
+use crate::config::limits::SCHEDULE_STEPS;
 use crate::error::{Error, Result};
 use crate::model::masks::Mask;
+
+/// The named kinds of schedule ([`crate::sampling::named_schedule`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScheduleKind {
+    /// [`Schedule::one_step`].
+    OneStep,
+    /// [`Schedule::along_time`].
+    Time,
+    /// [`Schedule::along_agents`].
+    Agents,
+    /// [`Schedule::custom`], from masks.
+    Custom,
+}
+
+impl Named for ScheduleKind {
+    const WHAT: &'static str = "schedule";
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("one_step", ScheduleKind::OneStep),
+        ("time", ScheduleKind::Time),
+        ("agents", ScheduleKind::Agents),
+        ("custom", ScheduleKind::Custom),
+    ];
+}
+
+impl ScheduleKind {
+    /// The kinds a closed-loop controller replans with (no masks given).
+    pub const CLOSED_LOOP: [ScheduleKind; 3] = [
+        ScheduleKind::OneStep,
+        ScheduleKind::Time,
+        ScheduleKind::Agents,
+    ];
+
+    /// The name (`one_step`, `time`, `agents`, `custom`).
+    pub fn name(self) -> &'static str {
+        mdgsim_env::names::name_of(self)
+    }
+}
+
+impl std::str::FromStr for ScheduleKind {
+    type Err = Error;
+    fn from_str(name: &str) -> Result<Self> {
+        Ok(parse(name)?)
+    }
+}
+
+fn check_steps(what: &str, l: usize) -> Result<()> {
+    if l > SCHEDULE_STEPS {
+        return Err(Error::Schedule(format!(
+            "{what} has {l} steps, over the limit of {SCHEDULE_STEPS}"
+        )));
+    }
+    Ok(())
+}
 
 /// A validated schedule of masks, first `m_L` (all K), last `m_0` (all 0).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -36,6 +93,7 @@ impl Schedule {
 
     /// `l` denoising steps along time (see the module docs).
     pub fn along_time(agents: usize, steps: usize, levels: u8, l: usize) -> Result<Self> {
+        check_steps("along_time", l)?;
         if l == 0 {
             return Err(Error::Schedule("along_time needs at least one step".into()));
         }
@@ -111,6 +169,7 @@ impl Schedule {
                 "a schedule needs at least two masks".into(),
             ));
         }
+        check_steps("a custom schedule", masks.len() - 1)?;
         let (n, t) = (first.agents, first.steps);
         for (k, m) in masks.iter().enumerate() {
             if m.agents != n || m.steps != t || m.levels.len() != n * t {

@@ -1,0 +1,116 @@
+"""The checks every setting shares (numbers, counts, ints in a range,
+selectors), and the names and limits that Rust owns, read once from the
+core (``mdgsim._core.names()`` / ``limits()``) so that Python offers
+exactly what Rust accepts. A leaf module: it imports nothing of mdgsim but
+the core and the errors, so that every other module may use it."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Union
+
+import numpy as np
+
+from . import _core
+from .errors import ConfigError
+
+#: Size limits of the Rust core, by name, checked before allocation.
+LIMITS: dict[str, float] = dict(_core.limits())
+#: The names each setting accepts, owned by Rust (``mdgsim._core.names()``).
+NAMES: dict[str, tuple[str, ...]] = {k: tuple(v) for k, v in _core.names()}
+
+SELECTOR_NAMES = NAMES["selectors"]
+SELECTOR_KINDS = NAMES["selector_kinds"]
+
+Selector = Union[str, tuple[str, Any]]
+
+
+def number(name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> float:
+    """``value`` as a finite float (non-negative with ``positive``, and
+    non-zero without ``allow_zero``), or a :class:`ConfigError` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
+        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        raise ConfigError(f"{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
+    return float(value)
+
+
+def count(name: str, value: Any, *, minimum: int = 0, optional: bool = False, limit: str | None = None) -> int | None:
+    """``value`` as an int at least ``minimum`` (and at most ``LIMITS[limit]``);
+    ``None`` passes with ``optional``."""
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        kind = "an int or None" if optional else "an int"
+        raise ConfigError(f"{name} must be {kind} >= {minimum}, got {value!r}")
+    if limit is not None and value > LIMITS[limit]:
+        raise ConfigError(f"{name} = {value} is over the limit of {int(LIMITS[limit])}")
+    return int(value)
+
+
+def int_in(name: str, value: Any, lo: int, hi: int) -> int:
+    """``value`` as an int in ``[lo, hi]``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise ConfigError(f"{name} must be an int in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def alpha(name: str, value: Any) -> float:
+    """A guidance alpha: a number in ``(0, 1]``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+        raise ConfigError(f"{name} must be a number in (0, 1], got {value!r}")
+    if not 0.0 < float(value) <= 1.0:
+        raise ConfigError(f"{name} must be in (0, 1], got {value!r}")
+    return float(value)
+
+
+def choice(name: str, value: Any, allowed: tuple[Any, ...]) -> Any:
+    """``value`` if it is one of ``allowed``."""
+    if value not in allowed:
+        raise ConfigError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+    return value
+
+
+def _is_pair(value: Any) -> bool:
+    return isinstance(value, tuple) and len(value) == 2 and value[0] in SELECTOR_KINDS
+
+
+def selectors(value: Any, argument: str) -> tuple[Selector, ...]:
+    """One selector or a sequence of them, checked, as a tuple; errors
+    name ``argument`` (``"controlled"``, ``"agents"``)."""
+    if isinstance(value, str) or _is_pair(value):
+        items: tuple[Any, ...] = (value,)
+    else:
+        try:
+            items = tuple(value)
+        except TypeError:
+            raise ConfigError(f"{argument} must be a selector or a sequence of selectors, got {value!r}") from None
+    if not items:
+        raise ConfigError(f"{argument} needs at least one selector")
+    out: list[Selector] = []
+    for it in items:
+        if isinstance(it, str):
+            if it not in SELECTOR_NAMES:
+                raise ConfigError(
+                    f"unknown selector {it!r} in {argument}: expected one of {', '.join(SELECTOR_NAMES)}, "
+                    '("ids", [track ids]) or ("within_m", radius)'
+                )
+            out.append(it)
+        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "ids":
+            try:
+                ids = list(it[1])
+            except TypeError:
+                ids = []
+            if not ids or any(isinstance(i, bool) or not isinstance(i, (int, np.integer)) for i in ids):
+                raise ConfigError(f'selector ("ids", ...) in {argument} needs a non-empty list of int track ids, got {it[1]!r}')
+            out.append(("ids", tuple(int(i) for i in ids)))
+        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "within_m":
+            out.append(("within_m", number(f'selector ("within_m", r) in {argument}', it[1], positive=True, allow_zero=False)))
+        else:
+            raise ConfigError(f"cannot read selector {it!r} in {argument}")
+    return tuple(out)
+
+
+def core_selectors(items: tuple[Selector, ...]) -> list[Any]:
+    """Checked selectors in the form the core reads (lists for id lists)."""
+    return [s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in items]
