@@ -28,6 +28,7 @@ pub mod metrics;
 pub mod names;
 pub mod render;
 pub mod rl;
+pub mod rng;
 pub mod scenario;
 pub mod sim;
 pub mod spatial;

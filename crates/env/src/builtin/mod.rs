@@ -11,7 +11,6 @@ mod highway;
 mod intersection;
 mod map_builder;
 pub mod recorder;
-pub mod rng;
 mod shapes;
 mod tjunction;
 
@@ -85,6 +84,6 @@ pub fn generate_with_density(family: Family, seed: u64, density: f32) -> Scenari
     for e in &mut spec.entries {
         e.rate *= density;
     }
-    let mut rng = rng::Rng::new(seed, family as u64 + 1);
+    let mut rng = crate::rng::Rng::new(seed, family as u64 + 1);
     recorder::record(spec, &mut rng, format!("{}-{seed:06}", family.name()))
 }

@@ -9,11 +9,11 @@
 //! walk phases. After a warm-up that fills the roads, 91 steps of 0.1 s are
 //! recorded; the SDC and tracks to predict are picked from the vehicles seen.
 
-use super::rng::Rng;
 use crate::dynamics::DT;
 use crate::geometry::wrap_angle;
 use crate::idm::{IdmAgent, IdmParams, ObstacleKind, SignalRow, World};
 use crate::lanes::{LaneIndex, Route};
+use crate::rng::Rng;
 use crate::scenario::{
     DynamicMapState, ObjectType, Origin, RequiredPrediction, RoadMap, Scenario, SignalLaneState,
     SignalState, Track, TrackState,

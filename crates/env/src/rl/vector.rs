@@ -21,6 +21,7 @@ use super::map_chunks::MapChunks;
 use super::multi_agent::MultiAgentEnv;
 use super::observation::ObsLayout;
 use crate::error::{Error, Result};
+use crate::rng::mix;
 use crate::scenario::Scenario;
 use crate::sim::{MapIndex, Policy};
 
@@ -105,13 +106,6 @@ fn new_env(
         env.set_background(p.clone_box())?;
     }
     Ok(env)
-}
-
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 impl VecEnv {

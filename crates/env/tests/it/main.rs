@@ -12,6 +12,7 @@ mod idm;
 mod metrics;
 mod mutation;
 mod policy;
+mod properties;
 mod rl;
 mod roundtrip;
 mod sim_errors;

@@ -440,7 +440,7 @@ mod tests {
     use candle_core::{D, Device, Var};
 
     fn randn(shape: &[usize], seed: u64) -> Tensor {
-        let mut rng = mdgsim_env::builtin::rng::Rng::new(seed, 7);
+        let mut rng = mdgsim_env::rng::Rng::new(seed, 7);
         let n: usize = shape.iter().product();
         let v: Vec<f32> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
         Tensor::from_vec(v, shape, &Device::Cpu).unwrap()

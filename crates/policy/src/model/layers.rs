@@ -57,8 +57,7 @@ pub struct Dropout {
     rng: std::sync::Arc<std::sync::Mutex<DropoutStreams>>,
 }
 
-type DropoutStreams =
-    std::collections::HashMap<std::thread::ThreadId, mdgsim_env::builtin::rng::Rng>;
+type DropoutStreams = std::collections::HashMap<std::thread::ThreadId, mdgsim_env::rng::Rng>;
 
 impl Dropout {
     /// Dropout of probability `p` in `[0, 1)`, off until [`Dropout::begin`].
@@ -75,7 +74,7 @@ impl Dropout {
         if self.p > 0.0 {
             self.rng.lock().unwrap_or_else(|e| e.into_inner()).insert(
                 std::thread::current().id(),
-                mdgsim_env::builtin::rng::Rng::new(seed, stream),
+                mdgsim_env::rng::Rng::new(seed, stream),
             );
         }
     }

@@ -12,7 +12,7 @@
 //! - Agent: `round(delta N)` agents (chosen at random) get level K at every
 //!   step; every other agent gets one random level below K for all its steps.
 
-use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::rng::Rng;
 
 /// Which way a training mask was drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

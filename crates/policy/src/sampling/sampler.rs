@@ -15,7 +15,7 @@
 //! - guidance ([`crate::sampling::guidance::Guidance`], a separate argument).
 
 use candle_core::{Device, Tensor};
-use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::rng::Rng;
 
 use crate::config::MdgConfig;
 use crate::data::scene::SceneTensors;
@@ -331,13 +331,8 @@ impl Mdg {
         let shape = (b * n, ta, 2);
         let mut rng = Rng::new(seed, 0x004d_4447);
         let mut normal = |len: usize| -> Result<Tensor> {
-            // Box-Muller from the seeded generator (candle's randn is not seedable on the CPU).
-            let v: Vec<f32> = (0..len)
-                .map(|_| {
-                    let (u, w) = (rng.unit().max(1e-7), rng.unit());
-                    (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
-                })
-                .collect();
+            // From the seeded generator (candle's randn is not seedable on the CPU).
+            let v: Vec<f32> = (0..len).map(|_| rng.normal()).collect();
             Ok(Tensor::from_vec(v, shape, dev)?)
         };
         // The levels of every mask over the batch, capped by the initial

@@ -19,7 +19,6 @@
 //! Batch `k` holds scenes `k * batch_size ..`, so a run resumed from a
 //! checkpoint sees the scenes, masks and noise an uninterrupted run would.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -33,6 +32,7 @@ use crate::eval::{EvalOptions, Method, open_loop};
 use crate::model::mdg::Mdg;
 use crate::sampling::schedule::Schedule;
 use crate::train::plot::{EvalPoint, LossPoint, write_learning_curve, write_loss_curve};
+use crate::train::records::{EvalRow, LossRow, RowWriter, read_rows};
 use crate::train::trainer::{Trainer, learning_rate};
 
 /// Settings of [`train`].
@@ -95,11 +95,9 @@ impl Default for TrainOptions {
     }
 }
 
-const EVAL_HEADER: &str = "step,collision_rate,offroad_rate,sade,min_sade,seconds";
-
 /// One row of `eval.csv`: the one-step open-loop scores of `model` on the
 /// run's held-out scenes.
-fn learning_curve_row(model: &Mdg, step: usize, opts: &TrainOptions) -> Result<String> {
+fn learning_curve_row(model: &Mdg, step: usize, opts: &TrainOptions) -> Result<EvalRow> {
     let c = &model.config;
     let start = Instant::now();
     let method = Method::Mdg {
@@ -117,49 +115,24 @@ fn learning_curve_row(model: &Mdg, step: usize, opts: &TrainOptions) -> Result<S
         seed: 0,
     };
     let s = &open_loop(model, &[method], &mut held_out, &eval, |_| true)?[0];
-    Ok(format!(
-        "{step},{:.5},{:.5},{:.4},{:.4},{:.1}",
-        s.collision_rate,
-        s.offroad_rate,
-        s.sade,
-        s.min_sade,
-        start.elapsed().as_secs_f64()
-    ))
-}
-
-/// A row of `eval.csv` as a point of the learning curve.
-fn eval_point(line: &str) -> Option<EvalPoint> {
-    let v: Vec<&str> = line.split(',').collect();
-    let f = |k: usize| v.get(k).and_then(|s| s.parse::<f64>().ok());
-    Some(EvalPoint {
-        step: v.first()?.parse().ok()?,
-        collision_rate: f(1)?,
-        offroad_rate: f(2)?,
-        sade: f(3)?,
-        min_sade: f(4)?,
+    // Rounded as the first runs' files were written.
+    let round = |v: f64, places: i32| (v * 10f64.powi(places)).round() / 10f64.powi(places);
+    Ok(EvalRow {
+        step,
+        collision_rate: round(s.collision_rate, 5),
+        offroad_rate: round(s.offroad_rate, 5),
+        sade: round(s.sade, 4),
+        min_sade: round(s.min_sade, 4),
+        seconds: round(start.elapsed().as_secs_f64(), 1),
     })
 }
 
 /// Batches built ahead of the training step.
 const PREFETCH_BATCHES: usize = 2;
 
-/// Reads the rows of an `eval.csv` written by [`train`]: `(step, line)`.
-pub fn read_learning_curve(path: &Path) -> Result<Vec<(usize, String)>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    text.lines()
-        .enumerate()
-        .skip(1)
-        .map(|(n, line)| {
-            let step = line.split(',').next().and_then(|f| f.parse::<usize>().ok());
-            match step {
-                Some(k) if line.split(',').count() == 6 => Ok((k, line.to_string())),
-                _ => Err(Error::io(
-                    path,
-                    format!("line {}: not an eval row: {line:?}", n + 1),
-                )),
-            }
-        })
-        .collect()
+/// Reads the rows of an `eval.csv` written by [`train`].
+pub fn read_learning_curve(path: &Path) -> Result<Vec<EvalRow>> {
+    read_rows(path)
 }
 
 /// What a step reports to the caller's progress callback.
@@ -203,31 +176,9 @@ pub fn checkpoint_file(out_dir: &Path) -> PathBuf {
     out_dir.join("model.safetensors")
 }
 
-const CSV_HEADER: &str = "step,total,denoise,predict,grad_norm,lr,samples_per_s,elapsed_s";
-
 /// Reads the rows of a `losses.csv` written by [`train`].
-pub fn read_losses(path: &Path) -> Result<Vec<(LossPoint, String)>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let bad = || Error::io(path, format!("line {}: not a loss row: {line:?}", n + 1));
-        if f.len() != 8 {
-            return Err(bad());
-        }
-        let num = |i: usize| f[i].parse::<f32>().map_err(|_| bad());
-        let step = f[0].parse::<usize>().map_err(|_| bad())?;
-        out.push((
-            LossPoint {
-                step,
-                total: num(1)?,
-                denoise: num(2)?,
-                predict: num(3)?,
-            },
-            line.to_string(),
-        ));
-    }
-    Ok(out)
+pub fn read_losses(path: &Path) -> Result<Vec<LossRow>> {
+    read_rows(path)
 }
 
 /// Trains a model on `source` as `opts` say, calling `on_step` after every
@@ -264,7 +215,7 @@ pub fn train(
     let png_path = opts.out_dir.join("loss.png");
     let ckpt = checkpoint_file(&opts.out_dir);
     // Loss rows of the steps before this process's first.
-    let mut rows: Vec<(LossPoint, String)> = Vec::new();
+    let mut rows: Vec<LossRow> = Vec::new();
     if let Some(from) = &opts.resume {
         trainer.resume(from)?;
     }
@@ -273,35 +224,19 @@ pub fn train(
     }
     if opts.resume.is_some() && csv_path.exists() {
         rows = read_losses(&csv_path)?;
-        rows.retain(|(p, _)| p.step <= trainer.step);
+        rows.retain(|r| r.step <= trainer.step);
     }
-    let mut csv = std::fs::File::create(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
-    let mut lines = String::from(CSV_HEADER);
-    lines.push('\n');
-    for (_, line) in &rows {
-        lines.push_str(line);
-        lines.push('\n');
-    }
-    csv.write_all(lines.as_bytes())
-        .map_err(|e| Error::io(&csv_path, e))?;
-    let mut points: Vec<LossPoint> = rows.into_iter().map(|(p, _)| p).collect();
+    let mut csv = RowWriter::create(&csv_path, &rows)?;
+    let mut points: Vec<LossPoint> = rows.iter().map(LossRow::point).collect();
     // The learning curve: rows of the steps before this process's first kept.
     let eval_path = opts.out_dir.join("eval.csv");
+    let mut eval_rows: Vec<EvalRow> = Vec::new();
     let mut eval_csv = if opts.eval_every > 0 {
-        let mut kept = String::from(EVAL_HEADER);
-        kept.push('\n');
         if opts.resume.is_some() && eval_path.exists() {
-            for (step, line) in read_learning_curve(&eval_path)? {
-                if step <= trainer.step {
-                    kept.push_str(&line);
-                    kept.push('\n');
-                }
-            }
+            eval_rows = read_learning_curve(&eval_path)?;
+            eval_rows.retain(|r| r.step <= trainer.step);
         }
-        let mut f = std::fs::File::create(&eval_path).map_err(|e| Error::io(&eval_path, e))?;
-        f.write_all(kept.as_bytes())
-            .map_err(|e| Error::io(&eval_path, e))?;
-        Some(f)
+        Some(RowWriter::create(&eval_path, &eval_rows)?)
     } else {
         None
     };
@@ -311,12 +246,9 @@ pub fn train(
             && *last != Some(trainer.step)
         {
             let row = learning_curve_row(trainer.eval_model(), trainer.step, opts)?;
-            writeln!(f, "{row}").map_err(|e| Error::io(&eval_path, e))?;
-            f.flush().map_err(|e| Error::io(&eval_path, e))?;
-            let points: Vec<EvalPoint> = read_learning_curve(&eval_path)?
-                .iter()
-                .filter_map(|(_, line)| eval_point(line))
-                .collect();
+            f.push(&row)?;
+            eval_rows.push(row);
+            let points: Vec<EvalPoint> = eval_rows.iter().map(EvalRow::point).collect();
             write_learning_curve(&opts.out_dir.join("eval.png"), &points)?;
             *last = Some(trainer.step);
         }
@@ -373,19 +305,17 @@ pub fn train(
                     ckpt.display()
                 )));
             }
-            writeln!(
-                csv,
-                "{},{},{},{},{},{:e},{:.3},{:.1}",
-                progress.step,
-                progress.total,
-                progress.denoise,
-                progress.predict,
-                progress.grad_norm,
-                progress.lr,
-                progress.samples_per_s,
-                progress.elapsed_s
-            )
-            .map_err(|e| Error::io(&csv_path, e))?;
+            csv.push(&LossRow {
+                step: progress.step,
+                total: progress.total,
+                denoise: progress.denoise,
+                predict: progress.predict,
+                grad_norm: progress.grad_norm,
+                lr: progress.lr,
+                // Rounded as the first runs' files were written.
+                samples_per_s: (progress.samples_per_s * 1e3).round() / 1e3,
+                elapsed_s: (progress.elapsed_s * 10.0).round() / 10.0,
+            })?;
             points.push(LossPoint {
                 step: progress.step,
                 total: progress.total,

@@ -8,7 +8,7 @@ use std::path::Path;
 use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
 use candle_nn::VarMap;
-use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::rng::Rng;
 
 use crate::config::MdgConfig;
 use crate::data::scene::SceneTensors;
@@ -65,10 +65,7 @@ pub fn seed_variables(vars: &VarMap, seed: u64) -> Result<()> {
                 .and_then(|d| d.get(1).copied())
         };
         let weight = name.strip_suffix(".bias").map(|p| format!("{p}.weight"));
-        let mut normal = |sd: f32| {
-            let (u, w) = (rng.unit().max(1e-7), rng.unit());
-            sd * (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
-        };
+        let mut normal = |sd: f32| rng.normal_with_sd(sd);
         let fresh: Vec<f32> = if name.ends_with(".weight") && dims.len() == 2 {
             let sd = (2.0 / dims[1] as f32).sqrt();
             (0..values.len()).map(|_| normal(sd)).collect()
@@ -202,10 +199,7 @@ impl Trainer {
             .flat_map(|m| m.mask.levels)
             .collect();
         let noise: Vec<f32> = (0..scenes.len() * per_scene * 2)
-            .map(|_| {
-                let (u, w) = (rng.unit().max(1e-7), rng.unit());
-                (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * w).cos()
-            })
+            .map(|_| rng.normal())
             .collect();
         let sizes = shard_sizes(scenes.len());
         let shards = self.model.prepare_shards(scenes, &sizes, dev)?;

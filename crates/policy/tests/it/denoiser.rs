@@ -8,7 +8,7 @@ use common::{scene, tiny};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
 use mdgsim_env::builtin::Family;
-use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::rng::Rng;
 use mdgsim_policy::data::scene::SceneTensors;
 use mdgsim_policy::model::denoiser::{Denoiser, DenoiserContext};
 use mdgsim_policy::model::encoder::{SceneBatch, SceneEncoder};

@@ -2,8 +2,8 @@
 //! inference schedules, and the unicycle layer against the simulator's model.
 
 use candle_core::{Device, Tensor};
-use mdgsim_env::builtin::rng::Rng;
 use mdgsim_env::dynamics::{DynamicsModel, signed_speed};
+use mdgsim_env::rng::Rng;
 use mdgsim_env::scenario::TrackState;
 use mdgsim_policy::model::masks::Mask;
 use mdgsim_policy::model::unicycle::UnicycleLayer;

@@ -8,7 +8,7 @@ use common::{scene, tiny};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use mdgsim_env::builtin::Family;
-use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::rng::Rng;
 use mdgsim_policy::{Mdg, Schedule, training_masks};
 
 fn model() -> (VarMap, Mdg, mdgsim_policy::model::mdg::Prepared) {

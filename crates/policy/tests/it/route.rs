@@ -9,7 +9,7 @@ use common::{scene, tiny};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use mdgsim_env::builtin::Family;
-use mdgsim_env::builtin::rng::Rng;
+use mdgsim_env::rng::Rng;
 use mdgsim_policy::model::encoder::SceneBatch;
 use mdgsim_policy::{Mdg, MdgConfig, Schedule, training_masks};
 

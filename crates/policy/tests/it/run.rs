@@ -99,9 +99,9 @@ fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
     // The CSV holds each step once, the same losses as the whole run.
     let rows_a = read_losses(&a.path().join("losses.csv")).unwrap();
     let rows_b = read_losses(&b.path().join("losses.csv")).unwrap();
-    let steps: Vec<usize> = rows_b.iter().map(|(p, _)| p.step).collect();
+    let steps: Vec<usize> = rows_b.iter().map(|r| r.step).collect();
     assert_eq!(steps, vec![1, 2, 3, 4, 5, 6]);
-    for ((pa, _), (pb, _)) in rows_a.iter().zip(&rows_b) {
+    for (pa, pb) in rows_a.iter().zip(&rows_b) {
         assert_eq!(pa.total, pb.total, "step {}", pa.step);
     }
     // A PNG loss curve and the metadata beside the weights.
@@ -149,7 +149,7 @@ fn a_resumed_run_may_change_the_learning_rate_and_records_it() {
     let lr: Vec<f64> = read_losses(&a.path().join("losses.csv"))
         .unwrap()
         .iter()
-        .map(|(_, line)| line.split(',').nth(5).unwrap().parse().unwrap())
+        .map(|r| r.lr)
         .collect();
     assert_eq!(lr.len(), 4);
     assert!(
@@ -337,7 +337,7 @@ fn the_learning_curve_is_written_and_kept_across_a_resume() {
     let part = train(&opts, &mut builtin(), |p| p.step < 3).unwrap();
     let path = dir.path().join("eval.csv");
     let rows = mdgsim_policy::train::run::read_learning_curve(&path).unwrap();
-    let steps: Vec<usize> = rows.iter().map(|r| r.0).collect();
+    let steps: Vec<usize> = rows.iter().map(|r| r.step).collect();
     assert_eq!(steps, vec![2, 3], "every 2 steps and at the stop");
     let resumed = TrainOptions {
         resume: Some(part.checkpoint),
@@ -348,9 +348,19 @@ fn the_learning_curve_is_written_and_kept_across_a_resume() {
     let png = std::fs::read(dir.path().join("eval.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let rows = mdgsim_policy::train::run::read_learning_curve(&path).unwrap();
-    assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![2, 3, 4]);
-    for (_, line) in &rows {
-        let f: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(
+        rows.iter().map(|r| r.step).collect::<Vec<_>>(),
+        vec![2, 3, 4]
+    );
+    for r in &rows {
+        let line = format!("{r:?}");
+        let f = [
+            r.step as f64,
+            r.collision_rate,
+            r.offroad_rate,
+            r.sade,
+            r.min_sade,
+        ];
         assert!(
             (0.0..=1.0).contains(&f[1]) && (0.0..=1.0).contains(&f[2]),
             "{line}"
@@ -380,4 +390,31 @@ fn built_in_training_data_cycles_densities_over_the_seeds() {
         ..BuiltinScenes::default()
     };
     assert!(bad.scenario(0).is_err());
+}
+
+#[test]
+fn the_shipped_runs_records_read_and_bad_rows_name_their_line() {
+    use mdgsim_policy::train::records::{EvalRow, LossRow, read_rows};
+    let run = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../training/mdg-v2");
+    let losses: Vec<LossRow> = read_rows(&run.join("losses.csv")).unwrap();
+    assert!(losses.len() > 1000 && losses.windows(2).all(|w| w[0].step < w[1].step));
+    let curve: Vec<EvalRow> = read_rows(&run.join("eval.csv")).unwrap();
+    assert!(
+        !curve.is_empty()
+            && curve
+                .iter()
+                .all(|r| (0.0..=1.0).contains(&r.collision_rate))
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("losses.csv");
+    std::fs::write(
+        &bad,
+        "step,total,denoise,predict,grad_norm,lr,samples_per_s,elapsed_s\n1,2,3,4,5,6,7,8\n2,x,3,4,5,6,7,8\n",
+    )
+    .unwrap();
+    let err = read_rows::<LossRow>(&bad).unwrap_err().to_string();
+    assert!(
+        err.contains("losses.csv") && err.contains("line 3"),
+        "{err}"
+    );
 }
