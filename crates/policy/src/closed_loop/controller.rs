@@ -23,8 +23,7 @@
 //!   over their overlap.
 //! - Route guidance (`route_guidance`, on by default): each driven agent's
 //!   plan is guided onto its route's centreline, the model keeping its
-//!   speed (without it the shipped model leaves the road in a tenth of its
-//!   agent-steps; see docs/mdg.md).
+//!   speed (the off-road rates with and without it: docs/mdg.md).
 
 use std::collections::HashMap;
 use std::sync::Arc;

@@ -1,9 +1,8 @@
 //! An exponential moving average (EMA) of the weights over training
 //! steps, `w_ema <- d w_ema + (1 - d) w` after every optimiser step, the
 //! weights that diffusion-style generators are evaluated and shipped with:
-//! at batch 4 the raw weights move far between steps (the learning curve of
-//! the raw weights swings by tens of points of off-road rate from one
-//! checkpoint to the next), their average does not.
+//! at small batches the raw weights move far between steps, their average
+//! does not (the measured swing of the learning curve: docs/mdg.md).
 //!
 //! The average starts at the weights it is created from (a new run's
 //! initial weights, or a resumed checkpoint's when that has no average
