@@ -88,6 +88,26 @@ fn eval_json<T: serde::Serialize + Send>(
     serde_json::to_string(&out).map_err(|e| config_error(e.to_string()))
 }
 
+impl MdgPolicy {
+    /// The model of `meta` with the safetensors `weights`, built with the
+    /// GIL released; `path` names the checkpoint.
+    fn build(py: Python<'_>, weights: Vec<u8>, meta: Metadata, path: PathBuf) -> PyResult<Self> {
+        let p = path.clone();
+        let (model, meta, weights) = py
+            .detach(move || -> mdgsim_policy::Result<_> {
+                let model = checkpoint::model_from_buffer(&weights, &meta, &p)?;
+                Ok((model, meta, weights))
+            })
+            .map_err(policy_err)?;
+        Ok(Self {
+            model: Arc::new(model),
+            meta,
+            path,
+            weights: Arc::new(weights),
+        })
+    }
+}
+
 /// MDG loaded from a checkpoint. Immutable: copies share it; it pickles
 /// as its checkpoint's bytes and metadata (so an unpickled copy needs no
 /// file).
@@ -106,23 +126,17 @@ impl MdgPolicy {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         let p = path.clone();
-        let (model, meta, weights) = py
+        let (weights, meta) = py
             .detach(move || -> mdgsim_policy::Result<_> {
                 let meta = checkpoint::read_metadata(&p)?;
                 let bytes = std::fs::read(&p).map_err(|e| Error::Checkpoint {
                     file: p.display().to_string(),
                     detail: e.to_string(),
                 })?;
-                let model = checkpoint::model_from_buffer(&bytes, &meta, &p)?;
-                Ok((model, meta, bytes))
+                Ok((bytes, meta))
             })
             .map_err(policy_err)?;
-        Ok(Self {
-            model: Arc::new(model),
-            meta,
-            path,
-            weights: Arc::new(weights),
-        })
+        Self::build(py, weights, meta, path)
     }
 
     /// A policy from a checkpoint's `weights` (safetensors bytes) and
@@ -141,19 +155,7 @@ impl MdgPolicy {
                 detail: format!("metadata: {e}"),
             })
         })?;
-        let p = path.clone();
-        let (model, meta, weights) = py
-            .detach(move || -> mdgsim_policy::Result<_> {
-                let model = checkpoint::model_from_buffer(&weights, &meta, &p)?;
-                Ok((model, meta, weights))
-            })
-            .map_err(policy_err)?;
-        Ok(Self {
-            model: Arc::new(model),
-            meta,
-            path,
-            weights: Arc::new(weights),
-        })
+        Self::build(py, weights, meta, path)
     }
 
     /// Pickles as `MdgPolicy.from_bytes(weights, metadata, path)`.

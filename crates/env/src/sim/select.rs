@@ -1,6 +1,6 @@
 //! Resolving [`Selector`]s to track indices.
 
-use super::config::Selector;
+use super::selector::Selector;
 use crate::error::{Error, Result};
 use crate::scenario::{ObjectType, Scenario};
 
