@@ -17,7 +17,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 CLIENTS = [
     ("gymnasium_async", (), "make_vec async: observations (2, 375)"),
     ("sb3_ego", ("stable_baselines3",), "SB3 PPO on Ego-v0: 512 steps trained"),
-    ("supersuit_sb3", ("supersuit", "stable_baselines3"), "SuperSuit + SB3 PPO: trained 4608 agent-steps on 18 rows"),
+    ("supersuit_sb3", ("supersuit", "stable_baselines3"), "SuperSuit + SB3 PPO: trained 2048 agent-steps on 8 rows"),
     ("torchrl_rollout", ("torchrl",), "rollout over episode ends"),
     ("rllib_ppo", ("ray",), "iteration 2:"),
 ]

@@ -122,17 +122,19 @@ def test_terminated_and_truncated_together_on_the_last_step():
 
 def test_supersuit_black_death_vector_env_runs_over_episode_ends():
     ss = pytest.importorskip("supersuit", reason="supersuit is not installed")
-    # As SuperSuit's docs use it for agents that finish at different times,
-    # on the default selectors: black_death takes one more step once every
+    # As SuperSuit's docs use it for agents that finish at different times
+    # (early terminations on): black_death takes one more step once every
     # agent has finished, which the env answers with five empty dicts.
-    env = ss.black_death_v3(make(horizon=10))
+    # SuperSuit reads every slot at reset: four vehicles fill them in every
+    # built-in scene, across the scenes the resets cycle through.
+    env = ss.black_death_v3(make(controlled="vehicles", max_agents=4, horizon=10))
     venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(env), 2, num_cpus=0, base_class="gymnasium")
     rows = venv.num_envs
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (rows, venv.observation_space.shape[0])
     ends = 0
     rng = np.random.default_rng(0)
-    for _ in range(40):  # at least three episode ends of each scene (automatic resets)
+    for _ in range(60):  # at least three episode ends of each scene (automatic resets)
         obs, rew, term, trunc, _ = venv.step(rng.uniform(-1, 1, (rows, 2)).astype(np.float32))
         ends += int(term[: rows // 2].all())
         assert obs.shape[0] == rows and np.isfinite(obs).all() and np.isfinite(rew).all()
