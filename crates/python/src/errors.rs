@@ -33,6 +33,11 @@ pub fn raise(class: &str, message: String, attrs: &[(&str, Py<PyAny>)]) -> PyErr
     })
 }
 
+/// A `ConfigError` with `message`.
+pub fn config_error(message: String) -> PyErr {
+    raise("ConfigError", message, &[])
+}
+
 /// Converts a core error into the matching Python exception.
 pub fn to_py(err: Error) -> PyErr {
     let message = err.to_string();

@@ -24,6 +24,7 @@ mod loading;
 mod names;
 mod policy;
 mod render;
+mod runs;
 mod scenario;
 mod traffic;
 mod vector;
@@ -50,9 +51,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::MdgPolicy>()?;
     m.add_class::<traffic::MdgTraffic>()?;
     m.add_class::<actor::MdgActor>()?;
-    m.add_function(wrap_pyfunction!(policy::train, m)?)?;
-    m.add_function(wrap_pyfunction!(policy::eval_openloop, m)?)?;
-    m.add_function(wrap_pyfunction!(policy::eval_guidance, m)?)?;
-    m.add_function(wrap_pyfunction!(policy::eval_closedloop, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::train, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::eval_openloop, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::eval_guidance, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::eval_closedloop, m)?)?;
     Ok(())
 }
