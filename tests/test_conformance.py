@@ -240,8 +240,10 @@ def test_one_env_stepped_from_two_threads_is_refused_not_corrupted():
     env.reset(seed=0)
     errors: list[BaseException] = []
     steps = [0]
+    start = threading.Barrier(3)
 
     def work():
+        start.wait()
         for _ in range(30):
             try:
                 if not env.agents:
@@ -259,7 +261,8 @@ def test_one_env_stepped_from_two_threads_is_refused_not_corrupted():
     for t in threads:
         t.join()
     assert all(isinstance(e, (StateError, mdgsim.ActionError)) for e in errors), errors
-    assert any(isinstance(e, StateError) and "another thread" in str(e) for e in errors) or not errors
+    # The GIL is released inside a step, so the three threads overlap.
+    assert any(isinstance(e, StateError) and "another thread" in str(e) for e in errors), "no call was refused"
     # The env is consistent: a twin stepped alone the same number of times agrees.
     twin = make(controlled="all_valid", background="idm", obs_map_chunks=256, obs_map_radius_m=200.0,
                 terminate_on_collision=False, terminate_on_offroad=False, terminate_on_goal=False)
