@@ -115,6 +115,14 @@ def test_a_nocturne_file_loads_without_its_format_and_gpudrive_names_the_flavour
     assert len(list(mdgsim.load_scenarios(path))) == 1
     with pytest.raises(mdgsim.SchemaError, match='looks like Nocturne.*format "nocturne"'):
         mdgsim.load_scenario(path, format="gpudrive")
+    # Objects with ids but no heights are neither layout: the GPUDrive error says how to read Nocturne.
+    doc = nocturne_document(source)
+    for k, o in enumerate(doc["objects"]):
+        o["id"] = 1000 + k
+    path.write_text(json.dumps(doc))
+    with pytest.raises(mdgsim.SchemaError, match=r'objects\[0\].*height.*format "nocturne"'):
+        mdgsim.load_scenario(path)
+    assert mdgsim.load_scenario(path, format="nocturne").track_ids[0] == 1000
 
 
 @pytest.mark.parametrize(

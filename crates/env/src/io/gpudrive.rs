@@ -47,7 +47,8 @@ pub enum JsonFlavor {
 impl JsonFlavor {
     /// The flavour of a parsed document, told by its first object: one
     /// with neither `id` nor `height` is Nocturne's, anything else
-    /// GPUDrive's (whose errors then name what is missing).
+    /// GPUDrive's (whose errors then name what is missing; a missing
+    /// `height` says how to read a Nocturne file).
     pub fn sniff(doc: &Value) -> JsonFlavor {
         let first = doc
             .get("objects")
@@ -152,7 +153,15 @@ fn parse_object(
     })?;
     let valid = per_step(n, "valid", steps, |v| v.bool())?;
     let height = match flavor {
-        JsonFlavor::GpuDrive => n.get("height")?.f64()?,
+        JsonFlavor::GpuDrive => match n.opt("height")? {
+            Some(h) => h.f64()?,
+            None => {
+                return Err(n.error(
+                    "missing key `height` (GPUDrive objects carry one; Nocturne's do not: \
+                     if this is a Nocturne file, load it with format \"nocturne\")",
+                ));
+            }
+        },
         JsonFlavor::Nocturne => n
             .opt("height")?
             .map(|h| h.f64())
