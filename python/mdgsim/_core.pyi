@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __all__ = [
     "BUILTIN_MAX_TRACKS_TO_PREDICT",
+    "check_selectors",
     "Env",
     "MdgActor",
     "MdgPolicy",
@@ -176,6 +177,7 @@ class VecEnv:
 def controlled_count(scenario: Scenario, config: dict[str, Any]) -> int: ...
 def limits() -> list[tuple[str, float]]: ...
 def names() -> list[tuple[str, list[str]]]: ...
+def check_selectors(items: list[Any], argument: str) -> None: ...
 def render_rollout(
     scenario: Scenario,
     path: str | os.PathLike[str],

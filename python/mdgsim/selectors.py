@@ -76,8 +76,9 @@ def _is_pair(value: Any) -> bool:
 
 
 def selectors(value: Any, argument: str) -> tuple[Selector, ...]:
-    """One selector or a sequence of them, checked, as a tuple; errors
-    name ``argument`` (``"controlled"``, ``"agents"``)."""
+    """One selector or a sequence of them as a tuple (id lists as tuples of
+    ints, radii as floats), checked by Rust's selector parser; errors name
+    ``argument`` (``"controlled"``, ``"agents"``)."""
     if isinstance(value, str) or _is_pair(value):
         items: tuple[Any, ...] = (value,)
     else:
@@ -87,30 +88,26 @@ def selectors(value: Any, argument: str) -> tuple[Selector, ...]:
             raise ConfigError(f"{argument} must be a selector or a sequence of selectors, got {value!r}") from None
     if not items:
         raise ConfigError(f"{argument} needs at least one selector")
-    out: list[Selector] = []
-    for it in items:
-        if isinstance(it, str):
-            if it not in SELECTOR_NAMES:
-                raise ConfigError(
-                    f"unknown selector {it!r} in {argument}: expected one of {', '.join(SELECTOR_NAMES)}, "
-                    '("ids", [track ids]) or ("within_m", radius)'
-                )
-            out.append(it)
-        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "ids":
-            try:
-                ids = list(it[1])
-            except TypeError:
-                ids = []
-            if not ids or any(isinstance(i, bool) or not isinstance(i, (int, np.integer)) for i in ids):
-                raise ConfigError(f'selector ("ids", ...) in {argument} needs a non-empty list of int track ids, got {it[1]!r}')
-            out.append(("ids", tuple(int(i) for i in ids)))
-        elif isinstance(it, tuple) and len(it) == 2 and it[0] == "within_m":
-            out.append(("within_m", number(f'selector ("within_m", r) in {argument}', it[1], positive=True, allow_zero=False)))
-        else:
-            raise ConfigError(f"cannot read selector {it!r} in {argument}")
-    return tuple(out)
+    out = tuple(_coerce(it, argument) for it in items)
+    _core.check_selectors(core_selectors(out), argument)
+    return out
+
+
+def _coerce(item: Any, argument: str) -> Selector:
+    """A name as it is; ``(kind, value)`` with the value's numpy scalars
+    and sequences made plain (what the value must be is Rust's rule)."""
+    if isinstance(item, str):
+        return item
+    if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)):
+        raise ConfigError(f"cannot read selector {item!r} in {argument}: expected a name or a (kind, value) tuple")
+    kind, v = item
+    if isinstance(v, (np.integer, np.floating)):
+        v = v.item()
+    elif not isinstance(v, (str, bytes)) and hasattr(v, "__iter__"):
+        v = tuple(x.item() if isinstance(x, (np.integer, np.floating)) else x for x in v)
+    return (kind, v)
 
 
 def core_selectors(items: tuple[Selector, ...]) -> list[Any]:
     """Checked selectors in the form the core reads (lists for id lists)."""
-    return [s if isinstance(s, str) else (s[0], list(s[1]) if s[0] == "ids" else s[1]) for s in items]
+    return [s if isinstance(s, str) else (s[0], list(s[1]) if isinstance(s[1], tuple) else s[1]) for s in items]

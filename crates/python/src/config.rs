@@ -3,11 +3,11 @@
 //! errors name the key; the background policy object rides beside it.
 
 use mdgsim_env::rl::{EnvConfig, EnvSpec};
-use mdgsim_env::sim::Policy;
+use mdgsim_env::sim::{Policy, Selector};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
-use crate::errors::{raise, to_py};
+use crate::errors::{config_error, raise, to_py};
 use crate::traffic::MdgTraffic;
 
 /// Keys of the dict that the bindings read themselves: the background
@@ -43,4 +43,17 @@ pub fn background_policy(config: &Bound<'_, PyDict>) -> PyResult<Option<Box<dyn 
         }
         _ => Ok(None),
     }
+}
+
+/// Checks selectors in the core's form (names, `(kind, value)` pairs) with
+/// Rust's parser; an error names the selector's place in `argument`.
+#[pyfunction]
+pub fn check_selectors(items: &Bound<'_, PyList>, argument: &str) -> PyResult<()> {
+    for (k, item) in items.iter().enumerate() {
+        let mut d = pythonize::Depythonizer::from_object(&item);
+        if let Err(e) = <Selector as serde::Deserialize>::deserialize(&mut d) {
+            return Err(config_error(format!("{e} (in {argument}[{k}])")));
+        }
+    }
+    Ok(())
 }

@@ -48,6 +48,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::controlled_count, m)?)?;
     m.add_function(wrap_pyfunction!(names::limits, m)?)?;
     m.add_function(wrap_pyfunction!(names::names, m)?)?;
+    m.add_function(wrap_pyfunction!(config::check_selectors, m)?)?;
     m.add_class::<policy::MdgPolicy>()?;
     m.add_class::<traffic::MdgTraffic>()?;
     m.add_class::<actor::MdgActor>()?;

@@ -13,7 +13,8 @@ use pyo3::prelude::*;
 
 /// Every list of names a setting accepts, by setting: `selectors` (and
 /// `selector_kinds`, the ones that take a value), `backgrounds`,
-/// `controllers`, `dynamics` (and `env_dynamics`, those an RL env can
+/// `controllers` (and `builtin_controllers`, those that need no input),
+/// `dynamics` (and `env_dynamics`, those an RL env can
 /// normalise), `render_views`, `formats`, `families`,
 /// `schedules`, `closed_loop_schedules`, `data_kinds`.
 #[pyfunction]
@@ -23,6 +24,14 @@ pub fn names() -> Vec<(&'static str, Vec<&'static str>)> {
         ("selector_kinds", Selector::VALUE_KINDS.to_vec()),
         ("backgrounds", BackgroundMode::names()),
         ("controllers", Controller::names()),
+        (
+            "builtin_controllers",
+            Controller::NAMES
+                .iter()
+                .filter(|(_, c)| c.is_builtin())
+                .map(|(n, _)| *n)
+                .collect(),
+        ),
         ("dynamics", DynamicsModel::NAMES.to_vec()),
         ("env_dynamics", DynamicsModel::NORMALISABLE.to_vec()),
         ("render_views", View::NAMES.to_vec()),

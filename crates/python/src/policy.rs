@@ -210,7 +210,6 @@ impl MdgPolicy {
             goals,
             alpha: guidance_alpha,
         };
-        request.check(objective.is_some()).map_err(policy_err)?;
         let model = self.model.clone();
         // The scene tensors, from a scenario's current step or an env's state.
         let (scenario, tensors) = if let Ok(s) = source.cast::<Scenario>() {

@@ -94,7 +94,6 @@ def add_commands(sub: Any) -> None:
     ins.add_argument("--json", action="store_true", help="print a JSON object instead of a summary")
     ins.set_defaults(func=run_inspect)
     side = int(LIMITS["render_side"])
-    builtin_controllers = [c for c in NAMES["controllers"] if c not in ("external", "policy")]
     ren = sub.add_parser(
         "render",
         parents=[source],
@@ -104,7 +103,7 @@ def add_commands(sub: Any) -> None:
     )
     ren.add_argument("scenario", help="scenario file, or builtin:FAMILY[:SEED] (" + ", ".join(FAMILIES) + ")")
     ren.add_argument("--out", required=True, help="GIF file to write")
-    ren.add_argument("--sdc", choices=builtin_controllers, default="idm", help="SDC controller")
+    ren.add_argument("--sdc", choices=NAMES["builtin_controllers"], default="idm", help="SDC controller")
     ren.add_argument("--background", choices=("idm", "log", "mdg"), default="idm",
                      help="everyone else (default idm; mdg: MDG drives the vehicles)")
     ren.add_argument("--checkpoint", default="pretrained", help="the MDG checkpoint of --background mdg")

@@ -157,8 +157,9 @@ fn parse_object(
             Some(h) => h.f64()?,
             None => {
                 return Err(n.error(
-                    "missing key `height` (GPUDrive objects carry one; Nocturne's do not: \
-                     if this is a Nocturne file, load it with format \"nocturne\")",
+                    "missing key `height`, which every GPUDrive object carries: the file looks \
+                     like Nocturne's layout (objects without heights, headings in degrees); load \
+                     it with format \"nocturne\", or leave the format out to have it detected",
                 ));
             }
         },
@@ -215,20 +216,11 @@ fn parse_document(text: &str, file: &str) -> Result<Value> {
 }
 
 /// Parses one JSON scenario document of the given flavour; `file` names it
-/// in errors. A document named GPUDrive that looks like Nocturne's
-/// ([`JsonFlavor::sniff`]) is refused with an error that says so.
+/// in errors (a GPUDrive object without `height` says how to read a
+/// Nocturne file).
 pub fn parse_json_scenario(text: &str, file: &str, flavor: JsonFlavor) -> Result<Scenario> {
     let doc = parse_document(text, file)?;
-    let root = Node::root(&doc, file);
-    if flavor == JsonFlavor::GpuDrive && JsonFlavor::sniff(&doc) == JsonFlavor::Nocturne {
-        let first = root.get("objects")?.items()?.remove(0);
-        return Err(first.error(
-            "missing keys id and height: the file looks like Nocturne's layout (objects \
-             without ids or heights, headings in degrees); load it with format \"nocturne\" \
-             or leave the format out to have it detected",
-        ));
-    }
-    from_json(&root, file, flavor)
+    from_json(&Node::root(&doc, file), file, flavor)
 }
 
 /// Parses one JSON scenario document whose flavour is told by its objects

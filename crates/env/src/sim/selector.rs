@@ -23,15 +23,6 @@ pub enum Selector {
     WithinRadiusOfSdc(f32),
 }
 
-/// The named [`Selector`]s (the others take a value: `ids`, `within_m`).
-const SELECTOR_NAMES: &[(&str, NamedSelector)] = &[
-    ("sdc", NamedSelector::Sdc),
-    ("tracks_to_predict", NamedSelector::TracksToPredict),
-    ("objects_of_interest", NamedSelector::ObjectsOfInterest),
-    ("all_valid", NamedSelector::AllValid),
-    ("vehicles", NamedSelector::Vehicles),
-];
-
 /// The selectors that take no value, by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NamedSelector {
@@ -49,7 +40,13 @@ pub enum NamedSelector {
 
 impl Named for NamedSelector {
     const WHAT: &'static str = "selector";
-    const NAMES: &'static [(&'static str, Self)] = SELECTOR_NAMES;
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("sdc", NamedSelector::Sdc),
+        ("tracks_to_predict", NamedSelector::TracksToPredict),
+        ("objects_of_interest", NamedSelector::ObjectsOfInterest),
+        ("all_valid", NamedSelector::AllValid),
+        ("vehicles", NamedSelector::Vehicles),
+    ];
 }
 
 impl From<NamedSelector> for Selector {
@@ -69,13 +66,12 @@ impl Selector {
     /// `("within_m", r)`.
     pub fn describe(&self) -> String {
         match self {
-            Selector::Sdc => "sdc".into(),
-            Selector::TracksToPredict => "tracks_to_predict".into(),
-            Selector::ObjectsOfInterest => "objects_of_interest".into(),
-            Selector::AllValid => "all_valid".into(),
-            Selector::Vehicles => "vehicles".into(),
             Selector::TrackIds(ids) => format!("(\"ids\", {ids:?})"),
             Selector::WithinRadiusOfSdc(r) => format!("(\"within_m\", {r})"),
+            named => NamedSelector::NAMES
+                .iter()
+                .find(|(_, v)| Selector::from(*v) == *named)
+                .map_or_else(|| format!("{named:?}"), |(n, _)| (*n).to_string()),
         }
     }
 
@@ -137,6 +133,9 @@ impl std::str::FromStr for Selector {
 #[serde(untagged)]
 enum SelectorSpec {
     Name(String),
+    // Before the general pair, so that a NaN or infinite radius reaches the
+    // error as itself (JSON values have no NaN).
+    Number(String, f64),
     Pair(String, serde_json::Value),
 }
 
@@ -147,6 +146,13 @@ impl<'de> serde::Deserialize<'de> for Selector {
         })?;
         match spec {
             SelectorSpec::Name(n) => n.parse(),
+            SelectorSpec::Number(kind, r) => {
+                let value = serde_json::Number::from_f64(r).map_or_else(
+                    || serde_json::Value::String(r.to_string()),
+                    serde_json::Value::Number,
+                );
+                Selector::with_value(&kind, &value)
+            }
             SelectorSpec::Pair(kind, value) => Selector::with_value(&kind, &value),
         }
         .map_err(serde::de::Error::custom)
