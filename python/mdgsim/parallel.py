@@ -15,8 +15,8 @@ from .config import EnvConfig
 from .episodes import CoreCache, EpisodeCopies, Exclusive, ScenarioSelector, agent_slots
 from .errors import ActionError, ConfigError, StateError
 from .scenario_pool import ScenarioPool
+from .selectors import LIMITS
 
-_LIMITS = dict(_core.limits())
 
 #: Per-agent info keys besides ``track_id`` (booleans: collision, offroad,
 #: at_fault_collision, goal_reached, comfortable, kinematic_infeasible; the
@@ -253,10 +253,10 @@ class MdgsimParallelEnv(EpisodeCopies, FrameRendering, ParallelEnv):
         pool = ScenarioPool(self.config.scenarios)
         self._core_config = self.config.to_core()
         slots = agent_slots(self.config, pool, self._core_config)
-        if slots > _LIMITS["agents_per_scene"]:
+        if slots > LIMITS["agents_per_scene"]:
             raise ConfigError(
                 f"the scenarios have {slots} controlled agents, over the limit of "
-                f"{int(_LIMITS['agents_per_scene'])} agent slots: set max_agents"
+                f"{int(LIMITS['agents_per_scene'])} agent slots: set max_agents"
             )
         # The core never controls more agents than there are slots.
         self._core_config["max_agents"] = slots

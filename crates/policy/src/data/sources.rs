@@ -237,12 +237,7 @@ impl SceneSource {
         densities: Vec<f32>,
     ) -> Result<Self> {
         match kind {
-            "builtin" => {
-                for &d in &densities {
-                    check_density(d)?;
-                }
-                Self::builtin(families, first_seed, densities)
-            }
+            "builtin" => Self::builtin(families, first_seed, densities),
             "files" => Ok(Self::Files(FileScenes::new(paths)?)),
             other => Err(mdgsim_env::names::unknown("data kind", other, &Self::KINDS).into()),
         }
