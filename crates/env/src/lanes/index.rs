@@ -179,6 +179,36 @@ impl LaneIndex {
         )
     }
 
+    /// Every lane whose area holds the point: within `half_width` (m) of
+    /// its centreline, between its ends (0.5 m past them still counts, as
+    /// for a match). Writes `(lane, |lateral offset|, arc length)` into
+    /// `out`, by lane index, one entry per lane (its nearest segment).
+    pub fn lanes_containing(
+        &self,
+        x: f32,
+        y: f32,
+        half_width: f32,
+        out: &mut Vec<(usize, f32, f32)>,
+    ) {
+        out.clear();
+        self.grid.for_each_near(x, y, half_width, |k| {
+            let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
+            let p = &self.lanes[lane].path;
+            let pr = p.project(x, y, Some((seg, seg)));
+            let d = pr.lateral.abs();
+            let inside = pr.s > 0.0 && pr.s < p.length() || d < 0.5;
+            if d > half_width || !inside {
+                return;
+            }
+            match out.iter_mut().find(|e| e.0 == lane) {
+                Some(e) if (d, pr.s) < (e.1, e.2) => *e = (lane, d, pr.s),
+                Some(_) => {}
+                None => out.push((lane, d, pr.s)),
+            }
+        });
+        out.sort_unstable_by_key(|e| e.0);
+    }
+
     /// The nearest lane centreline within [`MATCH_DISTANCE_M`] in any
     /// direction: `(lane, s, direction [cos, sin] there)`.
     pub fn nearest_centreline(&self, x: f32, y: f32) -> Option<(usize, f32, [f32; 2])> {

@@ -1,25 +1,12 @@
-//! Per-episode summaries of the per-step metrics, and nuPlan's closed-loop
-//! score (CLS).
-//!
-//! CLS = (product of multipliers) x (5 progress + 5 TTC + 4 speed limit +
-//! 2 comfort) / 16, with multipliers: no at-fault collision (0 with a
-//! vehicle, cyclist or pedestrian, 0.5 with another object, else 1),
-//! drivable-area compliance (0 if ever off-road), driving-direction
-//! compliance (1 / 0.5 / 0 when the most it drove against the lane direction
-//! within any 1 s is at most 2 m / at most 6 m / more) and making progress
-//! (progress ratio >= 0.2). Progress is the ratio of the agent's progress
-//! along its reference route to the log's, 1 when the log moves less than
-//! 5 m. TTC scores 1 when the TTC never fell below 0.95 s. The speed-limit
-//! score is `max(0, 1 - sum(overspeed dt) / (2.23 m/s x duration))`.
-//! Comfort scores 1 when every step is within nuPlan's bounds.
+//! Per-episode summaries of the per-step metrics, for every agent the
+//! simulator drives (what RL infos and rewards read). nuPlan's closed-loop
+//! score of an ego, by nuPlan's own rules, is [`super::nuplan`]'s.
 
+use super::nuplan::score::MAX_OVERSPEED_MPS;
 use super::step::StepMetrics;
-use super::ttc::TTC_BOUND_S;
 use crate::dynamics::DT;
 use crate::scenario::ObjectType;
 
-/// nuPlan's overspeed normaliser (m/s).
-pub const MAX_OVERSPEED_MPS: f32 = 2.23;
 /// Steps in the driving-direction window (1 s).
 pub const DIRECTION_WINDOW_STEPS: usize = 10;
 
@@ -117,46 +104,5 @@ impl AgentSummary {
             1.0
         };
         s
-    }
-
-    /// nuPlan's progress ratio in [0, 1].
-    pub fn progress_ratio(&self) -> f32 {
-        match (self.progress_m, self.log_progress_m) {
-            (_, Some(log)) if log < 5.0 => 1.0,
-            (Some(p), Some(log)) => (p / log).clamp(0.0, 1.0),
-            _ => 1.0,
-        }
-    }
-
-    /// Driving-direction compliance: 1, 0.5 or 0.
-    pub fn direction_compliance(&self) -> f32 {
-        if self.max_wrong_way_1s <= 2.0 {
-            1.0
-        } else if self.max_wrong_way_1s <= 6.0 {
-            0.5
-        } else {
-            0.0
-        }
-    }
-
-    /// nuPlan's closed-loop score in [0, 1] (see the module docs).
-    pub fn closed_loop_score(&self) -> f32 {
-        let collision = match self.at_fault_with {
-            Some(ObjectType::Other) => 0.5,
-            Some(_) => 0.0,
-            None => 1.0,
-        };
-        let drivable = if self.offroad { 0.0 } else { 1.0 };
-        let progress = self.progress_ratio();
-        let making_progress = if progress >= 0.2 { 1.0 } else { 0.0 };
-        let multipliers = collision * drivable * self.direction_compliance() * making_progress;
-        let ttc = if self.min_ttc >= TTC_BOUND_S {
-            1.0
-        } else {
-            0.0
-        };
-        let comfort = if self.comfortable { 1.0 } else { 0.0 };
-        multipliers * (5.0 * progress + 5.0 * ttc + 4.0 * self.speed_limit_score + 2.0 * comfort)
-            / 16.0
     }
 }

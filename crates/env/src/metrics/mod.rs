@@ -8,11 +8,13 @@
 //!   and kinematic feasibility.
 //! - [`ttc`]: time to collision under constant velocities.
 //! - [`step`]: [`StepMetrics`], everything measured at one step.
-//! - [`episode`]: [`AgentSummary`] and nuPlan's closed-loop score.
+//! - [`episode`]: [`AgentSummary`], an agent's episode in one struct.
+//! - [`nuplan`]: nuPlan's closed-loop score of an ego, by nuPlan's rules.
 
 pub mod episode;
 pub mod fault;
 pub mod kinematics;
+pub mod nuplan;
 pub mod offroad;
 pub mod overlap;
 pub mod step;
@@ -21,6 +23,7 @@ pub mod ttc;
 pub use episode::AgentSummary;
 pub use fault::{CollisionKind, classify};
 pub use kinematics::{ComfortBounds, Motion, motion};
+pub use nuplan::{EgoEpisode, NuplanScore, score_episode};
 pub use offroad::{OffroadState, offroad_flags};
 pub use overlap::collision_flags;
 pub use step::StepMetrics;

@@ -195,6 +195,37 @@ impl Simulator {
         self.end
     }
 
+    /// Step index at which the episode starts (the scenario's current time index).
+    pub fn start(&self) -> usize {
+        self.start
+    }
+
+    /// The states of the episode so far, `[steps][num_tracks]`: the start
+    /// state and one row per step since.
+    pub fn episode_states(&self) -> &[Vec<TrackState>] {
+        &self.history[self.start..]
+    }
+
+    /// The nuPlan score of track `ego` over the episode so far
+    /// ([`crate::metrics::nuplan`]).
+    pub fn nuplan_score(
+        &self,
+        ego: usize,
+        comfort: &crate::metrics::nuplan::ComfortLimits,
+    ) -> crate::metrics::NuplanScore {
+        crate::metrics::score_episode(
+            &crate::metrics::EgoEpisode {
+                scenario: &self.scenario,
+                lanes: &self.map.lanes,
+                edges: &self.map.edges,
+                ego,
+                states: self.episode_states(),
+                start: self.start,
+            },
+            comfort,
+        )
+    }
+
     /// Whether the episode has reached its end.
     pub fn done(&self) -> bool {
         self.t >= self.end

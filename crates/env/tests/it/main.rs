@@ -11,6 +11,7 @@ mod fixtures;
 mod idm;
 mod metrics;
 mod mutation;
+mod nuplan;
 mod policy;
 mod properties;
 mod rl;
