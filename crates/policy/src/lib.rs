@@ -35,6 +35,7 @@
 //! (`route_pieces`, off in both presets). Traffic lights are not separate
 //! tokens: each signal state rides on the lane pieces it controls.
 
+pub mod bench;
 pub mod closed_loop;
 pub mod config;
 pub mod data;

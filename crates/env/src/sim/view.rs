@@ -45,6 +45,15 @@ pub struct SceneView<'a> {
 }
 
 impl<'a> SceneView<'a> {
+    /// The same view with `agents` as the policy's agents (a policy that
+    /// hands groups of its agents to other policies).
+    pub fn with_agents<'b>(&self, agents: &'b [usize]) -> SceneView<'b>
+    where
+        'a: 'b,
+    {
+        SceneView { agents, ..*self }
+    }
+
     /// Signal states at the current step, by lane index (empty past the log).
     pub fn signals(&self) -> &'a SignalTable {
         self.map.signals.get(self.t).map_or(&[], |s| s.as_slice())

@@ -15,7 +15,7 @@ use plotters::style::FontStyle;
 
 use crate::error::{Error, Result};
 
-const SIZE: (u32, u32) = (900, 540);
+pub(crate) const SIZE: (u32, u32) = (900, 540);
 
 /// One row of the loss log.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,7 +67,7 @@ fn register_font() {
     });
 }
 
-fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+pub(crate) fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Config(format!("drawing {}: {e}", path.display()))
 }
 
@@ -86,7 +86,7 @@ fn smooth(v: &[f64], window: usize) -> Vec<f64> {
 }
 
 /// Draws into an RGB buffer of [`SIZE`] and writes it as a PNG.
-fn render(
+pub(crate) fn render(
     path: &Path,
     draw: impl FnOnce(
         DrawingArea<BitMapBackend, plotters::coord::Shift>,

@@ -4,6 +4,7 @@
 
 mod common;
 
+mod bench;
 mod closed_loop;
 mod denoiser;
 mod encoder;

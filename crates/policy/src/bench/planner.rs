@@ -1,0 +1,222 @@
+//! What a benchmark runs: the [`Planner`] driving the ego and the
+//! [`Background`] driving everyone else, and the [`SplitPolicy`] that lets
+//! two MDG models share one simulation.
+
+use std::sync::Arc;
+
+use mdgsim_env::sim::{BackgroundMode, Controller, Plan, Policy, SceneView};
+
+use crate::closed_loop::controller::{ControllerOptions, MdgController};
+use crate::error::Result;
+use crate::model::mdg::Mdg;
+
+/// What drives the ego.
+#[derive(Clone, Debug)]
+pub enum Planner {
+    /// Replays the ego's log (the expert; reads the logged future).
+    Log,
+    /// Keeps the ego's velocity from its last state.
+    ConstantVelocity,
+    /// The simulator's lane-aware IDM along the ego's map-matched route.
+    Idm,
+    /// MDG in closed loop (1 Hz with reuse by default), guided along the
+    /// expert's route to the mission goal, as nuPlan gives its planners
+    /// their route.
+    Mdg {
+        /// Name in tables (`mdg`, or the checkpoint's file stem).
+        name: String,
+        /// The model.
+        model: Arc<Mdg>,
+        /// Closed-loop settings (the seed is replaced per scenario).
+        options: ControllerOptions,
+    },
+}
+
+impl Planner {
+    /// Name in tables.
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Log => "log",
+            Self::ConstantVelocity => "constant_velocity",
+            Self::Idm => "idm",
+            Self::Mdg { name, .. } => name,
+        }
+    }
+
+    /// The simulator controller of the ego.
+    pub fn controller(&self) -> Controller {
+        match self {
+            Self::Log => Controller::Log,
+            Self::ConstantVelocity => Controller::ConstantVelocity,
+            Self::Idm => Controller::Idm,
+            Self::Mdg { .. } => Controller::Policy,
+        }
+    }
+
+    /// Whether the planner reads the logged future beyond what nuPlan
+    /// gives a planner (the route and goal): only log replay does.
+    pub fn reads_logged_future(&self) -> bool {
+        matches!(self, Self::Log)
+    }
+}
+
+/// What drives everyone but the ego.
+#[derive(Clone, Debug)]
+pub enum Background {
+    /// Log replay (non-reactive).
+    Log,
+    /// The simulator's IDM for vehicles (reactive); others replay the log.
+    Idm,
+    /// MDG traffic for vehicles with [`ControllerOptions`]' defaults
+    /// (reactive, learned; its route guidance follows each vehicle's
+    /// logged path matched to the lanes); others replay the log.
+    Mdg {
+        /// The model.
+        model: Arc<Mdg>,
+        /// Closed-loop settings (the seed is replaced per scenario).
+        options: ControllerOptions,
+    },
+}
+
+impl Background {
+    /// Name in tables: `log`, `idm` or `mdg`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Log => "log",
+            Self::Idm => "idm",
+            Self::Mdg { .. } => "mdg",
+        }
+    }
+
+    /// The simulator's background mode.
+    pub fn mode(&self) -> BackgroundMode {
+        match self {
+            Self::Log => BackgroundMode::Log,
+            Self::Idm => BackgroundMode::Idm,
+            Self::Mdg { .. } => BackgroundMode::Policy,
+        }
+    }
+
+    /// Whether the background is reactive (CLS-R rather than CLS-NR).
+    pub fn reactive(&self) -> bool {
+        !matches!(self, Self::Log)
+    }
+}
+
+/// The policy of one simulation: the planner's MDG for the ego, the
+/// background's for the rest, one controller when both are the same model
+/// with the same settings.
+pub fn episode_policy(
+    planner: &Planner,
+    background: &Background,
+    ego: &[usize],
+    seed: u64,
+) -> Result<Option<Box<dyn Policy>>> {
+    let make = |model: &Arc<Mdg>, options: &ControllerOptions| {
+        MdgController::new(
+            model.clone(),
+            ControllerOptions {
+                seed,
+                ..options.clone()
+            },
+        )
+    };
+    Ok(match (planner, background) {
+        (
+            Planner::Mdg {
+                model: a,
+                options: oa,
+                ..
+            },
+            Background::Mdg {
+                model: b,
+                options: ob,
+            },
+        ) => {
+            if Arc::ptr_eq(a, b) && oa == ob {
+                Some(Box::new(make(a, oa)?))
+            } else {
+                Some(Box::new(SplitPolicy {
+                    ego: ego.to_vec(),
+                    planner: make(a, oa)?,
+                    background: make(b, ob)?,
+                    scratch: (Vec::new(), Vec::new()),
+                }))
+            }
+        }
+        (Planner::Mdg { model, options, .. }, _) | (_, Background::Mdg { model, options }) => {
+            Some(Box::new(make(model, options)?))
+        }
+        _ => None,
+    })
+}
+
+/// Two MDG controllers in one simulation: `planner` plans the ego rows,
+/// `background` the others; the joint plan is as long as the shorter.
+#[derive(Clone)]
+pub struct SplitPolicy {
+    ego: Vec<usize>,
+    planner: MdgController,
+    background: MdgController,
+    scratch: (Vec<usize>, Vec<usize>),
+}
+
+impl Policy for SplitPolicy {
+    fn plan(&mut self, view: &SceneView<'_>) -> mdgsim_env::Result<Plan> {
+        let (mut mine, mut rest) = std::mem::take(&mut self.scratch);
+        mine.clear();
+        rest.clear();
+        for &a in view.agents {
+            if self.ego.contains(&a) {
+                mine.push(a);
+            } else {
+                rest.push(a);
+            }
+        }
+        let part = |c: &mut MdgController, agents: &[usize]| -> mdgsim_env::Result<Option<Plan>> {
+            if agents.is_empty() {
+                Ok(None)
+            } else {
+                c.plan(&view.with_agents(agents)).map(Some)
+            }
+        };
+        let a = part(&mut self.planner, &mine)?;
+        let b = part(&mut self.background, &rest)?;
+        let steps = [&a, &b]
+            .iter()
+            .filter_map(|p| p.as_ref().map(|p| p.actions.len()))
+            .min()
+            .unwrap_or(1);
+        let mut actions = Vec::with_capacity(steps);
+        for k in 0..steps {
+            let (mut ia, mut ib) = (0, 0);
+            let row = view
+                .agents
+                .iter()
+                .map(|ag| {
+                    if self.ego.contains(ag) {
+                        ia += 1;
+                        a.as_ref().map_or([0.0; 4], |p| p.actions[k][ia - 1])
+                    } else {
+                        ib += 1;
+                        b.as_ref().map_or([0.0; 4], |p| p.actions[k][ib - 1])
+                    }
+                })
+                .collect();
+            actions.push(row);
+        }
+        self.scratch = (mine, rest);
+        Ok(Plan { actions })
+    }
+
+    fn replan_interval(&self) -> usize {
+        self.planner
+            .replan_interval()
+            .min(self.background.replan_interval())
+    }
+
+    fn reset(&mut self) {
+        self.planner.reset();
+        self.background.reset();
+    }
+}

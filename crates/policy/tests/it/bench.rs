@@ -1,0 +1,132 @@
+//! The benchmark runner: every planner against every background, rows that
+//! agree with the simulator's own metrics, the same results on any number
+//! of threads, and clear errors.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use mdgsim_env::builtin::{Family, generate};
+use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
+use mdgsim_policy::Mdg;
+use mdgsim_policy::bench::{Background, BenchOptions, Planner, ScenarioJob, run, summarise};
+use mdgsim_policy::closed_loop::controller::ControllerOptions;
+use mdgsim_policy::model::checkpoint;
+
+fn pretrained() -> Arc<Mdg> {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../python/mdgsim/weights/mdg_cpu_small.safetensors");
+    Arc::new(checkpoint::load_model(&file).unwrap().0)
+}
+
+fn jobs(n: u64) -> Vec<ScenarioJob> {
+    (0..n)
+        .map(|k| ScenarioJob {
+            index: k,
+            scenario: Arc::new(generate(Family::ALL[(k % 3) as usize], 5000 + k / 3)),
+        })
+        .collect()
+}
+
+#[test]
+fn every_planner_runs_against_every_background_and_threads_do_not_matter() {
+    let model = pretrained();
+    let planners = [
+        Planner::Log,
+        Planner::ConstantVelocity,
+        Planner::Idm,
+        Planner::Mdg {
+            name: "mdg".into(),
+            model: model.clone(),
+            options: ControllerOptions::default(),
+        },
+    ];
+    let backgrounds = [
+        Background::Log,
+        Background::Idm,
+        Background::Mdg {
+            model,
+            options: ControllerOptions::default(),
+        },
+    ];
+    let options = BenchOptions {
+        horizon: Some(30),
+        seed: 3,
+        ..Default::default()
+    };
+    let set = jobs(3);
+    let one = run(&set, &planners, &backgrounds, &options, 1).unwrap();
+    assert_eq!(one.len(), 3 * 4 * 3);
+    let two = run(&set, &planners, &backgrounds, &options, 2).unwrap();
+    assert_eq!(one, two, "rows depend on the thread count");
+    // Chunks of the set give the same rows as the whole (streaming, Ray).
+    let mut chunked = run(&set[..1], &planners, &backgrounds, &options, 2).unwrap();
+    chunked.extend(run(&set[1..], &planners, &backgrounds, &options, 2).unwrap());
+    assert_eq!(one, chunked);
+    for r in &one {
+        assert!((0.0..=1.0).contains(&r.cls), "{r:?}");
+        if r.planner == "log" && r.background == "log" {
+            assert!(!r.ego_collision && r.ade_m.unwrap() == 0.0, "{r:?}");
+        }
+    }
+    let summaries = summarise(&one);
+    assert_eq!(summaries.len(), 12);
+    assert!(summaries.iter().all(|s| s.scenarios == 3));
+    let dir = tempfile::tempdir().unwrap();
+    mdgsim_policy::bench::plot::write_plots(dir.path(), &summaries, &one).unwrap();
+    for f in ["cls.png", "components.png", "cls_hist.png"] {
+        assert!(
+            std::fs::metadata(dir.path().join(f)).unwrap().len() > 1000,
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn an_idm_ego_against_the_log_reproduces_the_simulators_summary() {
+    let set = jobs(3);
+    let rows = run(
+        &set,
+        &[Planner::Idm],
+        &[Background::Log],
+        &BenchOptions::default(),
+        1,
+    )
+    .unwrap();
+    for (job, row) in set.iter().zip(&rows) {
+        let config = SimConfig {
+            controlled: vec![Selector::Sdc],
+            controller: Controller::Idm,
+            ..Default::default()
+        };
+        let mut sim = Simulator::new(job.scenario.clone(), config).unwrap();
+        sim.run_to_end().unwrap();
+        let sdc = job.scenario.sdc_track_index.unwrap();
+        let summary = sim.summary(sdc);
+        assert_eq!(row.ego_collision, summary.collided, "{}", job.index);
+        let (a, b) = (row.ade_m.unwrap(), summary.ade.unwrap());
+        assert!((a - b).abs() < 1e-4, "ADE {a} vs the simulator's {b}");
+        assert_eq!(row.cls, sim.nuplan_score(sdc, &Default::default()).cls());
+    }
+}
+
+#[test]
+fn an_empty_set_or_no_planner_is_an_error() {
+    let e = run(
+        &[],
+        &[Planner::Log],
+        &[Background::Log],
+        &BenchOptions::default(),
+        1,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("scenario set is empty"), "{e}");
+    let e = run(
+        &jobs(1),
+        &[],
+        &[Background::Log],
+        &BenchOptions::default(),
+        1,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("at least one planner"), "{e}");
+}
