@@ -50,6 +50,7 @@ from .errors import (
     StateError,
     TruncatedFileError,
 )
+from .bench import benchmark
 from .config import Builtin, EnvConfig
 from .ego import EgoEnv
 from .infos import NOT_APPLICABLE
@@ -68,6 +69,7 @@ def _register() -> None:
 _register()
 
 __all__ = [
+    "benchmark",
     "MDGActor",
     "MDGTraffic",
     "FAMILIES",

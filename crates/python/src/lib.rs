@@ -17,6 +17,7 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 mod actor;
 mod arrays;
+mod bench;
 mod config;
 mod env;
 mod errors;
@@ -52,6 +53,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::MdgPolicy>()?;
     m.add_class::<traffic::MdgTraffic>()?;
     m.add_class::<actor::MdgActor>()?;
+    m.add_function(wrap_pyfunction!(bench::bench_run, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::bench_summarise, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::bench_plots, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::bench_row, m)?)?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::eval_openloop, m)?)?;
     m.add_function(wrap_pyfunction!(runs::eval_guidance, m)?)?;

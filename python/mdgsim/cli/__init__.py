@@ -1,6 +1,6 @@
 """The ``mdgsim`` command line: one module per family of subcommands
 (:mod:`.scenes`: inspect, render; :mod:`.train`; :mod:`.evaluate`: the
-three evaluations), sharing arguments through argparse parents
+three evaluations; :mod:`.bench`: the planner benchmark), sharing arguments through argparse parents
 (:mod:`.common`)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import MdgsimError
-from . import evaluate, scenes, train
+from . import bench, evaluate, scenes, train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -20,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     scenes.add_commands(sub)
     train.add_commands(sub)
     evaluate.add_commands(sub)
+    bench.add_commands(sub)
     return p
 
 

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use mdgsim_env::sim::{BackgroundMode, Controller, Plan, Policy, SceneView};
 
 use crate::closed_loop::controller::{ControllerOptions, MdgController};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
 
 /// What drives the ego.
@@ -32,7 +32,36 @@ pub enum Planner {
     },
 }
 
+/// The planner names [`Planner::from_name`] takes besides a checkpoint.
+pub const PLANNER_NAMES: [&str; 4] = ["log", "constant_velocity", "idm", "mdg"];
+/// The background names [`Background::from_name`] takes.
+pub const BACKGROUND_NAMES: [&str; 3] = ["log", "idm", "mdg"];
+
 impl Planner {
+    /// The planner called `name`: one of [`PLANNER_NAMES`], or (with a
+    /// model) a checkpoint's name; `mdg` and checkpoints need `model`.
+    pub fn from_name(name: &str, model: Option<Arc<Mdg>>) -> Result<Self> {
+        match (name, model) {
+            ("log", None) => Ok(Self::Log),
+            ("constant_velocity", None) => Ok(Self::ConstantVelocity),
+            ("idm", None) => Ok(Self::Idm),
+            (n, Some(model))
+                if !n.is_empty() && !["log", "constant_velocity", "idm"].contains(&n) =>
+            {
+                Ok(Self::Mdg {
+                    name: n.to_string(),
+                    model,
+                    options: ControllerOptions::default(),
+                })
+            }
+            ("mdg", None) => Err(Error::Config("the mdg planner needs a model".into())),
+            (n, _) => Err(Error::Config(format!(
+                "unknown planner {n:?}: expected one of {} or a checkpoint file",
+                PLANNER_NAMES.join(", ")
+            ))),
+        }
+    }
+
     /// Name in tables.
     pub fn name(&self) -> &str {
         match self {
@@ -79,6 +108,23 @@ pub enum Background {
 }
 
 impl Background {
+    /// The background called `name` (one of [`BACKGROUND_NAMES`]); `mdg` needs `model`.
+    pub fn from_name(name: &str, model: Option<Arc<Mdg>>) -> Result<Self> {
+        match (name, model) {
+            ("log", None) => Ok(Self::Log),
+            ("idm", None) => Ok(Self::Idm),
+            ("mdg", Some(model)) => Ok(Self::Mdg {
+                model,
+                options: ControllerOptions::default(),
+            }),
+            ("mdg", None) => Err(Error::Config("the mdg background needs a model".into())),
+            (n, _) => Err(Error::Config(format!(
+                "unknown background {n:?}: expected one of {}",
+                BACKGROUND_NAMES.join(", ")
+            ))),
+        }
+    }
+
     /// Name in tables: `log`, `idm` or `mdg`.
     pub fn name(&self) -> &'static str {
         match self {

@@ -106,19 +106,56 @@ pub struct ScenarioRow {
 }
 
 impl ScenarioRow {
-    fn new(
+    /// The row of ego `ego` of a finished simulation of `job` (any
+    /// controllers: the runner's, or an env driven from Python); `egos`
+    /// are every ego of the simulation (not background).
+    pub fn of_simulation(
         job: &ScenarioJob,
+        sim: &Simulator,
         ego: usize,
-        planner: &Planner,
-        background: &Background,
-        s: &NuplanScore,
+        egos: &[usize],
+        planner: &str,
+        background: &str,
+        comfort: &ComfortLimits,
     ) -> Self {
+        let s: NuplanScore = sim.nuplan_score(ego, comfort);
+        let tracks = &job.scenario.tracks;
+        let history = sim.metrics_history();
+        // Off-road counts the vehicles on the road at the first step (parked
+        // cars beyond the mapped edges are not scored, as in eval-closedloop).
+        let on_road: Vec<bool> = history
+            .first()
+            .map(|m| {
+                (0..tracks.len())
+                    .map(|i| m.offroad_valid[i] && !m.offroad[i])
+                    .collect()
+            })
+            .unwrap_or_default();
+        let (mut bg_steps, mut bg_coll, mut bg_off_steps, mut bg_off, mut steps) =
+            (0u64, 0u64, 0u64, 0u64, 0u64);
+        for m in history {
+            for i in 0..tracks.len() {
+                if !m.live[i] {
+                    continue;
+                }
+                steps += 1;
+                if egos.contains(&i) || tracks[i].object_type != ObjectType::Vehicle {
+                    continue;
+                }
+                bg_steps += 1;
+                bg_coll += u64::from(m.collision[i]);
+                if m.offroad_valid[i] && on_road[i] {
+                    bg_off_steps += 1;
+                    bg_off += u64::from(m.offroad[i]);
+                }
+            }
+        }
         Self {
             index: job.index,
             scenario_id: job.scenario.scenario_id.clone(),
-            ego_id: job.scenario.tracks[ego].id,
-            planner: planner.name().to_string(),
-            background: background.name().to_string(),
+            ego_id: tracks[ego].id,
+            planner: planner.to_string(),
+            background: background.to_string(),
             cls: s.cls(),
             no_at_fault_collisions: s.no_at_fault_collisions,
             drivable_area_compliance: s.drivable_area_compliance,
@@ -133,11 +170,11 @@ impl ScenarioRow {
             ego_offroad: s.drivable_area_compliance == 0.0,
             min_ttc_s: s.min_ttc_s.is_finite().then_some(s.min_ttc_s),
             ade_m: s.ade_m,
-            background_agent_steps: 0,
-            background_collisions: 0,
-            background_offroad_steps: 0,
-            background_offroad: 0,
-            agent_steps: 0,
+            background_agent_steps: bg_steps,
+            background_collisions: bg_coll,
+            background_offroad_steps: bg_off_steps,
+            background_offroad: bg_off,
+            agent_steps: steps,
         }
     }
 }
@@ -170,50 +207,24 @@ pub fn run_scenario(
     let egos = sim.selected().to_vec();
     let seed = mix(options.seed ^ mix(job.index));
     let mut policy = episode_policy(planner, background, &egos, seed)?;
-    let m0 = sim.metrics();
-    let on_road: Vec<bool> = (0..s.tracks.len())
-        .map(|i| m0.offroad_valid[i] && !m0.offroad[i])
-        .collect();
-    let (mut bg_steps, mut bg_coll, mut bg_off_steps, mut bg_off, mut steps) =
-        (0u64, 0u64, 0u64, 0u64, 0u64);
     while !sim.done() {
         let p = policy
             .as_mut()
             .map(|p| p.as_mut() as &mut dyn mdgsim_env::sim::Policy);
         sim.step(&[], &[], p).map_err(context)?;
-        let m = sim.metrics();
-        for (i, st) in sim.states().iter().enumerate() {
-            if !st.valid {
-                continue;
-            }
-            steps += 1;
-            if egos.contains(&i) || s.tracks[i].object_type != ObjectType::Vehicle {
-                continue;
-            }
-            bg_steps += 1;
-            bg_coll += u64::from(m.collision[i]);
-            if m.offroad_valid[i] && on_road[i] {
-                bg_off_steps += 1;
-                bg_off += u64::from(m.offroad[i]);
-            }
-        }
     }
     Ok(egos
         .iter()
         .map(|&e| {
-            let mut row = ScenarioRow::new(
+            ScenarioRow::of_simulation(
                 job,
+                &sim,
                 e,
-                planner,
-                background,
-                &sim.nuplan_score(e, &options.comfort),
-            );
-            row.background_agent_steps = bg_steps;
-            row.background_collisions = bg_coll;
-            row.background_offroad_steps = bg_off_steps;
-            row.background_offroad = bg_off;
-            row.agent_steps = steps;
-            row
+                &egos,
+                planner.name(),
+                background.name(),
+                &options.comfort,
+            )
         })
         .collect())
 }
