@@ -27,3 +27,12 @@ def test_mdg_snippet_runs():
     scope = _run_first_python_block("## MDG: sampling")
     traj, ids = scope["traj"], scope["ids"]
     assert traj.shape[0] == 4 and traj.shape[2:] == (80, 3) and len(ids) == traj.shape[1]
+
+
+def test_benchmark_snippet_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scope = _run_first_python_block("## Benchmark a planner")
+    table = scope["table"]
+    rows = table.to_dict("records") if hasattr(table, "to_dict") else table
+    assert len(rows) == 12 and {r["planner"] for r in rows} == {"log", "idm", "mdg", "cautious"}
+    assert (tmp_path / "bench" / "cls.png").exists()

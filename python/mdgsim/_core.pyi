@@ -8,6 +8,10 @@ import numpy.typing as npt
 
 __all__ = [
     "BUILTIN_MAX_TRACKS_TO_PREDICT",
+    "bench_plots",
+    "bench_row",
+    "bench_run",
+    "bench_summarise",
     "check_selectors",
     "Env",
     "MdgActor",
@@ -311,3 +315,16 @@ def eval_closedloop(
     schedule: str = "one_step",
     steps: int = 1,
 ) -> str: ...
+def bench_run(
+    scenarios: list[Scenario],
+    indices: list[int],
+    planners: list[tuple[str, MdgPolicy | None]],
+    backgrounds: list[tuple[str, MdgPolicy | None]],
+    ego: list[str],
+    horizon: int | None,
+    seed: int,
+    threads: int,
+) -> list[dict[str, Any]]: ...
+def bench_summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]: ...
+def bench_plots(dir: str | os.PathLike[str], rows: list[dict[str, Any]]) -> None: ...
+def bench_row(env: Env, k: int, index: int, planner: str, background: str) -> dict[str, Any]: ...

@@ -108,7 +108,10 @@ fn unique<'a>(items: impl Iterator<Item = &'a str>) -> Vec<String> {
 }
 
 /// The component means of a summary, with their names.
-const COMPONENTS: [(&str, fn(&Summary) -> f64); 8] = [
+/// A component's label and how to read it from a summary.
+type Component = (&'static str, fn(&Summary) -> f64);
+
+const COMPONENTS: [Component; 8] = [
     ("no at-fault coll.", |s| s.no_at_fault_collisions),
     ("drivable", |s| s.drivable_area_compliance),
     ("direction", |s| s.driving_direction_compliance),
