@@ -84,6 +84,12 @@ def test_a_bad_python_planner_is_a_clear_error_that_keeps_finished_rows(tmp_path
     assert (tmp_path / "config.json").exists()
 
 
+def test_a_checkpoint_file_is_a_planner_named_for_it():
+    weights = mdgsim.MDGPolicy.pretrained().path
+    got = as_list(mdgsim.benchmark(planners=[str(weights)], backgrounds=["log"], scenes=2, horizon_s=1.0, workers=1))
+    assert [s["planner"] for s in got] == [weights.stem] and not got[0]["reads_logged_future"]
+
+
 def test_bad_input_names_what_is_wrong(tmp_path):
     with pytest.raises(mdgsim.ConfigError, match="unknown planner 'nope'"):
         mdgsim.benchmark(planners=["nope"], **SMALL)
@@ -101,6 +107,10 @@ def test_bad_input_names_what_is_wrong(tmp_path):
         mdgsim.benchmark(horizon_s=float("nan"), scenes=1)
     with pytest.raises(mdgsim.ConfigError, match="workers"):
         mdgsim.benchmark(workers=0, scenes=1)
+    with pytest.raises(mdgsim.ConfigError, match="does not exist"):
+        mdgsim.benchmark(planners=[str(tmp_path / "none.safetensors")], scenes=1)
+    with pytest.raises(mdgsim.ConfigError, match="a planner is a name"):
+        mdgsim.benchmark(planners=[3], scenes=1)
 
 
 def test_an_interrupted_run_resumes_to_the_same_results(tmp_path):

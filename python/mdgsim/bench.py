@@ -116,8 +116,12 @@ def _scenario_specs(scenarios: Any, first_seed: int, scenes: int | None) -> list
         if not hits:
             raise ConfigError(f"no scenario file matches {text!r}")
         for path in hits:
-            count = sum(1 for _ in load_scenarios(path))
-            out.extend(("file", (path, r)) for r in range(count))
+            # Listing decodes each record once (no record index yet); it
+            # stops as soon as `scenes` are listed.
+            for r, _ in enumerate(load_scenarios(path)):
+                if scenes is not None and len(out) >= scenes:
+                    break
+                out.append(("file", (path, r)))
     if scenes is not None:
         if scenes <= 0:
             raise ConfigError(f"scenes must be positive, got {scenes}")
@@ -127,15 +131,26 @@ def _scenario_specs(scenarios: Any, first_seed: int, scenes: int | None) -> list
     return out
 
 
-def _load(spec: tuple[str, Any]) -> Any:
-    kind, key = spec
-    if kind == "builtin":
-        return embedded(key[0], key[1])
-    path, record = key
-    for k, s in enumerate(load_scenarios(path)):
-        if k == record:
-            return s
-    raise ConfigError(f"{path}: no scenario {record}")
+def _load_all(specs: Sequence[tuple[str, Any]]) -> list[Any]:
+    """The scenarios of `specs`, each file read once, up to its last record needed."""
+    out: list[Any] = [None] * len(specs)
+    wanted: dict[str, dict[int, list[int]]] = {}
+    for k, (kind, key) in enumerate(specs):
+        if kind == "builtin":
+            out[k] = embedded(key[0], key[1])
+        else:
+            wanted.setdefault(key[0], {}).setdefault(key[1], []).append(k)
+    for path, records in wanted.items():
+        last = max(records)
+        for r, scenario in enumerate(load_scenarios(path)):
+            for k in records.get(r, []):
+                out[k] = scenario
+            if r >= last:
+                break
+        missing = [r for r in records if out[records[r][0]] is None]
+        if missing:
+            raise ConfigError(f"{path}: no scenario {missing[0]} (the file changed since the set was listed)")
+    return out
 
 
 def _run_chunk(
@@ -149,19 +164,19 @@ def _run_chunk(
     threads: int,
 ) -> list[dict[str, Any]]:
     """Rows of one chunk (Rust planners), in index, planner, background order."""
-    scenes = [_load(s) for s in specs]
+    scenes = _load_all(specs)
     rows: list[dict[str, Any]] = _core.bench_run(scenes, list(indices), list(planners), list(backgrounds), list(ego), horizon, seed, threads)
     return rows
 
 
 def _run_python(
-    planner: _PythonPlanner, spec: tuple[str, Any], index: int, background: str, horizon: int | None
+    planner: _PythonPlanner, scenario: Any, index: int, background: str, horizon: int | None
 ) -> list[dict[str, Any]]:
     """One scenario with a Python planner driving the SDC through ``Ego-v0``."""
     from .ego import EgoEnv
 
     env = EgoEnv(
-        scenarios=[_load(spec)],
+        scenarios=[scenario],
         background=background,
         horizon=horizon,
         terminate_on_collision=False,
@@ -362,10 +377,12 @@ def benchmark(
 
     def python_rows(idx: list[int]) -> list[dict[str, Any]]:
         got: list[dict[str, Any]] = []
-        for k in idx:
+        if not py_planners:
+            return got
+        for k, scenario in zip(idx, _load_all([specs[k] for k in idx])):
             for p in py_planners:
                 for b in bg_names:
-                    got.extend(_run_python(p, specs[k], k, b, horizon))
+                    got.extend(_run_python(p, scenario, k, b, horizon))
         return got
 
     try:
@@ -378,11 +395,11 @@ def benchmark(
                 ray_mod.init(address=None if ray is True else str(ray), ignore_reinit_error=True, log_to_driver=False)
             remote = ray_mod.remote(_run_chunk)
             futures = [
-                (idx, remote.remote([specs[k] for k in idx], idx, rust_planners, bg_specs, list(ego), horizon, seed, threads))
+                (idx, remote.remote([specs[k] for k in idx], idx, rust_planners, bg_specs, list(ego), horizon, seed, threads) if rust_planners else None)
                 for idx in chunks
             ]
             for idx, fut in futures:
-                got = ray_mod.get(fut) if rust_planners else []
+                got = ray_mod.get(fut) if fut is not None else []
                 emit(idx, got + python_rows(idx))
         else:
             for idx in chunks:

@@ -182,7 +182,7 @@ pub fn write_plots(dir: &Path, summaries: &[Summary], rows: &[ScenarioRow]) -> R
                 &format!("CLS components, {} background", b),
                 &names,
                 &series,
-                1.3,
+                1.75,
             )?;
         }
         Ok(())
