@@ -1,6 +1,8 @@
 """Throughput of ``mdgsim.benchmark``: scenario-runs/s and agent-steps/s
-per background (the IDM planner for the ego), on 1 and 2 workers, on
-held-out built-in scenes (91-step logs, 80 simulated steps each).
+per background (the log, constant-velocity and IDM planners for the ego,
+so three runs per scene), on 1 and 2 workers, on held-out built-in scenes
+(91-step logs, 80 simulated steps each). The time includes generating the
+built-in scenes (about 8 ms each, once per scene) and the Python layer.
 
     .venv/bin/python benches/bench_throughput.py [--scenes 60] [--mdg-scenes 6]
 """
@@ -14,9 +16,10 @@ import mdgsim
 
 
 def measure(background: str, scenes: int, workers: int) -> tuple[float, float, float]:
-    mdgsim.benchmark(planners=["idm"], backgrounds=[background], scenes=min(scenes, 3), workers=workers)  # warm-up
+    planners = ["log", "constant_velocity", "idm"]
+    mdgsim.benchmark(planners=planners, backgrounds=[background], scenes=min(scenes, 3), workers=workers)  # warm-up
     start = time.perf_counter()
-    rows = mdgsim.benchmark(planners=["idm"], backgrounds=[background], scenes=scenes, workers=workers, per_scenario=True)
+    rows = mdgsim.benchmark(planners=planners, backgrounds=[background], scenes=scenes, workers=workers, per_scenario=True)
     seconds = time.perf_counter() - start
     rows = rows.to_dict("records") if hasattr(rows, "to_dict") else rows
     steps = sum(r["agent_steps"] for r in rows)

@@ -114,7 +114,7 @@ def test_bad_input_names_what_is_wrong(tmp_path):
 
 
 def test_an_interrupted_run_resumes_to_the_same_results(tmp_path):
-    kw = dict(planners=["idm", "constant_velocity"], backgrounds=["log", "idm"], scenes=6, horizon_s=2.0, workers=1)
+    kw = dict(planners=["idm", "constant_velocity"], backgrounds=["log", "idm"], scenes=6, horizon_s=2.0, workers=1, chunk=2)
     full = as_list(mdgsim.benchmark(per_scenario=True, **kw))
 
     class Stop(Exception):

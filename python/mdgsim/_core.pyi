@@ -316,7 +316,7 @@ def eval_closedloop(
     steps: int = 1,
 ) -> str: ...
 def bench_run(
-    scenarios: list[Scenario],
+    scenarios: list[Scenario | tuple[str, int]],
     indices: list[int],
     planners: list[tuple[str, MdgPolicy | None]],
     backgrounds: list[tuple[str, MdgPolicy | None]],

@@ -131,13 +131,15 @@ def _scenario_specs(scenarios: Any, first_seed: int, scenes: int | None) -> list
     return out
 
 
-def _load_all(specs: Sequence[tuple[str, Any]]) -> list[Any]:
-    """The scenarios of `specs`, each file read once, up to its last record needed."""
+def _load_all(specs: Sequence[tuple[str, Any]], builtin_as_spec: bool = False) -> list[Any]:
+    """The scenarios of `specs`, each file read once, up to its last record
+    needed; built-in ones as `(family, seed)` for Rust to generate in
+    parallel when `builtin_as_spec`."""
     out: list[Any] = [None] * len(specs)
     wanted: dict[str, dict[int, list[int]]] = {}
     for k, (kind, key) in enumerate(specs):
         if kind == "builtin":
-            out[k] = embedded(key[0], key[1])
+            out[k] = (key[0], key[1]) if builtin_as_spec else embedded(key[0], key[1])
         else:
             wanted.setdefault(key[0], {}).setdefault(key[1], []).append(k)
     for path, records in wanted.items():
@@ -164,7 +166,7 @@ def _run_chunk(
     threads: int,
 ) -> list[dict[str, Any]]:
     """Rows of one chunk (Rust planners), in index, planner, background order."""
-    scenes = _load_all(specs)
+    scenes = _load_all(specs, builtin_as_spec=True)
     rows: list[dict[str, Any]] = _core.bench_run(scenes, list(indices), list(planners), list(backgrounds), list(ego), horizon, seed, threads)
     return rows
 
@@ -280,6 +282,7 @@ def benchmark(
     resume: bool = False,
     quiet: bool = True,
     per_scenario: bool = False,
+    chunk: int | None = None,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> Any:
     """Runs every planner against every background on a scenario set and
@@ -357,7 +360,12 @@ def benchmark(
         stream = open(jsonl, "a")
 
     todo = [k for k in range(len(specs)) if k not in done]
-    chunk = max(1, 2 * threads)
+    # Chunks of about a second of work: MDG runs take seconds, the others milliseconds.
+    learned = any(p[0] != "log" and p[0] not in PLANNERS[:3] for p in rust_planners) or "mdg" in bg_names
+    if chunk is None:
+        chunk = (2 if learned else 16) * threads
+    elif not isinstance(chunk, int) or chunk < 1:
+        raise ConfigError(f"chunk must be a positive number of scenarios, got {chunk!r}")
     chunks = [todo[i:i + chunk] for i in range(0, len(todo), chunk)]
 
     from tqdm import tqdm

@@ -5,13 +5,16 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use mdgsim_env::builtin::Family;
 use mdgsim_env::metrics::nuplan::ComfortLimits;
 use mdgsim_env::sim::Selector;
-use mdgsim_policy::bench::{self, Background, BenchOptions, Planner, ScenarioJob, ScenarioRow};
+use mdgsim_policy::bench::{
+    self, Background, BenchOptions, Planner, ScenarioJob, ScenarioRow, ScenarioSpec,
+};
 use pyo3::prelude::*;
 
 use crate::env::Env;
-use crate::errors::{config_error, policy_err};
+use crate::errors::{config_error, policy_err, to_py};
 use crate::policy::MdgPolicy;
 use crate::scenario::Scenario;
 
@@ -19,7 +22,8 @@ fn rows_from(rows: &Bound<'_, PyAny>) -> PyResult<Vec<ScenarioRow>> {
     pythonize::depythonize(rows).map_err(|e| config_error(format!("benchmark rows: {e}")))
 }
 
-/// Runs every planner against every background on `scenarios` (whose
+/// Runs every planner against every background on `scenarios` (each a
+/// `Scenario` or a built-in `(family, seed)`, generated in parallel; their
 /// positions in the whole set are `indices`) on `threads` threads:
 /// planners and backgrounds are `(name, policy or None)`, `ego` selector
 /// names, `horizon` steps or `None`.
@@ -28,7 +32,7 @@ fn rows_from(rows: &Bound<'_, PyAny>) -> PyResult<Vec<ScenarioRow>> {
 #[allow(clippy::too_many_arguments)]
 pub fn bench_run<'py>(
     py: Python<'py>,
-    scenarios: Vec<PyRef<'py, Scenario>>,
+    scenarios: Vec<Bound<'py, PyAny>>,
     indices: Vec<u64>,
     planners: Vec<(String, Option<PyRef<'py, MdgPolicy>>)>,
     backgrounds: Vec<(String, Option<PyRef<'py, MdgPolicy>>)>,
@@ -44,14 +48,20 @@ pub fn bench_run<'py>(
             indices.len()
         )));
     }
-    let jobs: Vec<ScenarioJob> = scenarios
-        .iter()
-        .zip(&indices)
-        .map(|(s, &index)| ScenarioJob {
-            index,
-            scenario: s.inner.clone(),
-        })
-        .collect();
+    let mut specs = Vec::with_capacity(scenarios.len());
+    for (s, &index) in scenarios.iter().zip(&indices) {
+        let spec = if let Ok(s) = s.cast::<Scenario>() {
+            ScenarioSpec::Loaded(s.get().inner.clone())
+        } else {
+            let (family, seed): (String, u64) = s.extract().map_err(|_| {
+                config_error(format!(
+                    "scenario {index}: expected a Scenario or a built-in (family, seed)"
+                ))
+            })?;
+            ScenarioSpec::Builtin(Family::from_name(&family).map_err(to_py)?, seed)
+        };
+        specs.push((index, spec));
+    }
     let planners = planners
         .into_iter()
         .map(|(n, m)| Planner::from_name(&n, m.map(|m| m.model.clone())))
@@ -66,7 +76,7 @@ pub fn bench_run<'py>(
         .iter()
         .map(|s| s.parse::<Selector>())
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| policy_err(e.into()))?;
+        .map_err(to_py)?;
     let options = BenchOptions {
         ego,
         horizon,
@@ -74,7 +84,7 @@ pub fn bench_run<'py>(
         ..Default::default()
     };
     let rows = py
-        .detach(|| bench::run(&jobs, &planners, &backgrounds, &options, threads))
+        .detach(|| bench::run_specs(specs, &planners, &backgrounds, &options, threads))
         .map_err(policy_err)?;
     pythonize::pythonize(py, &rows).map_err(|e| config_error(format!("benchmark rows: {e}")))
 }

@@ -15,4 +15,6 @@ pub mod runner;
 
 pub use planner::{Background, Planner};
 pub use results::{Summary, summarise};
-pub use runner::{BenchOptions, ScenarioJob, ScenarioRow, run, run_scenario};
+pub use runner::{
+    BenchOptions, ScenarioJob, ScenarioRow, ScenarioSpec, jobs_of, run, run_scenario, run_specs,
+};

@@ -8,6 +8,7 @@
 
 use std::sync::Arc;
 
+use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::metrics::NuplanScore;
 use mdgsim_env::metrics::nuplan::ComfortLimits;
 use mdgsim_env::rng::mix;
@@ -49,6 +50,31 @@ pub struct ScenarioJob {
     pub index: u64,
     /// The scenario.
     pub scenario: Arc<Scenario>,
+}
+
+/// A scenario of a set before it is made: loaded already, or a built-in
+/// one to generate (in parallel, inside [`run_specs`]).
+#[derive(Clone, Debug)]
+pub enum ScenarioSpec {
+    /// A scenario in memory.
+    Loaded(Arc<Scenario>),
+    /// The built-in scenario of a family and seed.
+    Builtin(Family, u64),
+}
+
+/// Makes the jobs of `specs` (`(index, spec)`), generating built-in
+/// scenarios in parallel on the current rayon pool.
+pub fn jobs_of(specs: Vec<(u64, ScenarioSpec)>) -> Vec<ScenarioJob> {
+    specs
+        .into_par_iter()
+        .map(|(index, spec)| ScenarioJob {
+            index,
+            scenario: match spec {
+                ScenarioSpec::Loaded(s) => s,
+                ScenarioSpec::Builtin(family, seed) => Arc::new(generate(family, seed)),
+            },
+        })
+        .collect()
 }
 
 /// One ego's episode under one (planner, background).
@@ -239,6 +265,34 @@ pub fn run(
     options: &BenchOptions,
     threads: usize,
 ) -> Result<Vec<ScenarioRow>> {
+    pool(threads)?.install(|| run_in_pool(jobs, planners, backgrounds, options))
+}
+
+/// [`run`] on scenario specs: built-in scenarios are generated on the same
+/// threads first.
+pub fn run_specs(
+    specs: Vec<(u64, ScenarioSpec)>,
+    planners: &[Planner],
+    backgrounds: &[Background],
+    options: &BenchOptions,
+    threads: usize,
+) -> Result<Vec<ScenarioRow>> {
+    pool(threads)?.install(|| run_in_pool(&jobs_of(specs), planners, backgrounds, options))
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Config(format!("cannot start {threads} worker threads: {e}")))
+}
+
+fn run_in_pool(
+    jobs: &[ScenarioJob],
+    planners: &[Planner],
+    backgrounds: &[Background],
+    options: &BenchOptions,
+) -> Result<Vec<ScenarioRow>> {
     if jobs.is_empty() {
         return Err(Error::Config(
             "the benchmark's scenario set is empty".into(),
@@ -254,15 +308,10 @@ pub fn run(
             (0..planners.len()).flat_map(move |p| (0..backgrounds.len()).map(move |b| (j, p, b)))
         })
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::Config(format!("cannot start {threads} worker threads: {e}")))?;
-    let parts: Vec<Result<Vec<ScenarioRow>>> = pool.install(|| {
-        work.par_iter()
-            .map(|&(j, p, b)| run_scenario(&jobs[j], &planners[p], &backgrounds[b], options))
-            .collect()
-    });
+    let parts: Vec<Result<Vec<ScenarioRow>>> = work
+        .par_iter()
+        .map(|&(j, p, b)| run_scenario(&jobs[j], &planners[p], &backgrounds[b], options))
+        .collect();
     let mut rows = Vec::new();
     for p in parts {
         rows.extend(p?);
