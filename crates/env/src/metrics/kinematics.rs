@@ -23,14 +23,16 @@ pub struct ComfortBounds {
 }
 
 impl Default for ComfortBounds {
+    /// nuPlan's bounds ([`super::nuplan::ComfortLimits`]' defaults).
     fn default() -> Self {
+        let l = super::nuplan::ComfortLimits::default();
         Self {
-            max_lon_accel: 2.40,
-            min_lon_accel: -4.05,
-            max_abs_lat_accel: 4.89,
-            max_abs_yaw_rate: 0.95,
-            max_abs_yaw_accel: 1.93,
-            max_abs_lon_jerk: 4.13,
+            max_lon_accel: l.lon_accel[1] as f32,
+            min_lon_accel: l.lon_accel[0] as f32,
+            max_abs_lat_accel: l.lat_accel as f32,
+            max_abs_yaw_rate: l.yaw_rate as f32,
+            max_abs_yaw_accel: l.yaw_accel as f32,
+            max_abs_lon_jerk: l.lon_jerk as f32,
         }
     }
 }

@@ -1,7 +1,9 @@
-//! Time to collision under constant velocities (nuPlan's definition): both
-//! boxes move on at their current velocity and heading; the TTC of an agent
-//! is the first time within the horizon at which its box overlaps the box of
-//! an agent ahead of it. Pairs whose centres never come within the sum of
+//! The per-step time to collision of every driven agent (RL infos), under
+//! constant velocities over 1 s: both boxes move on at their current
+//! velocity and heading; the TTC of an agent is the first time within the
+//! horizon at which its box overlaps the box of an agent ahead of it.
+//! nuPlan's scoring TTC (3 s, heading cones, at-fault collisions) is
+//! [`super::nuplan::ttc`]'s. Pairs whose centres never come within the sum of
 //! their circumradii over the horizon are skipped without box tests.
 
 use crate::geometry::{boxes_overlap, norm};
@@ -12,8 +14,6 @@ use crate::spatial::PointGrid;
 pub const TTC_HORIZON_S: f32 = 1.0;
 /// Time step of the projection (s).
 pub const TTC_STEP_S: f32 = 0.1;
-/// nuPlan's bound: a TTC below this is a violation (s).
-pub const TTC_BOUND_S: f32 = 0.95;
 
 /// Bounds over the valid agents that limit where a TTC partner can be:
 /// the ranges of their velocity components and their largest circumradius.

@@ -93,9 +93,12 @@ fn progress_is_a_ratio_with_a_two_metre_floor() {
         vec![],
         Controller::Static,
     );
-    assert!(close(s.ego_progress_along_expert_route, 0.25), "{s:?}");
-    assert_eq!(s.ego_is_making_progress, 1.0);
-    assert_eq!(s.ego_is_comfortable, 0.0);
+    assert!(
+        close(s.components.ego_progress_along_expert_route, 0.25),
+        "{s:?}"
+    );
+    assert_eq!(s.components.ego_is_making_progress, 1.0);
+    assert_eq!(s.components.ego_is_comfortable, 0.0);
     assert!(
         close(s.cls(), (5.0 * 0.25 + 5.0 + 4.0) / 16.0),
         "{}",
@@ -107,14 +110,14 @@ fn progress_is_a_ratio_with_a_two_metre_floor() {
         vec![],
         Controller::Static,
     );
-    assert_eq!(s.ego_progress_along_expert_route, 1.0);
+    assert_eq!(s.components.ego_progress_along_expert_route, 1.0);
     // An expert at 10 m/s and a static ego: below 0.2, no progress, CLS 0.
     let s = score(
         cruising(1, 0.0, 0.0, 0.0, 10.0, 4.5, 91),
         vec![],
         Controller::Static,
     );
-    assert!(s.ego_progress_along_expert_route < 0.2 && s.cls() == 0.0);
+    assert!(s.components.ego_progress_along_expert_route < 0.2 && s.cls() == 0.0);
 }
 
 #[test]
@@ -129,7 +132,7 @@ fn driving_against_the_lane_scores_one_half_zero() {
             s.min_directional_progress_m
         );
         assert_eq!(
-            s.driving_direction_compliance, want,
+            s.components.driving_direction_compliance, want,
             "{speed} m/s against the lane"
         );
     }
@@ -144,8 +147,12 @@ fn at_fault_collisions_follow_nuplan_classes() {
         vec![stopped],
         Controller::ConstantVelocity,
     );
-    assert!(s.collided && s.at_fault_collisions == [0, 1, 0] && s.no_at_fault_collisions == 0.0);
-    assert_eq!(s.time_to_collision_within_bound, 0.0);
+    assert!(
+        s.collided
+            && s.at_fault_collisions == [0, 1, 0]
+            && s.components.no_at_fault_collisions == 0.0
+    );
+    assert_eq!(s.components.time_to_collision_within_bound, 0.0);
     assert_eq!(s.cls(), 0.0);
     // Rear-ended while stopped: not at fault.
     let chaser = cruising(2, 0.0, 0.0, 0.0, 10.0, 4.5, 91);
@@ -154,7 +161,7 @@ fn at_fault_collisions_follow_nuplan_classes() {
         vec![chaser],
         Controller::Static,
     );
-    assert!(s.collided && !s.at_fault() && s.no_at_fault_collisions == 1.0);
+    assert!(s.collided && !s.at_fault() && s.components.no_at_fault_collisions == 1.0);
     // A static object ahead counts once (threshold 1): 1 - 1 / 2.
     let mut cone = cruising(2, 60.0, 0.0, 0.0, 0.0, 0.5, 91);
     cone.object_type = ObjectType::Other;
@@ -164,7 +171,7 @@ fn at_fault_collisions_follow_nuplan_classes() {
         Controller::ConstantVelocity,
     );
     assert_eq!(s.at_fault_collisions, [0, 0, 1]);
-    assert!(close(s.no_at_fault_collisions, 0.5));
+    assert!(close(s.components.no_at_fault_collisions, 0.5));
     // Side by side in one lane, the other drifting in: lateral, in one
     // lane, not at fault.
     let mut side = cruising(2, 2.0, 2.3, 0.0, 10.0, 4.5, 91);
@@ -189,7 +196,7 @@ fn drivable_area_allows_thirty_centimetres() {
         Controller::Log,
     );
     assert!(
-        close(s.max_drivable_violation_m, 0.2) && s.drivable_area_compliance == 1.0,
+        close(s.max_drivable_violation_m, 0.2) && s.components.drivable_area_compliance == 1.0,
         "{s:?}"
     );
     let s = score(
@@ -197,7 +204,7 @@ fn drivable_area_allows_thirty_centimetres() {
         vec![],
         Controller::Log,
     );
-    assert!(close(s.max_drivable_violation_m, 0.5) && s.drivable_area_compliance == 0.0);
+    assert!(close(s.max_drivable_violation_m, 0.5) && s.components.drivable_area_compliance == 0.0);
     assert_eq!(s.cls(), 0.0);
 }
 
@@ -216,13 +223,15 @@ fn ttc_looks_ahead_three_seconds_and_skips_a_stopped_ego() {
     // Bumper gap 10.5 m: TTC 2.1 s, passes.
     let s = follow(15.0);
     assert!(
-        close(s.min_ttc_s, 2.1) && s.time_to_collision_within_bound == 1.0,
+        close(s.min_ttc_s, 2.1) && s.components.time_to_collision_within_bound == 1.0,
         "{s:?}"
     );
     // Bumper gap 2.5 m: TTC 0.5 s, fails.
     let s = follow(7.0);
     assert!(
-        close(s.min_ttc_s, 0.5) && s.time_to_collision_within_bound == 0.0 && !s.collided,
+        close(s.min_ttc_s, 0.5)
+            && s.components.time_to_collision_within_bound == 0.0
+            && !s.collided,
         "{s:?}"
     );
     // Gap 40 m: beyond the 3 s horizon.
@@ -246,9 +255,9 @@ fn speed_limit_compliance_integrates_overspeed() {
         Controller::Log,
     );
     assert!(
-        close(s.speed_limit_compliance, 0.5),
+        close(s.components.speed_limit_compliance, 0.5),
         "{}",
-        s.speed_limit_compliance
+        s.components.speed_limit_compliance
     );
     assert!(close(s.cls(), 14.0 / 16.0));
 }

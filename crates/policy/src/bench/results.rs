@@ -98,22 +98,24 @@ pub fn summarise(rows: &[ScenarioRow]) -> Vec<Summary> {
                 scenarios: n,
                 cls: m,
                 cls_ci95: ci,
-                no_at_fault_collisions: col(|r| f64::from(r.no_at_fault_collisions)),
-                drivable_area_compliance: col(|r| f64::from(r.drivable_area_compliance)),
-                driving_direction_compliance: col(|r| f64::from(r.driving_direction_compliance)),
-                ego_is_making_progress: col(|r| f64::from(r.ego_is_making_progress)),
+                no_at_fault_collisions: col(|r| f64::from(r.components.no_at_fault_collisions)),
+                drivable_area_compliance: col(|r| f64::from(r.components.drivable_area_compliance)),
+                driving_direction_compliance: col(|r| {
+                    f64::from(r.components.driving_direction_compliance)
+                }),
+                ego_is_making_progress: col(|r| f64::from(r.components.ego_is_making_progress)),
                 ego_progress_along_expert_route: col(|r| {
-                    f64::from(r.ego_progress_along_expert_route)
+                    f64::from(r.components.ego_progress_along_expert_route)
                 }),
                 time_to_collision_within_bound: col(|r| {
-                    f64::from(r.time_to_collision_within_bound)
+                    f64::from(r.components.time_to_collision_within_bound)
                 }),
-                speed_limit_compliance: col(|r| f64::from(r.speed_limit_compliance)),
-                ego_is_comfortable: col(|r| f64::from(r.ego_is_comfortable)),
+                speed_limit_compliance: col(|r| f64::from(r.components.speed_limit_compliance)),
+                ego_is_comfortable: col(|r| f64::from(r.components.ego_is_comfortable)),
                 ego_collision_rate: col(|r| f64::from(u8::from(r.ego_collision))),
                 ego_at_fault_collision_rate: col(|r| f64::from(u8::from(r.ego_at_fault_collision))),
                 ego_offroad_rate: col(|r| f64::from(u8::from(r.ego_offroad))),
-                progress: col(|r| f64::from(r.ego_progress_along_expert_route)),
+                progress: col(|r| f64::from(r.components.ego_progress_along_expert_route)),
                 ade: mean(&ades),
                 background_collision_rate: ratio(
                     sum(|r| r.background_collisions),

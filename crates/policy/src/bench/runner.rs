@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::metrics::NuplanScore;
-use mdgsim_env::metrics::nuplan::ComfortLimits;
+use mdgsim_env::metrics::nuplan::{ClsComponents, ComfortLimits};
 use mdgsim_env::rng::mix;
 use mdgsim_env::scenario::{ObjectType, Scenario};
 use mdgsim_env::sim::{Selector, SimConfig, Simulator};
@@ -92,22 +92,9 @@ pub struct ScenarioRow {
     pub background: String,
     /// nuPlan's closed-loop score in [0, 1].
     pub cls: f32,
-    /// Multiplier: no at-fault collisions.
-    pub no_at_fault_collisions: f32,
-    /// Multiplier: drivable-area compliance.
-    pub drivable_area_compliance: f32,
-    /// Multiplier: driving-direction compliance.
-    pub driving_direction_compliance: f32,
-    /// Multiplier: making progress.
-    pub ego_is_making_progress: f32,
-    /// Progress ratio along the expert's route.
-    pub ego_progress_along_expert_route: f32,
-    /// TTC within bound.
-    pub time_to_collision_within_bound: f32,
-    /// Speed-limit compliance.
-    pub speed_limit_compliance: f32,
-    /// Comfort.
-    pub ego_is_comfortable: f32,
+    /// The eight scores the CLS combines.
+    #[serde(flatten)]
+    pub components: ClsComponents,
     /// The ego touched any agent.
     pub ego_collision: bool,
     /// The ego had an at-fault collision.
@@ -183,17 +170,10 @@ impl ScenarioRow {
             planner: planner.to_string(),
             background: background.to_string(),
             cls: s.cls(),
-            no_at_fault_collisions: s.no_at_fault_collisions,
-            drivable_area_compliance: s.drivable_area_compliance,
-            driving_direction_compliance: s.driving_direction_compliance,
-            ego_is_making_progress: s.ego_is_making_progress,
-            ego_progress_along_expert_route: s.ego_progress_along_expert_route,
-            time_to_collision_within_bound: s.time_to_collision_within_bound,
-            speed_limit_compliance: s.speed_limit_compliance,
-            ego_is_comfortable: s.ego_is_comfortable,
+            components: s.components,
             ego_collision: s.collided,
             ego_at_fault_collision: s.at_fault(),
-            ego_offroad: s.drivable_area_compliance == 0.0,
+            ego_offroad: s.components.drivable_area_compliance == 0.0,
             min_ttc_s: s.min_ttc_s.is_finite().then_some(s.min_ttc_s),
             ade_m: s.ade_m,
             background_agent_steps: bg_steps,

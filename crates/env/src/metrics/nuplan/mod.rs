@@ -19,4 +19,4 @@ pub mod score;
 pub mod ttc;
 
 pub use comfort::{ComfortLimits, ComfortSeries};
-pub use score::{EgoEpisode, NuplanScore, score_episode};
+pub use score::{ClsComponents, EgoEpisode, NuplanScore, score_episode};

@@ -50,9 +50,9 @@ pub struct EgoEpisode<'a> {
     pub start: usize,
 }
 
-/// nuPlan's closed-loop score and its components for one ego.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
-pub struct NuplanScore {
+/// The eight scores nuPlan's closed-loop score combines, each in [0, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ClsComponents {
     /// Multiplier: no at-fault collisions (1, else by category).
     pub no_at_fault_collisions: f32,
     /// Multiplier: drivable-area compliance (0 or 1).
@@ -61,34 +61,17 @@ pub struct NuplanScore {
     pub driving_direction_compliance: f32,
     /// Multiplier: making progress (0 or 1).
     pub ego_is_making_progress: f32,
-    /// Weighted 5: the progress ratio along the expert's route in [0, 1].
+    /// Weighted 5: the progress ratio along the expert's route.
     pub ego_progress_along_expert_route: f32,
     /// Weighted 5: TTC within bound (0 or 1).
     pub time_to_collision_within_bound: f32,
-    /// Weighted 4: speed-limit compliance in [0, 1].
+    /// Weighted 4: speed-limit compliance.
     pub speed_limit_compliance: f32,
     /// Weighted 2: comfort (0 or 1).
     pub ego_is_comfortable: f32,
-    /// The ego touched any track.
-    pub collided: bool,
-    /// At-fault collisions with vulnerable road users, vehicles and objects.
-    pub at_fault_collisions: [usize; 3],
-    /// Progress of the ego and of the expert along the expert's route (m).
-    pub ego_progress_m: Option<f32>,
-    /// The expert's progress (m).
-    pub expert_progress_m: Option<f32>,
-    /// Smallest TTC (s; infinite when none).
-    pub min_ttc_s: f32,
-    /// Most negative progress along lanes within 1 s (m).
-    pub min_directional_progress_m: f32,
-    /// Farthest a corner was outside the drivable area (m; 0 inside).
-    pub max_drivable_violation_m: f32,
-    /// Mean distance to the expert's position over the steps where both
-    /// are valid, after the start (m).
-    pub ade_m: Option<f32>,
 }
 
-impl NuplanScore {
+impl ClsComponents {
     /// The product of the four multipliers.
     pub fn multiplier(&self) -> f32 {
         self.no_at_fault_collisions
@@ -109,6 +92,38 @@ impl NuplanScore {
     /// nuPlan's closed-loop score in [0, 1].
     pub fn cls(&self) -> f32 {
         self.multiplier() * self.weighted()
+    }
+}
+
+/// nuPlan's closed-loop score of one ego: its components and what they
+/// were measured from.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NuplanScore {
+    /// The eight scores.
+    pub components: ClsComponents,
+    /// The ego touched any track.
+    pub collided: bool,
+    /// At-fault collisions with vulnerable road users, vehicles and objects.
+    pub at_fault_collisions: [usize; 3],
+    /// The ego's progress along the expert's route (m).
+    pub ego_progress_m: Option<f32>,
+    /// The expert's progress (m).
+    pub expert_progress_m: Option<f32>,
+    /// Smallest TTC (s; infinite when none).
+    pub min_ttc_s: f32,
+    /// Most negative progress along lanes within 1.1 s (m).
+    pub min_directional_progress_m: f32,
+    /// Farthest a corner was outside the drivable area (m; 0 inside).
+    pub max_drivable_violation_m: f32,
+    /// Mean distance to the expert's position over the steps where both
+    /// are valid, after the start (m).
+    pub ade_m: Option<f32>,
+}
+
+impl NuplanScore {
+    /// nuPlan's closed-loop score in [0, 1].
+    pub fn cls(&self) -> f32 {
+        self.components.cls()
     }
 
     /// Whether the ego had an at-fault collision.
@@ -206,7 +221,7 @@ pub fn score_episode(ep: &EgoEpisode<'_>, comfort: &ComfortLimits) -> NuplanScor
     let comfortable =
         ComfortSeries::of(&ego.iter().copied().filter(|e| e.valid).collect::<Vec<_>>())
             .is_none_or(|c| c.comfortable(comfort));
-    NuplanScore {
+    let components = ClsComponents {
         no_at_fault_collisions: collisions.score(),
         drivable_area_compliance: if worst > DRIVABLE_MARGIN_M { 0.0 } else { 1.0 },
         driving_direction_compliance: direction_score(min_dir),
@@ -223,6 +238,9 @@ pub fn score_episode(ep: &EgoEpisode<'_>, comfort: &ComfortLimits) -> NuplanScor
             1.0
         },
         ego_is_comfortable: if comfortable { 1.0 } else { 0.0 },
+    };
+    NuplanScore {
+        components,
         collided: !collisions.contacts.is_empty(),
         at_fault_collisions: collisions.at_fault,
         ego_progress_m: progress.ego_m,
