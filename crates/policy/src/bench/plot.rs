@@ -28,15 +28,17 @@ const COLOURS: [RGBColor; 6] = [
 /// One named series of bar heights (and optional error half widths).
 type Series = (String, Vec<f64>, Vec<f64>);
 
-/// Grouped bars: `groups` along x, one bar per series in each.
+/// Grouped bars: `groups` along x, one bar per series in each; the x axis
+/// runs `legend_room` groups past the last, where the legend sits.
 fn grouped_bars(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     title: &str,
     groups: &[String],
     series: &[Series],
     y_max: f64,
+    legend_room: f64,
 ) -> std::result::Result<(), String> {
-    let n = groups.len().max(1) as f64;
+    let n = groups.len().max(1) as f64 + legend_room;
     let labels = groups.to_vec();
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 17))
@@ -48,7 +50,7 @@ fn grouped_bars(
     chart
         .configure_mesh()
         .disable_x_mesh()
-        .x_labels(groups.len().max(1))
+        .x_labels(4 * (n.ceil() as usize + 1))
         .x_label_formatter(&|x| {
             let k = x.round();
             if (x - k).abs() < 1e-6 && k >= 0.0 {
@@ -160,6 +162,7 @@ pub fn write_plots(dir: &Path, summaries: &[Summary], rows: &[ScenarioRow]) -> R
             &planners,
             &series,
             1.15,
+            0.0,
         )
     })?;
 
@@ -182,14 +185,15 @@ pub fn write_plots(dir: &Path, summaries: &[Summary], rows: &[ScenarioRow]) -> R
                 &format!("CLS components, {} background", b),
                 &names,
                 &series,
-                1.75,
+                1.1,
+                1.7,
             )?;
         }
         Ok(())
     })?;
 
     let bins: Vec<String> = (0..10)
-        .map(|k| format!("{:.1}", k as f64 / 10.0 + 0.05))
+        .map(|k| format!("{:.1}-{:.1}", k as f64 / 10.0, (k + 1) as f64 / 10.0))
         .collect();
     render(&dir.join("cls_hist.png"), |root| {
         let panels = root.split_evenly((backgrounds.len().max(1), 1));
@@ -219,7 +223,8 @@ pub fn write_plots(dir: &Path, summaries: &[Summary], rows: &[ScenarioRow]) -> R
                 &format!("per-scenario CLS (share per bin), {} background", b),
                 &bins,
                 &series,
-                (y_max * 1.25).max(0.1),
+                (y_max * 1.15).max(0.1),
+                2.0,
             )?;
         }
         Ok(())
