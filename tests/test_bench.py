@@ -70,18 +70,38 @@ def test_a_python_planner_gets_observations_and_its_actions_are_applied():
         assert ("Straight", k) in by
 
 
+def _failing_from_the_second_scene(kind):
+    calls = []
+
+    def planner(observation):
+        calls.append(1)
+        if len(calls) <= 10:  # the first scene: 10 steps of 0.1 s
+            return np.zeros(2, dtype=np.float32)
+        if kind == "raise":
+            raise RuntimeError("boom")
+        if kind == "nan":
+            return np.array([np.nan, 0.0])
+        return np.zeros(5)
+
+    return planner
+
+
 @pytest.mark.parametrize(
-    "planner, message",
-    [
-        (lambda obs: (_ for _ in ()).throw(RuntimeError("boom")), "raised RuntimeError: boom"),
-        (lambda obs: np.array([np.nan, 0.0]), "non-finite"),
-        (lambda obs: np.zeros(5), "shape"),
-    ],
+    "kind, message",
+    [("raise", "raised RuntimeError: boom"), ("nan", "non-finite"), ("shape", "shape")],
 )
-def test_a_bad_python_planner_is_a_clear_error_that_keeps_finished_rows(tmp_path, planner, message):
-    with pytest.raises(mdgsim.ConfigError, match=message):
-        mdgsim.benchmark(planners=["idm", planner], backgrounds=["log"], scenes=3, horizon_s=1.0, workers=1, out=tmp_path)
-    assert (tmp_path / "config.json").exists()
+def test_a_bad_python_planner_is_a_clear_error_that_keeps_finished_rows(tmp_path, kind, message):
+    planner = _failing_from_the_second_scene(kind)
+    with pytest.raises(mdgsim.ConfigError, match=message) as e:
+        mdgsim.benchmark(planners=["idm", planner], backgrounds=["log"], scenes=3, horizon_s=1.0, workers=1, chunk=1, out=tmp_path)
+    assert "scenario 1" in str(e.value)
+    kept = [json.loads(line) for line in (tmp_path / "scenarios.jsonl").read_text().splitlines()]
+    assert [(r["index"], r["planner"]) for r in kept] == [(0, "idm"), (0, "planner")]
+
+
+def test_python_planners_drive_the_sdc_only():
+    with pytest.raises(mdgsim.ConfigError, match="Python planners drive the SDC"):
+        mdgsim.benchmark(planners=[lambda obs: np.zeros(2)], ego=["vehicles"], scenes=1)
 
 
 def test_a_checkpoint_file_is_a_planner_named_for_it():

@@ -172,14 +172,16 @@ def _run_chunk(
 
 
 def _run_python(
-    planner: _PythonPlanner, scenario: Any, index: int, background: str, horizon: int | None
+    planner: _PythonPlanner, scenario: Any, index: int, background: str, horizon: int | None, seed: int
 ) -> list[dict[str, Any]]:
-    """One scenario with a Python planner driving the SDC through ``Ego-v0``."""
+    """One scenario with a Python planner driving the SDC through ``Ego-v0``
+    (MDG traffic seeded by the run's seed and the scenario's index)."""
     from .ego import EgoEnv
+    from .policy import MDGTraffic
 
     env = EgoEnv(
         scenarios=[scenario],
-        background=background,
+        background=MDGTraffic(seed=(seed * 1_000_003 + index) % 2**63) if background == "mdg" else background,
         horizon=horizon,
         terminate_on_collision=False,
         terminate_on_offroad=False,
@@ -328,6 +330,8 @@ def benchmark(
     specs = _scenario_specs(scenarios, first_seed, scenes)
     rust_planners = [p for p in planner_specs if not isinstance(p, _PythonPlanner)]
     py_planners = [p for p in planner_specs if isinstance(p, _PythonPlanner)]
+    if py_planners and list(ego) != ["sdc"]:
+        raise ConfigError(f"Python planners drive the SDC (through mdgsim/Ego-v0); ego={list(ego)!r} needs Rust planners")
     config = _config(planner_specs, bg_names, specs, horizon, seed, ego)
 
     rows: list[dict[str, Any]] = []
@@ -390,7 +394,7 @@ def benchmark(
         for k, scenario in zip(idx, _load_all([specs[k] for k in idx])):
             for p in py_planners:
                 for b in bg_names:
-                    got.extend(_run_python(p, scenario, k, b, horizon))
+                    got.extend(_run_python(p, scenario, k, b, horizon, seed))
         return got
 
     try:

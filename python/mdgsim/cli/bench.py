@@ -31,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         ray=(True if args.ray == "" else args.ray) if args.ray is not None else None,
         seed=args.seed,
+        ego=_names(args.ego),
         out=args.out,
         resume=args.resume,
         quiet=args.quiet,
@@ -59,6 +60,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--workers", type=bounded(1, 1024), default=None, help="threads (default: every core)")
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="shard over a Ray cluster (default address: a local one)")
     p.add_argument("--seed", type=bounded(0, 2**63), default=0, help="seed of MDG's sampling noise")
+    p.add_argument("--ego", default="sdc", help="comma-separated selectors of the scored egos (default: sdc)")
     p.add_argument("--out", default=None, help="folder for results.json, scenarios.csv and the plots")
     p.add_argument("--resume", action="store_true", help="continue the interrupted run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
