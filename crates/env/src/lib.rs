@@ -32,6 +32,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sim;
 pub mod spatial;
+pub mod wosac;
 
 pub use error::{CrcKind, Error, Result};
 pub use io::{Format, ScenarioReader, load_scenario};

@@ -4,28 +4,10 @@
 //! Each test prints a clear message and returns early when the folder is
 //! absent (a user's fresh clone); CI and development machines have it.
 
-use std::path::PathBuf;
+use crate::common::fixture;
 
 use mdgsim_env::scenario::{ObjectType, Scenario};
 use mdgsim_env::{Format, ScenarioReader, load_scenario};
-
-fn fixture(rel: &str) -> Option<PathBuf> {
-    let p = std::env::var_os("MDGSIM_SHARED_DATA")
-        .map_or_else(
-            || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
-            PathBuf::from,
-        )
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!(
-            "SKIPPED: fixture {} is absent (../shared/data not present)",
-            p.display()
-        );
-        None
-    }
-}
 
 fn count(s: &Scenario, t: ObjectType) -> usize {
     s.tracks.iter().filter(|x| x.object_type == t).count()

@@ -18,3 +18,4 @@ mod rl;
 mod roundtrip;
 mod sim_errors;
 mod sim_fixture;
+mod wosac;

@@ -165,3 +165,23 @@ pub fn synthetic(seed: usize, n_tracks: usize, steps: usize, with_map: bool) -> 
         unknown_sizes: 0,
     }
 }
+
+/// The path of `rel` under `../shared/data` (or `MDGSIM_SHARED_DATA`);
+/// `None`, with a message, where it is absent (a user's fresh clone).
+pub fn fixture(rel: &str) -> Option<std::path::PathBuf> {
+    let p = std::env::var_os("MDGSIM_SHARED_DATA")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+            std::path::PathBuf::from,
+        )
+        .join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!(
+            "SKIPPED: fixture {} is absent (../shared/data not present)",
+            p.display()
+        );
+        None
+    }
+}
