@@ -138,3 +138,80 @@ fn bad_files_are_clear_errors() {
         "{e}"
     );
 }
+
+/// The official scores of the test submission (`../shared/data/wosac/*.json`).
+fn official_scores(config: &str) -> Option<serde_json::Value> {
+    let p = fixture(&format!(
+        "wosac/637f20cafde22ff8__test_submission__{config}.json"
+    ))?;
+    Some(serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
+}
+
+#[test]
+fn kinematic_likelihoods_and_ade_match_the_official_scores() {
+    let Some((sub, scenario)) = official() else {
+        return;
+    };
+    assert_eq!(
+        wosac::metrics::eval_object_ids(&scenario),
+        [1675, 1676, 2320, 2406]
+    );
+    for (name, config) in [
+        ("challenge_2024", wosac::MetricsConfig::challenge_2024()),
+        ("challenge_2025", wosac::MetricsConfig::challenge_2025()),
+    ] {
+        let Some(want) = official_scores(name) else {
+            return;
+        };
+        let got = wosac::scenario_metrics(&scenario, &sub.scenario_rollouts[0], &config).unwrap();
+        let m = &want["metrics"];
+        for (field, value) in [
+            ("average_displacement_error", got.average_displacement_error),
+            (
+                "min_average_displacement_error",
+                got.min_average_displacement_error,
+            ),
+            ("linear_speed_likelihood", got.linear_speed_likelihood),
+            (
+                "linear_acceleration_likelihood",
+                got.linear_acceleration_likelihood,
+            ),
+            ("angular_speed_likelihood", got.angular_speed_likelihood),
+            (
+                "angular_acceleration_likelihood",
+                got.angular_acceleration_likelihood,
+            ),
+        ] {
+            let w = m[field].as_f64().unwrap();
+            let d = (f64::from(value) - w).abs();
+            assert!(d < 1e-6, "{name} {field}: {value} vs official {w}");
+        }
+    }
+}
+
+#[test]
+fn histogram_edges_are_the_official_f32_values() {
+    let Some(p) = fixture("wosac/config_edges.json") else {
+        return;
+    };
+    let all: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    let c = wosac::MetricsConfig::challenge_2025();
+    for (name, f) in [
+        ("linear_speed", c.linear_speed),
+        ("linear_acceleration", c.linear_acceleration),
+        ("angular_speed", c.angular_speed),
+        ("angular_acceleration", c.angular_acceleration),
+        ("distance_to_nearest_object", c.distance_to_nearest_object),
+        ("time_to_collision", c.time_to_collision),
+        ("distance_to_road_edge", c.distance_to_road_edge),
+    ] {
+        let want: Vec<f32> = all["challenge_2025"][name]["edges_f32"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap() as f32)
+            .collect();
+        assert_eq!(f.edges(), want, "{name}");
+    }
+}
