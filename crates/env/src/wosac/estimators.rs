@@ -37,3 +37,12 @@ pub fn histogram_log_likelihoods(config: &FeatureConfig, sim: &[f32], log: &[f32
         .collect();
     log.iter().map(|&x| p[bin_of(x, &edges)].ln()).collect()
 }
+
+/// Log-likelihood of the logged flag under the Bernoulli of the simulated
+/// flags (one per rollout): a two-bin histogram with edges (-0.5, 0.5,
+/// 1.5) and pseudocount `pc`.
+pub fn bernoulli_log_likelihood(pc: f32, sim: &[bool], log: bool) -> f32 {
+    let ones = sim.iter().filter(|b| **b).count() as f32;
+    let count = if log { ones } else { sim.len() as f32 - ones };
+    ((count + pc) / (sim.len() as f32 + 2.0 * pc)).ln()
+}

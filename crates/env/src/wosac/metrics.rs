@@ -8,9 +8,11 @@
 //! scored on 11..=90.
 
 use super::config::MetricsConfig;
-use super::estimators::histogram_log_likelihoods;
+use super::estimators::{bernoulli_log_likelihood, histogram_log_likelihoods};
+use super::interaction::{RoundedBox, nearest_object_distance};
 use super::kinematics::{kinematic_validity, kinematics};
 use super::proto::ScenarioRollouts;
+use super::submission::sim_agent_ids;
 use super::submission::{ROLLOUTS, SIM_STEPS};
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -76,6 +78,12 @@ pub struct SimAgentMetrics {
     pub angular_speed_likelihood: f32,
     /// Angular-acceleration likelihood.
     pub angular_acceleration_likelihood: f32,
+    /// Distance-to-nearest-object likelihood.
+    pub distance_to_nearest_object_likelihood: f32,
+    /// Collision-indication likelihood.
+    pub collision_indication_likelihood: f32,
+    /// Share of (rollout, evaluated object) with a collision.
+    pub simulated_collision_rate: f32,
 }
 
 /// `exp` of the mean log-likelihood over the masked cells.
@@ -183,8 +191,129 @@ pub fn scenario_metrics(
             });
         }
     }
+    // Interaction: boxes of every sim agent at every scored step, the log's
+    // with its own dims and validity, each rollout's with the dims at the
+    // current step, valid.
+    let agents: Vec<usize> = {
+        let want = sim_agent_ids(scenario);
+        want.iter()
+            .map(|id| {
+                scenario
+                    .tracks
+                    .iter()
+                    .position(|t| t.id == *id)
+                    .expect("a sim agent is a track")
+            })
+            .collect()
+    };
+    let logs: Vec<(Trajectory, Vec<bool>)> = agents.iter().map(|&a| logged(scenario, a)).collect();
+    let current = HISTORY_STEPS - 1;
+    let dims: Vec<(f32, f32)> = agents
+        .iter()
+        .map(|&a| {
+            let s = scenario.tracks[a].states[current];
+            (s.length, s.width)
+        })
+        .collect();
+    let eval_rows: Vec<usize> = ids
+        .iter()
+        .map(|id| {
+            agents
+                .iter()
+                .position(|&a| scenario.tracks[a].id == *id)
+                .expect("evaluated objects are sim agents")
+        })
+        .collect();
+    // distances[object][rollout or log][step]
+    let log_dist: Vec<Vec<f32>> = {
+        let mut out = vec![Vec::with_capacity(SIM_STEPS); eval_rows.len()];
+        for step in HISTORY_STEPS..STEPS {
+            let (boxes, valid): (Vec<RoundedBox>, Vec<bool>) = agents
+                .iter()
+                .zip(&logs)
+                .zip(&dims)
+                .map(|((_, (t, v)), &(length, width))| {
+                    (
+                        RoundedBox {
+                            x: t.x[step],
+                            y: t.y[step],
+                            heading: t.heading[step],
+                            length,
+                            width,
+                        },
+                        v[step],
+                    )
+                })
+                .unzip();
+            for (k, &row) in eval_rows.iter().enumerate() {
+                out[k].push(nearest_object_distance(row, &boxes, &valid));
+            }
+        }
+        out
+    };
+    let mut sim_dist: Vec<Vec<f32>> =
+        vec![Vec::with_capacity(ROLLOUTS * SIM_STEPS); eval_rows.len()];
+    let mut sim_coll: Vec<Vec<bool>> = vec![Vec::with_capacity(ROLLOUTS); eval_rows.len()];
+    for scene in &rollouts.joint_scenes {
+        let trajs: Vec<&super::proto::SimulatedTrajectory> = agents
+            .iter()
+            .map(|&a| {
+                let id = scenario.tracks[a].id;
+                scene
+                    .simulated_trajectories
+                    .iter()
+                    .find(|t| i64::from(t.object_id) == id)
+                    .ok_or_else(|| Error::Config(format!("a rollout has no object {id}")))
+            })
+            .collect::<Result<_>>()?;
+        let mut hit = vec![false; eval_rows.len()];
+        let valid = vec![true; agents.len()];
+        for k in 0..SIM_STEPS {
+            let boxes: Vec<RoundedBox> = trajs
+                .iter()
+                .zip(&dims)
+                .map(|(t, &(length, width))| RoundedBox {
+                    x: t.center_x[k],
+                    y: t.center_y[k],
+                    heading: t.heading[k],
+                    length,
+                    width,
+                })
+                .collect();
+            for (e, &row) in eval_rows.iter().enumerate() {
+                let d = nearest_object_distance(row, &boxes, &valid);
+                sim_dist[e].push(d);
+                hit[e] |= d < 0.0 && logs[row].1[HISTORY_STEPS + k];
+            }
+        }
+        for (e, h) in hit.into_iter().enumerate() {
+            sim_coll[e].push(h);
+        }
+    }
+    let (mut dist_ll, mut dist_mask, mut coll_ll) = (Vec::new(), Vec::new(), Vec::new());
+    for (e, &row) in eval_rows.iter().enumerate() {
+        let v = &logs[row].1[HISTORY_STEPS..];
+        dist_ll.extend(histogram_log_likelihoods(
+            &config.distance_to_nearest_object,
+            &sim_dist[e],
+            &log_dist[e],
+        ));
+        dist_mask.extend_from_slice(v);
+        let log_hit = log_dist[e].iter().zip(v).any(|(d, ok)| *ok && *d < 0.0);
+        coll_ll.push(bernoulli_log_likelihood(
+            config.collision_indication.pseudocount,
+            &sim_coll[e],
+            log_hit,
+        ));
+    }
+    let all = vec![true; coll_ll.len()];
+    let collisions = sim_coll.iter().flatten().filter(|h| **h).count();
+
     let n = ids.len().max(1) as f64;
     Ok(SimAgentMetrics {
+        distance_to_nearest_object_likelihood: likelihood(&dist_ll, &dist_mask),
+        collision_indication_likelihood: likelihood(&coll_ll, &all),
+        simulated_collision_rate: collisions as f32 / (ROLLOUTS * eval_rows.len()).max(1) as f32,
         scenario_id: scenario.scenario_id.clone(),
         average_displacement_error: (ade_all / (n * ROLLOUTS as f64)) as f32,
         min_average_displacement_error: ade_sum.iter().map(|s| s / n).fold(f64::INFINITY, f64::min)

@@ -5,11 +5,13 @@
 //! - [`submission`]: reading, writing and the official validity checks;
 //! - [`config`]: the 2024 and 2025 metrics configs;
 //! - [`kinematics`]: speeds and accelerations, and their validity;
-//! - [`estimators`]: the histogram estimator;
+//! - [`estimators`]: the histogram and Bernoulli estimators;
+//! - [`interaction`]: distances between rounded boxes, collisions;
 //! - [`metrics`]: a scenario's metrics (so far kinematic likelihoods and ADE).
 
 pub mod config;
 pub mod estimators;
+pub mod interaction;
 pub mod kinematics;
 pub mod metrics;
 pub mod proto;
