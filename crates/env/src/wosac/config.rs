@@ -1,5 +1,6 @@
 //! The metrics configs of the 2024 and 2025 Sim Agents challenges
-//! (`challenge_2024_config.textproto`, `challenge_2025_sim_agents_config.textproto`):
+//! (`challenge_2024_config.textproto`, `challenge_2025_sim_agents_config.textproto`)
+//! and the official test config:
 //! per feature its estimator, bounds, bins, pseudocount and meta-metric
 //! weight, all `f32` as the official code reads them.
 
@@ -104,6 +105,37 @@ impl MetricsConfig {
             distance_to_road_edge: hist(-20.0, 40.0, 10, 0.1),
             offroad_indication: bernoulli(0.25),
             traffic_light_violation: bernoulli(0.0),
+        }
+    }
+
+    /// The official test config (`utils/sim_agents/testdata/test_config.textproto`):
+    /// every weight 1, other bounds, traffic lights scored.
+    pub const fn testdata() -> Self {
+        Self {
+            linear_speed: hist(0.0, 30.0, 10, 1.0),
+            linear_acceleration: hist(0.0, 5.0, 10, 1.0),
+            angular_speed: hist(0.0, 1.0, 10, 1.0),
+            angular_acceleration: hist(0.0, 0.3, 10, 1.0),
+            distance_to_nearest_object: hist(-5.0, 100.0, 10, 1.0),
+            collision_indication: bernoulli(1.0),
+            time_to_collision: hist(0.0, 5.0, 10, 1.0),
+            distance_to_road_edge: hist(-5.0, 15.0, 10, 1.0),
+            offroad_indication: bernoulli(1.0),
+            traffic_light_violation: bernoulli(1.0),
+        }
+    }
+
+    /// The configs' names, as [`MetricsConfig::from_name`] takes them.
+    pub const NAMES: [&'static str; 3] = ["2024", "2025", "testdata"];
+
+    /// A config by name: `2024`, `2025` or `testdata` (also
+    /// `challenge_2024`, `challenge_2025`, `testdata_test_config`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "2024" | "challenge_2024" => Some(Self::challenge_2024()),
+            "2025" | "challenge_2025" => Some(Self::challenge_2025()),
+            "testdata" | "testdata_test_config" => Some(Self::testdata()),
+            _ => None,
         }
     }
 

@@ -27,106 +27,138 @@ pub struct RoundedBox {
 }
 
 impl RoundedBox {
-    fn radius(&self) -> f32 {
-        self.length.min(self.width) * 0.7 / 2.0
+    /// The rounding radius `min(L, W) * 0.7 / 2` (m).
+    pub fn radius(&self) -> f32 {
+        self.length.min(self.width) * CORNER_ROUNDING / 2.0
     }
 
-    /// Corners of the core rectangle, counter-clockwise.
+    /// Corners of the core rectangle (the box shrunk by the radius on
+    /// every side), counter-clockwise from front-left, in global `f32`.
     fn core(&self) -> [[f32; 2]; 4] {
         let s = self.radius();
-        let (hl, hw) = ((self.length - 2.0 * s) / 2.0, (self.width - 2.0 * s) / 2.0);
-        let (sin, cos) = self.heading.sin_cos();
-        let (ux, uy) = (cos * hl, sin * hl);
-        let (vx, vy) = (-sin * hw, cos * hw);
-        [
-            [self.x + ux - vx, self.y + uy - vy],
-            [self.x + ux + vx, self.y + uy + vy],
-            [self.x - ux + vx, self.y - uy + vy],
-            [self.x - ux - vx, self.y - uy - vy],
-        ]
+        corners(
+            self.x,
+            self.y,
+            self.heading,
+            self.length - 2.0 * s,
+            self.width - 2.0 * s,
+        )
     }
 }
 
-fn point_segment(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+/// The corner rounding factor of the official boxes.
+const CORNER_ROUNDING: f32 = 0.7;
+
+/// The corners of a box as `get_upright_3d_box_corners` computes them,
+/// `R(heading) (±l/2, ±w/2) + centre` in `f32`, counter-clockwise from
+/// front-left (the Minkowski sum below needs that winding; with the other
+/// one its distances are wrong by up to half a metre, and the official
+/// scores are matched exactly with this one).
+pub(crate) fn corners(x: f32, y: f32, heading: f32, length: f32, width: f32) -> [[f32; 2]; 4] {
+    let (sin, cos) = heading.sin_cos();
+    let (l2, w2) = (length * 0.5, width * 0.5);
+    [(l2, w2), (-l2, w2), (-l2, -w2), (l2, -w2)]
+        .map(|(a, b)| [(cos * a + (-sin) * b) + x, (sin * a + cos * b) + y])
+}
+
+fn norm(v: [f32; 2]) -> f32 {
+    (v[0] * v[0] + v[1] * v[1]).sqrt()
+}
+
+/// The index of the lowest corner (first of equals) and the unit vector of
+/// the edge leaving it (`geometry_utils._get_downmost_edge_in_box`).
+fn downmost_edge(b: &[[f32; 2]; 4]) -> (usize, [f32; 2]) {
+    let mut k = 0;
+    for i in 1..4 {
+        if b[i][1] < b[k][1] {
+            k = i;
+        }
+    }
+    let (s, e) = (b[k], b[(k + 1) % 4]);
+    let d = [e[0] - s[0], e[1] - s[1]];
+    let n = norm(d);
+    (k, [d[0] / n, d[1] / n])
+}
+
+/// The Minkowski sum of two boxes' corners, 8 points, as
+/// `geometry_utils.minkowski_sum_of_box_and_box_points` orders them.
+fn minkowski_sum(a: &[[f32; 2]; 4], b: &[[f32; 2]; 4]) -> [[f32; 2]; 8] {
+    const ORDER_1: [usize; 8] = [0, 0, 1, 1, 2, 2, 3, 3];
+    const ORDER_2: [usize; 8] = [0, 1, 1, 2, 2, 3, 3, 0];
+    let (ka, da) = downmost_edge(a);
+    let (kb, db) = downmost_edge(b);
+    let swap = da[0] * db[1] - da[1] * db[0] >= 0.0;
+    let (oa, ob) = if swap {
+        (ORDER_2, ORDER_1)
     } else {
-        0.0
+        (ORDER_1, ORDER_2)
     };
-    let (qx, qy) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
-    (qx * qx + qy * qy).sqrt()
+    std::array::from_fn(|i| {
+        let (p, q) = (a[(oa[i] + ka) % 4], b[(ob[i] + kb) % 4]);
+        [p[0] + q[0], p[1] + q[1]]
+    })
 }
 
-/// Signed distance between two convex quadrilaterals: the distance apart,
-/// or minus the smallest translation that separates them.
-fn signed_distance(a: &[[f32; 2]; 4], b: &[[f32; 2]; 4]) -> f32 {
-    // Separating-axis overlaps over both boxes' edge normals.
-    let mut depth = f32::INFINITY;
-    for poly in [a, b] {
-        for k in 0..4 {
-            let (p, q) = (poly[k], poly[(k + 1) % 4]);
-            let (nx, ny) = (q[1] - p[1], p[0] - q[0]);
-            let len = (nx * nx + ny * ny).sqrt();
-            if len == 0.0 {
-                continue;
-            }
-            let (nx, ny) = (nx / len, ny / len);
-            let proj = |c: &[f32; 2]| c[0] * nx + c[1] * ny;
-            let (amax, bmin) = (
-                a.iter().map(proj).fold(f32::NEG_INFINITY, f32::max),
-                b.iter().map(proj).fold(f32::INFINITY, f32::min),
-            );
-            let (amin, bmax) = (
-                a.iter().map(proj).fold(f32::INFINITY, f32::min),
-                b.iter().map(proj).fold(f32::NEG_INFINITY, f32::max),
-            );
-            depth = depth.min(amax - bmin).min(bmax - amin);
-        }
+/// The signed distance from the origin to a polygon
+/// (`geometry_utils.signed_distance_from_point_to_convex_polygon`):
+/// the smallest distance to a vertex or (where the projection falls on
+/// it) an edge, negative when every edge has the origin on its inner
+/// side. A zero-length edge has NaN normals, so it never counts as inner.
+fn origin_signed_distance(poly: &[[f32; 2]; 8]) -> f32 {
+    let mut inside = true;
+    let mut best = f32::INFINITY;
+    for k in 0..8 {
+        let (p, q) = (poly[k], poly[(k + 1) % 8]);
+        let e = [q[0] - p[0], q[1] - p[1]];
+        let len = norm(e);
+        let t = [e[0] / len, e[1] / len];
+        let n = [-t[1], t[0]];
+        let v = [0.0 - p[0], 0.0 - p[1]];
+        let vertex = norm(v);
+        let perp = (-n[0]) * v[0] + (-n[1]) * v[1];
+        inside &= perp <= 0.0;
+        let along = (t[0] * v[0] + t[1] * v[1]) / len;
+        let edge = if (0.0..=1.0).contains(&along) {
+            perp.abs()
+        } else {
+            f32::INFINITY
+        };
+        best = best.min(edge).min(vertex);
     }
-    if depth > 0.0 {
-        return -depth;
-    }
-    let mut d = f32::INFINITY;
-    for k in 0..4 {
-        for (p, poly) in [(a[k], b), (b[k], a)] {
-            for e in 0..4 {
-                d = d.min(point_segment(p, poly[e], poly[(e + 1) % 4]));
-            }
-        }
-    }
-    d
+    if inside { -best } else { best }
 }
 
-/// The distance of two rounded boxes (negative when they overlap).
+/// The distance of two rounded boxes (negative when they overlap), in
+/// global `f32` as the official code computes it: the signed distance of
+/// the origin to the Minkowski difference of the cores, minus both radii.
 pub fn box_distance(a: &RoundedBox, b: &RoundedBox) -> f32 {
-    // In a frame at a's centre: global coordinates are thousands of metres,
-    // where f32 keeps only millimetres.
-    let a0 = RoundedBox {
-        x: 0.0,
-        y: 0.0,
-        ..*a
-    };
-    let b0 = RoundedBox {
-        x: b.x - a.x,
-        y: b.y - a.y,
-        ..*b
-    };
-    signed_distance(&a0.core(), &b0.core()) - a.radius() - b.radius()
+    let neg_b = b.core().map(|p| [-p[0], -p[1]]);
+    let d = origin_signed_distance(&minkowski_sum(&a.core(), &neg_b));
+    d - a.radius() - b.radius()
 }
 
 /// The smallest distance from box `i` to any other valid box of `boxes`
-/// (`valid` per box); [`INVALID_DISTANCE`] when `i` or all others are invalid.
+/// (`valid` per box); [`INVALID_DISTANCE`] when `i` or all others are
+/// invalid. Pairs whose centres are farther apart than both half
+/// diagonals (and a centimetre) cannot be the nearest and are skipped.
 pub fn nearest_object_distance(i: usize, boxes: &[RoundedBox], valid: &[bool]) -> f32 {
     if !valid[i] {
         return INVALID_DISTANCE;
     }
+    let a = &boxes[i];
+    let reach = |b: &RoundedBox| 0.5 * (b.length * b.length + b.width * b.width).sqrt();
+    let ra = reach(a);
     let mut best = INVALID_DISTANCE;
     for (j, b) in boxes.iter().enumerate() {
-        if j != i && valid[j] {
-            best = best.min(box_distance(&boxes[i], b));
+        if j == i || !valid[j] {
+            continue;
         }
+        let (dx, dy) = (b.x - a.x, b.y - a.y);
+        let r = best + 0.01 + ra + reach(b);
+        if dx * dx + dy * dy > r * r {
+            continue;
+        }
+        best = best.min(box_distance(a, b));
     }
     best
 }

@@ -1,75 +1,34 @@
 //! The realism metrics of one scenario's rollouts, field by field as the
-//! official `SimAgentMetrics` (so far: the four kinematic likelihoods and
-//! ADE / minADE; the interactive and map-based features follow).
+//! official `SimAgentMetrics` (`metrics.py`), the meta-metric and its
+//! buckets, and the dataset aggregate.
 //!
-//! Trajectories are built as `converters.joint_scene_to_trajectories`
-//! does: steps 0..=10 from the log, 11..=90 from the rollout (valid), in
-//! global `f32` coordinates; features are computed on the 91 steps and
-//! scored on 11..=90.
+//! Features are computed on the 91 steps of each joint scene and scored on
+//! the 80 simulated ones: time series with one histogram per evaluated
+//! object over its 32 x 80 simulated values, scored at the log's steps and
+//! averaged over the masked cells; collisions, off-road and red-light
+//! violations as one Bernoulli per object over the 32 rollouts.
 
-use super::config::MetricsConfig;
+use serde::Serialize;
+
+use super::config::{FeatureConfig, MetricsConfig};
 use super::estimators::{bernoulli_log_likelihood, histogram_log_likelihoods};
-use super::interaction::{RoundedBox, nearest_object_distance};
-use super::kinematics::{kinematic_validity, kinematics};
+use super::features::{ObjectFeatures, PreparedMap, sample_features};
+use super::kinematics::kinematic_validity;
 use super::proto::ScenarioRollouts;
-use super::submission::sim_agent_ids;
-use super::submission::{ROLLOUTS, SIM_STEPS};
+use super::scene::{HISTORY_STEPS, LogScene, STEPS, Sample, VEHICLE};
+use super::submission::ROLLOUTS;
 use crate::error::{Error, Result};
-use crate::scenario::Scenario;
 
-/// Logged steps before the simulated ones.
-pub const HISTORY_STEPS: usize = 11;
-/// Steps of a whole trajectory.
-pub const STEPS: usize = HISTORY_STEPS + SIM_STEPS;
-
-/// The evaluated objects: the SDC and the tracks to predict, by sorted id.
-pub fn eval_object_ids(scenario: &Scenario) -> Vec<i64> {
-    let mut ids: Vec<i64> = scenario
-        .sdc_track_index
-        .iter()
-        .chain(scenario.tracks_to_predict.iter().map(|r| &r.track_index))
-        .map(|&i| scenario.tracks[i].id)
-        .collect();
-    ids.sort_unstable();
-    ids.dedup();
-    ids
-}
-
-/// One object's 91-step trajectory in global `f32`.
-#[derive(Clone, Debug, Default)]
-struct Trajectory {
-    x: Vec<f32>,
-    y: Vec<f32>,
-    z: Vec<f32>,
-    heading: Vec<f32>,
-}
-
-fn logged(scenario: &Scenario, track: usize) -> (Trajectory, Vec<bool>) {
-    let o = scenario.origin;
-    let states = &scenario.tracks[track].states;
-    let mut t = Trajectory::default();
-    let mut valid = Vec::with_capacity(STEPS);
-    for k in 0..STEPS {
-        let s = states.get(k).copied().unwrap_or_default();
-        t.x.push((f64::from(s.x) + o.x) as f32);
-        t.y.push((f64::from(s.y) + o.y) as f32);
-        t.z.push((f64::from(s.z) + o.z) as f32);
-        t.heading.push(s.heading);
-        valid.push(s.valid);
-    }
-    (t, valid)
-}
-
-/// The metrics computed so far, with the official field names.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+/// A scenario's metrics, with the official field names.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct SimAgentMetrics {
-    /// The scenario's id.
+    /// The scenario's id ("" for a dataset aggregate).
     pub scenario_id: String,
+    /// The realism meta-metric: the weighted sum of the likelihoods.
+    pub metametric: f32,
     /// Mean over rollouts and evaluated objects of the mean 3-D distance
     /// to the log over the log's valid steps (m).
     pub average_displacement_error: f32,
-    /// The smallest over rollouts of that mean (m).
-    pub min_average_displacement_error: f32,
     /// Linear-speed likelihood.
     pub linear_speed_likelihood: f32,
     /// Linear-acceleration likelihood.
@@ -82,11 +41,46 @@ pub struct SimAgentMetrics {
     pub distance_to_nearest_object_likelihood: f32,
     /// Collision-indication likelihood.
     pub collision_indication_likelihood: f32,
+    /// Time-to-collision likelihood.
+    pub time_to_collision_likelihood: f32,
+    /// Distance-to-road-edge likelihood.
+    pub distance_to_road_edge_likelihood: f32,
+    /// Off-road-indication likelihood.
+    pub offroad_indication_likelihood: f32,
+    /// The smallest over rollouts of the mean over objects of the ADE (m).
+    pub min_average_displacement_error: f32,
     /// Share of (rollout, evaluated object) with a collision.
     pub simulated_collision_rate: f32,
+    /// Share of (rollout, evaluated object) off the road.
+    pub simulated_offroad_rate: f32,
+    /// Traffic-light-violation likelihood.
+    pub traffic_light_violation_likelihood: f32,
+    /// Share of (rollout, evaluated object) that ran a red light.
+    pub simulated_traffic_light_violation_rate: f32,
 }
 
-/// `exp` of the mean log-likelihood over the masked cells.
+/// The meta-metric's buckets, with the official field names.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct BucketedMetrics {
+    /// The meta-metric.
+    pub realism_meta_metric: f32,
+    /// Weighted mean of the four kinematic likelihoods.
+    pub kinematic_metrics: f32,
+    /// Weighted mean of distance to objects, collisions and TTC.
+    pub interactive_metrics: f32,
+    /// Weighted mean of road-edge distance, off-road and traffic lights.
+    pub map_based_metrics: f32,
+    /// minADE (m).
+    pub min_ade: f32,
+    /// Collision rate.
+    pub simulated_collision_rate: f32,
+    /// Off-road rate.
+    pub simulated_offroad_rate: f32,
+    /// Red-light violation rate.
+    pub simulated_traffic_light_violation_rate: f32,
+}
+
+/// `exp` of the mean log-likelihood over the masked cells (1 when none).
 fn likelihood(ll: &[f32], mask: &[bool]) -> f32 {
     let (mut sum, mut n) = (0.0f64, 0usize);
     for (l, &m) in ll.iter().zip(mask) {
@@ -102,225 +96,297 @@ fn likelihood(ll: &[f32], mask: &[bool]) -> f32 {
     }
 }
 
-/// Scores `rollouts` (already validated against `scenario` with
+/// A time-series feature's log-likelihood cells and mask, built object by
+/// object.
+#[derive(Default)]
+struct Series {
+    ll: Vec<f32>,
+    mask: Vec<bool>,
+}
+
+impl Series {
+    fn add(&mut self, config: &FeatureConfig, sim: &[f32], log: &[f32], mask: &[bool]) {
+        self.ll.extend(histogram_log_likelihoods(config, sim, log));
+        self.mask.extend_from_slice(mask);
+    }
+
+    fn value(&self) -> f32 {
+        likelihood(&self.ll, &self.mask)
+    }
+}
+
+/// Whether `flags` hold at any step where `mask` does.
+fn any_masked(flags: impl IntoIterator<Item = bool>, mask: &[bool]) -> bool {
+    flags.into_iter().zip(mask).any(|(f, m)| f && *m)
+}
+
+/// Scores `rollouts` (validated against `scene` with
 /// [`super::validate_rollouts`]) under `config`.
 pub fn scenario_metrics(
-    scenario: &Scenario,
+    scene: &LogScene,
     rollouts: &ScenarioRollouts,
     config: &MetricsConfig,
 ) -> Result<SimAgentMetrics> {
-    if rollouts.joint_scenes.len() != ROLLOUTS {
+    let samples = scene.samples(rollouts)?;
+    score_samples(scene, &samples, config)
+}
+
+/// Scores 32 joint scenes of `scene` (see [`LogScene::samples`]).
+pub fn score_samples(
+    scene: &LogScene,
+    samples: &[Sample],
+    config: &MetricsConfig,
+) -> Result<SimAgentMetrics> {
+    if samples.len() != ROLLOUTS {
         return Err(Error::Config(format!(
-            "expected {ROLLOUTS} rollouts, got {}",
-            rollouts.joint_scenes.len()
+            "scenario {}: expected {ROLLOUTS} rollouts, got {}",
+            scene.scenario_id,
+            samples.len()
         )));
     }
-    let ids = eval_object_ids(scenario);
-    let features = [
-        (&config.linear_speed, 0usize),
-        (&config.linear_acceleration, 1),
-        (&config.angular_speed, 2),
-        (&config.angular_acceleration, 3),
-    ];
-    let mut ll: [Vec<f32>; 4] = Default::default();
-    let mut masks: [Vec<bool>; 4] = Default::default();
-    let mut ade_sum = vec![0.0f64; ROLLOUTS];
+    if scene.road_edges.is_empty() {
+        return Err(Error::Config(format!(
+            "scenario {} has no road edges: the off-road metrics are undefined (the official code refuses it too)",
+            scene.scenario_id
+        )));
+    }
+    let map = PreparedMap::new(scene);
+    let log = sample_features(scene, &map, &scene.log_sample());
+    let sims: Vec<Vec<ObjectFeatures>> = samples
+        .iter()
+        .map(|s| sample_features(scene, &map, s))
+        .collect();
+
+    let mut series: [Series; 7] = Default::default();
+    let (mut coll_ll, mut off_ll, mut tl_ll) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut collisions, mut offroads, mut violations) = (0usize, 0usize, 0usize);
+    let mut ade_per_rollout = vec![0.0f64; ROLLOUTS];
     let mut ade_all = 0.0f64;
-    for &id in &ids {
-        let track = scenario
-            .tracks
-            .iter()
-            .position(|t| t.id == id)
-            .expect("an evaluated id is a track");
-        let (log, valid) = logged(scenario, track);
-        let lk = kinematics(&log.x, &log.y, &log.z, &log.heading);
-        let log_feats = [
-            &lk.linear_speed,
-            &lk.linear_acceleration,
-            &lk.angular_speed,
-            &lk.angular_acceleration,
-        ];
-        let (speed_valid, accel_valid) = kinematic_validity(&valid[HISTORY_STEPS..]);
-        let mut sim: [Vec<f32>; 4] = Default::default();
-        let n_valid = valid.iter().filter(|v| **v).count().max(1);
-        for (r, scene) in rollouts.joint_scenes.iter().enumerate() {
-            let st = scene
-                .simulated_trajectories
-                .iter()
-                .find(|t| i64::from(t.object_id) == id)
-                .ok_or_else(|| Error::Config(format!("rollout {r} has no object {id}")))?;
-            let mut t = log.clone();
-            for k in 0..SIM_STEPS {
-                t.x[HISTORY_STEPS + k] = st.center_x[k];
-                t.y[HISTORY_STEPS + k] = st.center_y[k];
-                t.z[HISTORY_STEPS + k] = st.center_z[k];
-                t.heading[HISTORY_STEPS + k] = st.heading[k];
-            }
-            let k = kinematics(&t.x, &t.y, &t.z, &t.heading);
-            for (s, f) in sim.iter_mut().zip([
-                &k.linear_speed,
-                &k.linear_acceleration,
-                &k.angular_speed,
-                &k.angular_acceleration,
-            ]) {
-                s.extend_from_slice(&f[HISTORY_STEPS..]);
-            }
+    for (e, &row) in scene.eval.iter().enumerate() {
+        let agent = &scene.agents[row];
+        let valid = &agent.valid[HISTORY_STEPS..];
+        let (speed_valid, accel_valid) = kinematic_validity(valid);
+        let vehicle = agent.object_type == VEHICLE;
+        let ttc_mask: Vec<bool> = valid.iter().map(|v| *v && vehicle).collect();
+        let gather = |f: fn(&ObjectFeatures) -> &Vec<f32>| -> Vec<f32> {
+            sims.iter().flat_map(|s| f(&s[e]).iter().copied()).collect()
+        };
+        let l = &log[e];
+        let c = config;
+        series[0].add(
+            &c.linear_speed,
+            &gather(|f| &f.linear_speed),
+            &l.linear_speed,
+            &speed_valid,
+        );
+        series[1].add(
+            &c.linear_acceleration,
+            &gather(|f| &f.linear_acceleration),
+            &l.linear_acceleration,
+            &accel_valid,
+        );
+        series[2].add(
+            &c.angular_speed,
+            &gather(|f| &f.angular_speed),
+            &l.angular_speed,
+            &speed_valid,
+        );
+        series[3].add(
+            &c.angular_acceleration,
+            &gather(|f| &f.angular_acceleration),
+            &l.angular_acceleration,
+            &accel_valid,
+        );
+        series[4].add(
+            &c.distance_to_nearest_object,
+            &gather(|f| &f.distance_to_nearest_object),
+            &l.distance_to_nearest_object,
+            valid,
+        );
+        series[5].add(
+            &c.time_to_collision,
+            &gather(|f| &f.time_to_collision),
+            &l.time_to_collision,
+            &ttc_mask,
+        );
+        series[6].add(
+            &c.distance_to_road_edge,
+            &gather(|f| &f.distance_to_road_edge),
+            &l.distance_to_road_edge,
+            valid,
+        );
+
+        let collided = |f: &ObjectFeatures| {
+            any_masked(f.distance_to_nearest_object.iter().map(|d| *d < 0.0), valid)
+        };
+        let offroad = |f: &ObjectFeatures| {
+            any_masked(f.distance_to_road_edge.iter().map(|d| *d > 0.0), valid)
+        };
+        let ran_red = |f: &ObjectFeatures, mask: &[bool]| {
+            any_masked(f.traffic_light_violation.iter().copied(), mask)
+        };
+        let sim_coll: Vec<bool> = sims.iter().map(|s| collided(&s[e])).collect();
+        let sim_off: Vec<bool> = sims.iter().map(|s| offroad(&s[e])).collect();
+        let sim_tl: Vec<bool> = sims.iter().map(|s| ran_red(&s[e], &ttc_mask)).collect();
+        coll_ll.push(bernoulli_log_likelihood(
+            c.collision_indication.pseudocount,
+            &sim_coll,
+            collided(l),
+        ));
+        off_ll.push(bernoulli_log_likelihood(
+            c.offroad_indication.pseudocount,
+            &sim_off,
+            offroad(l),
+        ));
+        tl_ll.push(bernoulli_log_likelihood(
+            c.traffic_light_violation.pseudocount,
+            &sim_tl,
+            ran_red(l, &ttc_mask),
+        ));
+        collisions += sim_coll.iter().filter(|b| **b).count();
+        offroads += sim_off.iter().filter(|b| **b).count();
+        violations += sims.iter().filter(|s| ran_red(&s[e], valid)).count();
+
+        // ADE over all 91 steps: history steps add 0 but count.
+        let n_valid = agent.valid.iter().filter(|v| **v).count().max(1) as f64;
+        for (r, s) in samples.iter().enumerate() {
+            let t = &s.traj[row];
             let mut d = 0.0f64;
-            for (step, _) in valid.iter().enumerate().filter(|(_, v)| **v) {
+            for k in (0..STEPS).filter(|&k| agent.valid[k]) {
                 let (dx, dy, dz) = (
-                    t.x[step] - log.x[step],
-                    t.y[step] - log.y[step],
-                    t.z[step] - log.z[step],
+                    t.x[k] - agent.log.x[k],
+                    t.y[k] - agent.log.y[k],
+                    t.z[k] - agent.log.z[k],
                 );
                 d += f64::from((dx * dx + dy * dy + dz * dz).sqrt());
             }
-            let per = d / n_valid as f64;
-            ade_sum[r] += per;
-            ade_all += per;
-        }
-        for (f, k) in features {
-            ll[k].extend(histogram_log_likelihoods(
-                f,
-                &sim[k],
-                &log_feats[k][HISTORY_STEPS..],
-            ));
-            masks[k].extend_from_slice(if k == 0 || k == 2 {
-                &speed_valid
-            } else {
-                &accel_valid
-            });
+            ade_per_rollout[r] += d / n_valid;
+            ade_all += d / n_valid;
         }
     }
-    // Interaction: boxes of every sim agent at every scored step, the log's
-    // with its own dims and validity, each rollout's with the dims at the
-    // current step, valid.
-    let agents: Vec<usize> = {
-        let want = sim_agent_ids(scenario);
-        want.iter()
-            .map(|id| {
-                scenario
-                    .tracks
-                    .iter()
-                    .position(|t| t.id == *id)
-                    .expect("a sim agent is a track")
-            })
-            .collect()
-    };
-    let logs: Vec<(Trajectory, Vec<bool>)> = agents.iter().map(|&a| logged(scenario, a)).collect();
-    let current = HISTORY_STEPS - 1;
-    let dims: Vec<(f32, f32)> = agents
-        .iter()
-        .map(|&a| {
-            let s = scenario.tracks[a].states[current];
-            (s.length, s.width)
-        })
-        .collect();
-    let eval_rows: Vec<usize> = ids
-        .iter()
-        .map(|id| {
-            agents
-                .iter()
-                .position(|&a| scenario.tracks[a].id == *id)
-                .expect("evaluated objects are sim agents")
-        })
-        .collect();
-    // distances[object][rollout or log][step]
-    let log_dist: Vec<Vec<f32>> = {
-        let mut out = vec![Vec::with_capacity(SIM_STEPS); eval_rows.len()];
-        for step in HISTORY_STEPS..STEPS {
-            let (boxes, valid): (Vec<RoundedBox>, Vec<bool>) = agents
-                .iter()
-                .zip(&logs)
-                .zip(&dims)
-                .map(|((_, (t, v)), &(length, width))| {
-                    (
-                        RoundedBox {
-                            x: t.x[step],
-                            y: t.y[step],
-                            heading: t.heading[step],
-                            length,
-                            width,
-                        },
-                        v[step],
-                    )
-                })
-                .unzip();
-            for (k, &row) in eval_rows.iter().enumerate() {
-                out[k].push(nearest_object_distance(row, &boxes, &valid));
-            }
-        }
-        out
-    };
-    let mut sim_dist: Vec<Vec<f32>> =
-        vec![Vec::with_capacity(ROLLOUTS * SIM_STEPS); eval_rows.len()];
-    let mut sim_coll: Vec<Vec<bool>> = vec![Vec::with_capacity(ROLLOUTS); eval_rows.len()];
-    for scene in &rollouts.joint_scenes {
-        let trajs: Vec<&super::proto::SimulatedTrajectory> = agents
-            .iter()
-            .map(|&a| {
-                let id = scenario.tracks[a].id;
-                scene
-                    .simulated_trajectories
-                    .iter()
-                    .find(|t| i64::from(t.object_id) == id)
-                    .ok_or_else(|| Error::Config(format!("a rollout has no object {id}")))
-            })
-            .collect::<Result<_>>()?;
-        let mut hit = vec![false; eval_rows.len()];
-        let valid = vec![true; agents.len()];
-        for k in 0..SIM_STEPS {
-            let boxes: Vec<RoundedBox> = trajs
-                .iter()
-                .zip(&dims)
-                .map(|(t, &(length, width))| RoundedBox {
-                    x: t.center_x[k],
-                    y: t.center_y[k],
-                    heading: t.heading[k],
-                    length,
-                    width,
-                })
-                .collect();
-            for (e, &row) in eval_rows.iter().enumerate() {
-                let d = nearest_object_distance(row, &boxes, &valid);
-                sim_dist[e].push(d);
-                hit[e] |= d < 0.0 && logs[row].1[HISTORY_STEPS + k];
-            }
-        }
-        for (e, h) in hit.into_iter().enumerate() {
-            sim_coll[e].push(h);
-        }
-    }
-    let (mut dist_ll, mut dist_mask, mut coll_ll) = (Vec::new(), Vec::new(), Vec::new());
-    for (e, &row) in eval_rows.iter().enumerate() {
-        let v = &logs[row].1[HISTORY_STEPS..];
-        dist_ll.extend(histogram_log_likelihoods(
-            &config.distance_to_nearest_object,
-            &sim_dist[e],
-            &log_dist[e],
-        ));
-        dist_mask.extend_from_slice(v);
-        let log_hit = log_dist[e].iter().zip(v).any(|(d, ok)| *ok && *d < 0.0);
-        coll_ll.push(bernoulli_log_likelihood(
-            config.collision_indication.pseudocount,
-            &sim_coll[e],
-            log_hit,
-        ));
-    }
-    let all = vec![true; coll_ll.len()];
-    let collisions = sim_coll.iter().flatten().filter(|h| **h).count();
-
-    let n = ids.len().max(1) as f64;
-    Ok(SimAgentMetrics {
-        distance_to_nearest_object_likelihood: likelihood(&dist_ll, &dist_mask),
-        collision_indication_likelihood: likelihood(&coll_ll, &all),
-        simulated_collision_rate: collisions as f32 / (ROLLOUTS * eval_rows.len()).max(1) as f32,
-        scenario_id: scenario.scenario_id.clone(),
+    let all = vec![true; scene.eval.len()];
+    let n = scene.eval.len().max(1) as f64;
+    let cells = (ROLLOUTS * scene.eval.len()).max(1) as f32;
+    let mut m = SimAgentMetrics {
+        scenario_id: scene.scenario_id.clone(),
+        metametric: 0.0,
         average_displacement_error: (ade_all / (n * ROLLOUTS as f64)) as f32,
-        min_average_displacement_error: ade_sum.iter().map(|s| s / n).fold(f64::INFINITY, f64::min)
-            as f32,
-        linear_speed_likelihood: likelihood(&ll[0], &masks[0]),
-        linear_acceleration_likelihood: likelihood(&ll[1], &masks[1]),
-        angular_speed_likelihood: likelihood(&ll[2], &masks[2]),
-        angular_acceleration_likelihood: likelihood(&ll[3], &masks[3]),
-    })
+        linear_speed_likelihood: series[0].value(),
+        linear_acceleration_likelihood: series[1].value(),
+        angular_speed_likelihood: series[2].value(),
+        angular_acceleration_likelihood: series[3].value(),
+        distance_to_nearest_object_likelihood: series[4].value(),
+        collision_indication_likelihood: likelihood(&coll_ll, &all),
+        time_to_collision_likelihood: series[5].value(),
+        distance_to_road_edge_likelihood: series[6].value(),
+        offroad_indication_likelihood: likelihood(&off_ll, &all),
+        min_average_displacement_error: ade_per_rollout
+            .iter()
+            .map(|s| s / n)
+            .fold(f64::INFINITY, f64::min) as f32,
+        simulated_collision_rate: collisions as f32 / cells,
+        simulated_offroad_rate: offroads as f32 / cells,
+        traffic_light_violation_likelihood: likelihood(&tl_ll, &all),
+        simulated_traffic_light_violation_rate: violations as f32 / cells,
+    };
+    m.metametric = metametric(&m, config);
+    Ok(m)
+}
+
+/// `(weight, likelihood)` of the ten features, in config order, grouped
+/// as kinematic (4), interactive (3), map-based (3).
+fn weighted(m: &SimAgentMetrics, c: &MetricsConfig) -> [(f32, f32); 10] {
+    [
+        (c.linear_speed.weight, m.linear_speed_likelihood),
+        (
+            c.linear_acceleration.weight,
+            m.linear_acceleration_likelihood,
+        ),
+        (c.angular_speed.weight, m.angular_speed_likelihood),
+        (
+            c.angular_acceleration.weight,
+            m.angular_acceleration_likelihood,
+        ),
+        (
+            c.distance_to_nearest_object.weight,
+            m.distance_to_nearest_object_likelihood,
+        ),
+        (
+            c.collision_indication.weight,
+            m.collision_indication_likelihood,
+        ),
+        (c.time_to_collision.weight, m.time_to_collision_likelihood),
+        (
+            c.distance_to_road_edge.weight,
+            m.distance_to_road_edge_likelihood,
+        ),
+        (c.offroad_indication.weight, m.offroad_indication_likelihood),
+        (
+            c.traffic_light_violation.weight,
+            m.traffic_light_violation_likelihood,
+        ),
+    ]
+}
+
+/// The meta-metric: `sum w_f L_f` (summed in `f64`, stored `f32`).
+pub fn metametric(m: &SimAgentMetrics, config: &MetricsConfig) -> f32 {
+    weighted(m, config)
+        .iter()
+        .map(|(w, l)| f64::from(*w) * f64::from(*l))
+        .sum::<f64>() as f32
+}
+
+/// The buckets of `m`: each the weighted mean of its likelihoods (0 where
+/// a bucket's weights are all zero).
+pub fn bucketed(m: &SimAgentMetrics, config: &MetricsConfig) -> BucketedMetrics {
+    let w = weighted(m, config);
+    let bucket = |part: &[(f32, f32)]| {
+        let total: f64 = part.iter().map(|(w, _)| f64::from(*w)).sum();
+        if total == 0.0 {
+            return 0.0;
+        }
+        (part
+            .iter()
+            .map(|(w, l)| f64::from(*w) * f64::from(*l))
+            .sum::<f64>()
+            / total) as f32
+    };
+    BucketedMetrics {
+        realism_meta_metric: m.metametric,
+        kinematic_metrics: bucket(&w[0..4]),
+        interactive_metrics: bucket(&w[4..7]),
+        map_based_metrics: bucket(&w[7..10]),
+        min_ade: m.min_average_displacement_error,
+        simulated_collision_rate: m.simulated_collision_rate,
+        simulated_offroad_rate: m.simulated_offroad_rate,
+        simulated_traffic_light_violation_rate: m.simulated_traffic_light_violation_rate,
+    }
+}
+
+/// The dataset aggregate (`aggregate_scenario_metrics`): the plain mean of
+/// every field over `scenarios` (scenario id empty).
+pub fn aggregate(scenarios: &[SimAgentMetrics]) -> SimAgentMetrics {
+    let n = scenarios.len().max(1) as f64;
+    let mean = |f: fn(&SimAgentMetrics) -> f32| {
+        (scenarios.iter().map(|m| f64::from(f(m))).sum::<f64>() / n) as f32
+    };
+    SimAgentMetrics {
+        scenario_id: String::new(),
+        metametric: mean(|m| m.metametric),
+        average_displacement_error: mean(|m| m.average_displacement_error),
+        linear_speed_likelihood: mean(|m| m.linear_speed_likelihood),
+        linear_acceleration_likelihood: mean(|m| m.linear_acceleration_likelihood),
+        angular_speed_likelihood: mean(|m| m.angular_speed_likelihood),
+        angular_acceleration_likelihood: mean(|m| m.angular_acceleration_likelihood),
+        distance_to_nearest_object_likelihood: mean(|m| m.distance_to_nearest_object_likelihood),
+        collision_indication_likelihood: mean(|m| m.collision_indication_likelihood),
+        time_to_collision_likelihood: mean(|m| m.time_to_collision_likelihood),
+        distance_to_road_edge_likelihood: mean(|m| m.distance_to_road_edge_likelihood),
+        offroad_indication_likelihood: mean(|m| m.offroad_indication_likelihood),
+        min_average_displacement_error: mean(|m| m.min_average_displacement_error),
+        simulated_collision_rate: mean(|m| m.simulated_collision_rate),
+        simulated_offroad_rate: mean(|m| m.simulated_offroad_rate),
+        traffic_light_violation_likelihood: mean(|m| m.traffic_light_violation_likelihood),
+        simulated_traffic_light_violation_rate: mean(|m| m.simulated_traffic_light_violation_rate),
+    }
 }

@@ -12,8 +12,8 @@ use std::path::Path;
 use prost::Message;
 
 use super::proto as pb;
+use super::scene::LogScene;
 use crate::error::{Error, Result};
-use crate::scenario::Scenario;
 
 /// Joint scenes (rollouts) per scenario in a valid submission.
 pub const ROLLOUTS: usize = 32;
@@ -75,24 +75,12 @@ pub fn write_submission(path: &Path, submission: &Submission) -> Result<()> {
     })
 }
 
-/// Track ids of the scenario's sim agents: the tracks valid at the current
-/// step, in track order.
-pub fn sim_agent_ids(scenario: &Scenario) -> Vec<i64> {
-    let t = scenario.current_time_index;
-    scenario
-        .tracks
-        .iter()
-        .filter(|tr| tr.states.get(t).is_some_and(|s| s.valid))
-        .map(|tr| tr.id)
-        .collect()
-}
-
 /// The official validity checks of `rollouts` for `scenario`; `file` and
 /// `record` (the rollouts' index in the submission) name the place in
 /// errors, which also name the rollout and object.
 pub fn validate_rollouts(
     rollouts: &pb::ScenarioRollouts,
-    scenario: &Scenario,
+    scenario: &LogScene,
     file: &str,
     record: usize,
 ) -> Result<()> {
@@ -121,7 +109,7 @@ pub fn validate_rollouts(
             ),
         ));
     }
-    let mut want = sim_agent_ids(scenario);
+    let mut want = scenario.sim_agent_ids();
     want.sort_unstable();
     for (r, scene) in rollouts.joint_scenes.iter().enumerate() {
         let mut got: Vec<i64> = scene

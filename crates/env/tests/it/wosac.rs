@@ -4,15 +4,14 @@
 
 use crate::common::fixture;
 
-use mdgsim_env::load_scenario;
 use mdgsim_env::wosac::{self, ROLLOUTS, SIM_STEPS, Submission};
 
-fn official() -> Option<(Submission, mdgsim_env::scenario::Scenario)> {
+fn official() -> Option<(Submission, wosac::LogScene)> {
     let sub = fixture("wosac/test_submission.binproto")?;
     let scen = fixture("womd/motion_data_one_scenario.tfrecord")?;
     Some((
         wosac::read_submission(&sub).unwrap(),
-        load_scenario(&scen, None, 0).unwrap(),
+        wosac::read_log_scenes(&scen, None).unwrap().remove(0),
     ))
 }
 
@@ -26,7 +25,7 @@ fn the_official_test_submission_reads_validates_and_round_trips() {
     assert_eq!(r.scenario_id, "637f20cafde22ff8");
     assert_eq!(r.joint_scenes.len(), ROLLOUTS);
     assert_eq!(
-        wosac::sim_agent_ids(&scenario).len(),
+        scenario.sim_agent_ids().len(),
         50,
         "the scenario has 50 sim agents"
     );
@@ -147,64 +146,69 @@ fn official_scores(config: &str) -> Option<serde_json::Value> {
     Some(serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
 }
 
+/// Every field of the official `SimAgentMetrics` and buckets, from the
+/// reference JSON of `config`, against ours.
+fn compare(config: &str, got: &wosac::SimAgentMetrics, tol: f64) -> f64 {
+    let Some(want) = official_scores(config) else {
+        return 0.0;
+    };
+    let c = wosac::MetricsConfig::from_name(config).unwrap();
+    let ours = serde_json::to_value(got).unwrap();
+    let buckets = serde_json::to_value(wosac::bucketed(got, &c)).unwrap();
+    let mut worst = 0.0f64;
+    for (section, mine) in [("metrics", &ours), ("bucketed", &buckets)] {
+        let fields = want[section].as_object().unwrap();
+        for (field, w) in fields {
+            if field == "scenario_id" {
+                assert_eq!(mine[field], *w);
+                continue;
+            }
+            let Some(v) = mine[field].as_f64() else {
+                panic!("{config}: we have no {section}.{field}");
+            };
+            let d = (v - w.as_f64().unwrap()).abs();
+            eprintln!("{config} {section}.{field}: {v} vs official {w} (|d| {d:.2e})");
+            worst = worst.max(d);
+            assert!(d < tol, "{config} {section}.{field}: {v} vs official {w}");
+        }
+        assert_eq!(
+            fields.len(),
+            mine.as_object().unwrap().len(),
+            "{config} {section}: as many fields as the official"
+        );
+    }
+    worst
+}
+
 #[test]
-fn kinematic_and_interaction_likelihoods_and_ade_match_the_official_scores() {
-    let Some((sub, scenario)) = official() else {
+fn every_metric_matches_the_official_scores_in_every_config() {
+    let Some((sub, scene)) = official() else {
         return;
     };
-    assert_eq!(
-        wosac::metrics::eval_object_ids(&scenario),
-        [1675, 1676, 2320, 2406]
-    );
-    for (name, config) in [
-        ("challenge_2024", wosac::MetricsConfig::challenge_2024()),
-        ("challenge_2025", wosac::MetricsConfig::challenge_2025()),
-    ] {
-        let Some(want) = official_scores(name) else {
-            return;
-        };
-        let got = wosac::scenario_metrics(&scenario, &sub.scenario_rollouts[0], &config).unwrap();
-        let m = &want["metrics"];
-        for (field, value) in [
-            ("average_displacement_error", got.average_displacement_error),
-            (
-                "min_average_displacement_error",
-                got.min_average_displacement_error,
-            ),
-            ("linear_speed_likelihood", got.linear_speed_likelihood),
-            (
-                "linear_acceleration_likelihood",
-                got.linear_acceleration_likelihood,
-            ),
-            ("angular_speed_likelihood", got.angular_speed_likelihood),
-            (
-                "angular_acceleration_likelihood",
-                got.angular_acceleration_likelihood,
-            ),
-            (
-                "distance_to_nearest_object_likelihood",
-                got.distance_to_nearest_object_likelihood,
-            ),
-            (
-                "collision_indication_likelihood",
-                got.collision_indication_likelihood,
-            ),
-            ("simulated_collision_rate", got.simulated_collision_rate),
-        ] {
-            let w = m[field].as_f64().unwrap();
-            let d = (f64::from(value) - w).abs();
-            // The bound is 1e-4; every field but the distance to
-            // the nearest object is within the 1e-6 mark (that one is 2.7e-5
-            // off: some box-distance arithmetic still differs in f32).
-            let tol = if field == "distance_to_nearest_object_likelihood" {
-                1e-4
-            } else {
-                1e-6
-            };
-            eprintln!("{name} {field}: {value} vs official {w} (|d| {d:.2e})");
-            assert!(d < tol, "{name} {field}: {value} vs official {w}");
-        }
+    assert_eq!(scene.eval_ids(), [1675, 1676, 2320, 2406]);
+    let mut worst = 0.0f64;
+    for name in ["challenge_2024", "challenge_2025", "testdata_test_config"] {
+        let config = wosac::MetricsConfig::from_name(name).unwrap();
+        let got = wosac::scenario_metrics(&scene, &sub.scenario_rollouts[0], &config).unwrap();
+        worst = worst.max(compare(name, &got, 1e-6));
     }
+    eprintln!("largest difference from the official scores: {worst:.2e}");
+}
+
+#[test]
+fn a_written_submission_scores_the_same() {
+    let Some((sub, scene)) = official() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("again.binproto");
+    wosac::write_submission(&path, &sub).unwrap();
+    let back = wosac::read_submission(&path).unwrap();
+    let c = wosac::MetricsConfig::challenge_2025();
+    assert_eq!(
+        wosac::scenario_metrics(&scene, &back.scenario_rollouts[0], &c).unwrap(),
+        wosac::scenario_metrics(&scene, &sub.scenario_rollouts[0], &c).unwrap()
+    );
 }
 
 #[test]
