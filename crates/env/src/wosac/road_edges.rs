@@ -261,13 +261,14 @@ mod tests {
         let (d, _) = edges.signed_distance([23.0, -4.0, 0.0], None);
         assert!((d - 5.0).abs() < 1e-5, "{d}");
         // An overpass 5 m up is farther in stretched 3-D than the road
-        // edge 4 m away at the same height.
+        // edge 4 m away at the same height (on whose starboard side the
+        // point lies: off-road).
         let two = RoadEdges::new(&[
             vec![[0.0, 1.0, 5.0], [10.0, 1.0, 5.0]],
             vec![[0.0, 5.0, 0.0], [10.0, 5.0, 0.0]],
         ]);
         let (d, (e, _)) = two.signed_distance([5.0, 1.0, 0.0], None);
         assert_eq!(e, 1);
-        assert!((d + 4.0).abs() < 1e-6, "{d}");
+        assert!((d - 4.0).abs() < 1e-6, "{d}");
     }
 }
