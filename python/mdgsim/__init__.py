@@ -51,6 +51,7 @@ from .errors import (
     TruncatedFileError,
 )
 from .bench import benchmark
+from .sim_agents import wosac
 from .config import Builtin, EnvConfig
 from .ego import EgoEnv
 from .infos import NOT_APPLICABLE
@@ -70,6 +71,7 @@ _register()
 
 __all__ = [
     "benchmark",
+    "wosac",
     "MDGActor",
     "MDGTraffic",
     "FAMILIES",

@@ -32,6 +32,10 @@ __all__ = [
     "render_rollout",
     "save_scenarios",
     "train",
+    "wosac_aggregate",
+    "wosac_score",
+    "wosac_simulate",
+    "wosac_write_submission",
 ]
 __version__: str
 BUILTIN_MAX_TRACKS_TO_PREDICT: int
@@ -328,3 +332,21 @@ def bench_run(
 def bench_summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]: ...
 def bench_plots(dir: str | os.PathLike[str], rows: list[dict[str, Any]]) -> None: ...
 def bench_row(env: Env, k: int, index: int, planner: str, background: str) -> dict[str, Any]: ...
+def wosac_score(
+    scenario_files: list[str | os.PathLike[str]], submission: str | os.PathLike[str], config: str
+) -> list[dict[str, Any]]: ...
+def wosac_simulate(
+    scenarios: list[Any],
+    indices: list[int],
+    policy: str,
+    model: MdgPolicy | None,
+    rollouts: int,
+    seed: int,
+    config: str,
+    threads: int,
+    keep: bool,
+) -> tuple[list[dict[str, Any]], list[bytes]]: ...
+def wosac_aggregate(metrics: list[dict[str, Any]], config: str) -> dict[str, Any]: ...
+def wosac_write_submission(
+    path: str | os.PathLike[str], parts: list[bytes], method: str, closed_loop: bool
+) -> None: ...

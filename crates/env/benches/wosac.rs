@@ -27,7 +27,7 @@ fn bench_score(c: &mut Criterion) {
         return;
     };
     let sub = wosac::read_submission(&sub).unwrap();
-    let scene = wosac::read_log_scenes(&scen, None).unwrap().remove(0);
+    let scene = wosac::read_log_scenes(&scen, None).unwrap().remove(0).1;
     let config = wosac::MetricsConfig::challenge_2025();
     let rollouts = &sub.scenario_rollouts[0];
     let mut group = c.benchmark_group("wosac");

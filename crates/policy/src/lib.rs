@@ -44,6 +44,7 @@ pub mod eval;
 pub mod model;
 pub mod sampling;
 pub mod train;
+pub mod wosac;
 
 pub use config::{MapAround, MdgConfig};
 pub use error::{Error, Result};

@@ -29,6 +29,7 @@ mod runs;
 mod scenario;
 mod traffic;
 mod vector;
+mod wosac;
 
 /// The native module.
 #[pymodule]
@@ -57,6 +58,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bench::bench_summarise, m)?)?;
     m.add_function(wrap_pyfunction!(bench::bench_plots, m)?)?;
     m.add_function(wrap_pyfunction!(bench::bench_row, m)?)?;
+    m.add_function(wrap_pyfunction!(wosac::wosac_score, m)?)?;
+    m.add_function(wrap_pyfunction!(wosac::wosac_simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(wosac::wosac_aggregate, m)?)?;
+    m.add_function(wrap_pyfunction!(wosac::wosac_write_submission, m)?)?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::eval_openloop, m)?)?;
     m.add_function(wrap_pyfunction!(runs::eval_guidance, m)?)?;

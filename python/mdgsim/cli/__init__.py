@@ -1,6 +1,6 @@
 """The ``mdgsim`` command line: one module per family of subcommands
 (:mod:`.scenes`: inspect, render; :mod:`.train`; :mod:`.evaluate`: the
-three evaluations; :mod:`.bench`: the planner benchmark), sharing arguments through argparse parents
+three evaluations; :mod:`.bench`: the planner benchmark; :mod:`.wosac`: the Sim Agents metrics), sharing arguments through argparse parents
 (:mod:`.common`)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import MdgsimError
-from . import bench, evaluate, scenes, train
+from . import bench, evaluate, scenes, train, wosac
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_commands(sub)
     evaluate.add_commands(sub)
     bench.add_commands(sub)
+    wosac.add_commands(sub)
     return p
 
 

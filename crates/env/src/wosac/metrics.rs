@@ -20,7 +20,7 @@ use super::submission::ROLLOUTS;
 use crate::error::{Error, Result};
 
 /// A scenario's metrics, with the official field names.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct SimAgentMetrics {
     /// The scenario's id ("" for a dataset aggregate).
     pub scenario_id: String,
@@ -389,4 +389,62 @@ pub fn aggregate(scenarios: &[SimAgentMetrics]) -> SimAgentMetrics {
         traffic_light_violation_likelihood: mean(|m| m.traffic_light_violation_likelihood),
         simulated_traffic_light_violation_rate: mean(|m| m.simulated_traffic_light_violation_rate),
     }
+}
+
+/// Scores every scenario of `submission` against `scenes` (matched by
+/// scenario id; each checked with [`super::validate_rollouts`]), in
+/// parallel on the current rayon pool, in the submission's order. A
+/// scenario of the submission that no scene holds, a scene without
+/// rollouts, or a scenario submitted twice is an error naming it; `file`
+/// names the submission.
+pub fn score_submission(
+    scenes: &[LogScene],
+    submission: &super::Submission,
+    config: &MetricsConfig,
+    file: &str,
+) -> Result<Vec<SimAgentMetrics>> {
+    use rayon::prelude::*;
+    let mut seen = std::collections::HashSet::new();
+    let mut pairs = Vec::with_capacity(submission.scenario_rollouts.len());
+    for (k, r) in submission.scenario_rollouts.iter().enumerate() {
+        if !seen.insert(r.scenario_id.as_str()) {
+            return Err(Error::Schema {
+                file: file.to_string(),
+                record: k,
+                field: "scenario_rollouts".into(),
+                detail: format!("scenario {} is submitted twice", r.scenario_id),
+            });
+        }
+        let scene = scenes
+            .iter()
+            .find(|s| s.scenario_id == r.scenario_id)
+            .ok_or_else(|| Error::Schema {
+                file: file.to_string(),
+                record: k,
+                field: "scenario_id".into(),
+                detail: format!(
+                    "scenario {} is in the submission but in none of the {} scenarios given",
+                    r.scenario_id,
+                    scenes.len()
+                ),
+            })?;
+        super::validate_rollouts(r, scene, file, k)?;
+        pairs.push((scene, r));
+    }
+    if let Some(s) = scenes
+        .iter()
+        .find(|s| !seen.contains(s.scenario_id.as_str()))
+    {
+        return Err(Error::Format {
+            file: file.to_string(),
+            detail: format!(
+                "the submission has no rollouts of scenario {}",
+                s.scenario_id
+            ),
+        });
+    }
+    pairs
+        .into_par_iter()
+        .map(|(scene, r)| scenario_metrics(scene, r, config))
+        .collect()
 }

@@ -31,7 +31,9 @@ pub mod traffic_lights;
 pub mod ttc;
 
 pub use config::MetricsConfig;
-pub use metrics::{BucketedMetrics, SimAgentMetrics, aggregate, bucketed, scenario_metrics};
+pub use metrics::{
+    BucketedMetrics, SimAgentMetrics, aggregate, bucketed, scenario_metrics, score_submission,
+};
 pub use scene::{LogScene, Sample, read_log_scenes};
 pub use submission::{
     ROLLOUTS, SIM_STEPS, Submission, decode_submission, encode_submission, read_submission,

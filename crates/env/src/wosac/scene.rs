@@ -39,6 +39,8 @@ pub struct Agent {
     pub width: f32,
     /// Height (m).
     pub height: f32,
+    /// Velocity at the current step (m/s, global x and y).
+    pub velocity: [f32; 2],
     /// The logged trajectory, `[STEPS]`, raw values where invalid.
     pub log: Trajectory,
     /// Logged validity, `[STEPS]`.
@@ -135,6 +137,7 @@ impl LogScene {
                 length: now.length,
                 width: now.width,
                 height: now.height,
+                velocity: [now.velocity_x, now.velocity_y],
                 log,
                 valid,
             });
@@ -289,13 +292,13 @@ impl LogScene {
     }
 }
 
-/// Reads every scenario of `path` as the metrics see it: WOMD records
-/// from their protos (exact), JSON scenarios through their model.
-/// `format` `None` infers it from the file name.
+/// Reads every scenario of `path`, as the simulator loads it and as the
+/// metrics see it: WOMD records from their protos (exact), JSON scenarios
+/// through their model. `format` `None` infers it from the file name.
 pub fn read_log_scenes(
     path: &std::path::Path,
     format: Option<crate::io::Format>,
-) -> Result<Vec<LogScene>> {
+) -> Result<Vec<(Scenario, LogScene)>> {
     use prost::Message;
     let format = match format {
         Some(f) => f,
@@ -312,19 +315,19 @@ pub fn read_log_scenes(
                 break;
             }
             // The model's checks first: they name the record and field.
-            crate::io::decode_scenario(&buf, &file, record)?;
+            let model = crate::io::decode_scenario(&buf, &file, record)?;
             let proto = pb::Scenario::decode(&buf[..]).map_err(|e| Error::Format {
                 file: file.clone(),
                 detail: format!("record {record}: not a Scenario protobuf: {e}"),
             })?;
-            out.push(LogScene::from_proto(
-                &proto,
-                &format!("{file} (record {record})"),
-            )?);
+            let scene = LogScene::from_proto(&proto, &format!("{file} (record {record})"))?;
+            out.push((model, scene));
         }
     } else {
         for s in crate::io::ScenarioReader::open(path, Some(format))? {
-            out.push(LogScene::from_scenario(&s?)?);
+            let s = s?;
+            let scene = LogScene::from_scenario(&s)?;
+            out.push((s, scene));
         }
     }
     Ok(out)

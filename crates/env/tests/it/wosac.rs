@@ -11,7 +11,7 @@ fn official() -> Option<(Submission, wosac::LogScene)> {
     let scen = fixture("womd/motion_data_one_scenario.tfrecord")?;
     Some((
         wosac::read_submission(&sub).unwrap(),
-        wosac::read_log_scenes(&scen, None).unwrap().remove(0),
+        wosac::read_log_scenes(&scen, None).unwrap().remove(0).1,
     ))
 }
 
@@ -236,4 +236,115 @@ fn histogram_edges_are_the_official_f32_values() {
             .collect();
         assert_eq!(f.edges(), want, "{name}");
     }
+}
+
+#[test]
+fn a_submission_must_match_its_scenarios_and_be_whole() {
+    let Some((sub, scene)) = official() else {
+        return;
+    };
+    let c = wosac::MetricsConfig::challenge_2025();
+    let scenes = [scene.clone()];
+    assert_eq!(
+        wosac::score_submission(&scenes, &sub, &c, "s.bin").unwrap()[0],
+        wosac::scenario_metrics(&scene, &sub.scenario_rollouts[0], &c).unwrap()
+    );
+    let mut other = scene.clone();
+    other.scenario_id = "other".into();
+    let e = wosac::score_submission(&[other.clone()], &sub, &c, "s.bin")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("s.bin") && e.contains("637f20cafde22ff8 is in the submission but in none"),
+        "{e}"
+    );
+    let e = wosac::score_submission(&[scene.clone(), other], &sub, &c, "s.bin")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no rollouts of scenario other"), "{e}");
+    let mut twice = sub.clone();
+    twice
+        .scenario_rollouts
+        .push(sub.scenario_rollouts[0].clone());
+    let e = wosac::score_submission(&scenes, &twice, &c, "s.bin")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("submitted twice"), "{e}");
+    // A truncated file names itself.
+    let bytes = wosac::encode_submission(&sub);
+    let e = wosac::decode_submission(&bytes[..bytes.len() / 2], "cut.bin")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cut.bin") && e.contains("not a SimAgentsChallengeSubmission"),
+        "{e}"
+    );
+}
+
+/// The official traffic-light test's idea on the real scenario: moving the
+/// SDC across a stop line on red makes it run the light; the log does not.
+#[test]
+fn red_lights_are_run_only_when_crossed_on_red() {
+    let Some((_, scene)) = official() else {
+        return;
+    };
+    let map = wosac::features::PreparedMap::new(&scene);
+    let log = wosac::features::sample_features(&scene, &map, &scene.log_sample());
+    assert!(
+        log.iter()
+            .all(|f| !f.traffic_light_violation.contains(&true))
+    );
+    // A red signal with its stop point: send the SDC through it.
+    let red = scene
+        .signals
+        .iter()
+        .enumerate()
+        .skip(11)
+        .find_map(|(t, s)| {
+            s.iter()
+                .find(|x| x.state == 4 || x.state == 1)
+                .map(|x| (t, *x))
+        });
+    let Some((t, signal)) = red else {
+        eprintln!("no red signal in the scenario");
+        return;
+    };
+    let (_, lane) = scene
+        .lanes
+        .iter()
+        .find(|(id, _)| *id == signal.lane)
+        .unwrap();
+    // The lane's direction at its point nearest the stop point.
+    let p = signal.stop_point;
+    let k = (0..lane.len() - 1)
+        .min_by(|&i, &j| {
+            let d = |i: usize| (lane[i][0] - p[0]).hypot(lane[i][1] - p[1]);
+            d(i).total_cmp(&d(j))
+        })
+        .unwrap();
+    let (dx, dy) = (lane[k + 1][0] - lane[k][0], lane[k + 1][1] - lane[k][1]);
+    let n = dx.hypot(dy);
+    let (ux, uy) = (dx / n, dy / n);
+    let mut sample = scene.log_sample();
+    let row = scene.eval[scene.eval.len() - 1];
+    // One metre before the stop point at t - 1, one metre past it at t.
+    let t = t.max(12);
+    for (step, off) in [(t - 1, -1.0f32), (t, 1.0)] {
+        sample.traj[row].x[step] = p[0] + off * ux;
+        sample.traj[row].y[step] = p[1] + off * uy;
+        sample.valid[row][step] = true;
+    }
+    let got = wosac::features::sample_features(&scene, &map, &sample);
+    let e = scene.eval.iter().position(|&r| r == row).unwrap();
+    eprintln!("red signal on lane {} at step {t}", signal.lane);
+    assert!(
+        got[e].traffic_light_violation.contains(&true),
+        "driving through the red light of lane {} is a violation",
+        signal.lane
+    );
+    // Green or not crossing: no violation (the log at those steps).
+    assert!(
+        !got[e].traffic_light_violation[..t - 12].contains(&true),
+        "no violation before the crossing"
+    );
 }

@@ -16,3 +16,4 @@ mod run;
 mod sampling;
 mod scene;
 mod training;
+mod wosac;

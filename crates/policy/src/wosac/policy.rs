@@ -1,0 +1,102 @@
+//! What drives the sim agents of a rollout.
+
+use std::sync::Arc;
+
+use crate::closed_loop::controller::ControllerOptions;
+use crate::error::{Error, Result};
+use crate::model::mdg::Mdg;
+
+/// The policy names [`SimAgentPolicy::from_name`] takes besides a checkpoint.
+pub const SIM_AGENT_POLICY_NAMES: [&str; 5] =
+    ["log", "constant_velocity", "idm", "mdg", "mdg_no_reuse"];
+
+/// What drives every sim agent (the tracks valid at the current step).
+#[derive(Clone, Debug)]
+pub enum SimAgentPolicy {
+    /// The logged future copied as-is (`converters.scenario_to_joint_scene`):
+    /// reads the future, not a valid sim agent.
+    Log,
+    /// `p_k = p_10 + k 0.1 v_10` for k = 1..80, z and heading held.
+    ConstantVelocity,
+    /// The simulator's IDM for vehicles, routed to each vehicle's last
+    /// logged position (reads the future); other agents at constant velocity.
+    Idm,
+    /// MDG for vehicles in closed loop (1 Hz; with or without reuse; no
+    /// route guidance and no logged rows, so it reads only the history);
+    /// other agents at constant velocity.
+    Mdg {
+        /// Name in tables.
+        name: String,
+        /// The model.
+        model: Arc<Mdg>,
+        /// Closed-loop settings (the seed is replaced per rollout).
+        options: ControllerOptions,
+    },
+}
+
+/// MDG's settings for sim agents: the closed-loop defaults (1 Hz, one
+/// denoising step, reuse) without route guidance or logged rows.
+pub fn sim_agent_options(reuse: bool) -> ControllerOptions {
+    ControllerOptions {
+        reuse,
+        route_guidance: false,
+        known_log: false,
+        ..ControllerOptions::default()
+    }
+}
+
+impl SimAgentPolicy {
+    /// The policy called `name`: one of [`SIM_AGENT_POLICY_NAMES`], or
+    /// (with a model) a checkpoint's name, driven as `mdg`; the MDG ones
+    /// need `model`.
+    pub fn from_name(name: &str, model: Option<Arc<Mdg>>) -> Result<Self> {
+        match (name, model) {
+            ("log", None) => Ok(Self::Log),
+            ("constant_velocity", None) => Ok(Self::ConstantVelocity),
+            ("idm", None) => Ok(Self::Idm),
+            ("mdg" | "mdg_no_reuse", None) => {
+                Err(Error::Config(format!("the {name} policy needs a model")))
+            }
+            (n, Some(model))
+                if !n.is_empty() && !["log", "constant_velocity", "idm"].contains(&n) =>
+            {
+                Ok(Self::Mdg {
+                    name: n.to_string(),
+                    model,
+                    options: sim_agent_options(n != "mdg_no_reuse"),
+                })
+            }
+            (n, _) => Err(Error::Config(format!(
+                "unknown sim-agent policy {n:?}: expected one of {} or a checkpoint file",
+                SIM_AGENT_POLICY_NAMES.join(", ")
+            ))),
+        }
+    }
+
+    /// Name in tables.
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Log => "log",
+            Self::ConstantVelocity => "constant_velocity",
+            Self::Idm => "idm",
+            Self::Mdg { name, .. } => name,
+        }
+    }
+
+    /// Whether the policy reads the logged future (then it is not a valid
+    /// sim agent: the challenge allows only the history up to the current
+    /// step): log replay, IDM's routes to the logged end, and MDG with
+    /// route guidance (built from the logged path) or logged rows.
+    pub fn reads_logged_future(&self) -> bool {
+        match self {
+            Self::Log | Self::Idm => true,
+            Self::ConstantVelocity => false,
+            Self::Mdg { options, .. } => options.route_guidance || options.known_log,
+        }
+    }
+
+    /// Whether the rollouts differ with the seed.
+    pub fn is_stochastic(&self) -> bool {
+        matches!(self, Self::Mdg { .. })
+    }
+}

@@ -1,0 +1,188 @@
+"""``mdgsim.wosac`` (this module: ``mdgsim.sim_agents``): the Waymo Open Sim Agents Challenge realism metrics,
+as the official package computes them (in Rust, ``mdgsim_env::wosac``),
+of a submission file or of rollouts simulated here.
+
+- Score a submission: ``mdgsim.wosac("validation.tfrecord-*",
+  submission="sub.binproto")``.
+- Simulate and score: ``mdgsim.wosac("builtin", policy="mdg")`` runs 32
+  closed-loop rollouts of 8 s for every sim agent of each scenario
+  (``log``, ``constant_velocity``, ``idm``, ``mdg``, ``mdg_no_reuse`` or a
+  checkpoint) and scores them; ``write_submission=`` saves them as a
+  ``SimAgentsChallengeSubmission``.
+
+A policy that reads the logged future (log replay; IDM, whose routes end
+at the logged final position) is not a valid sim agent: the challenge
+allows only the history up to the current step. The result says so in
+``valid_sim_agent``, and the command line marks it in its table.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from . import _core
+from .bench import HELD_OUT_SEED, _scenario_specs
+from .errors import ConfigError
+from .policy import MDGPolicy
+
+#: Sim-agent policies besides checkpoint files.
+POLICIES = ("log", "constant_velocity", "idm", "mdg", "mdg_no_reuse")
+#: Policies that read the logged future (not valid sim agents).
+READS_LOG = ("log", "idm")
+#: Metrics configs by name, and the official names the results use.
+CONFIGS = {"2024": "challenge_2024", "2025": "challenge_2025", "testdata": "testdata_test_config"}
+#: Rollouts per scenario the challenge scores.
+ROLLOUTS = 32
+
+
+def _config_name(config: str) -> str:
+    for short, official in CONFIGS.items():
+        if config in (short, official):
+            return short
+    raise ConfigError(f"unknown WOSAC config {config!r}: expected one of {', '.join(CONFIGS)}")
+
+
+def _policy(spec: Any) -> tuple[str, str, Any]:
+    """``(table name, core policy name, core model or None)``."""
+    if isinstance(spec, MDGPolicy):
+        return (spec.path.stem, spec.path.stem, spec._core)
+    if not isinstance(spec, (str, os.PathLike)):
+        raise ConfigError(
+            f"a sim-agent policy is one of {', '.join(POLICIES)} or a checkpoint; got {type(spec).__name__} "
+            "(Python policies are not supported here yet)"
+        )
+    text = os.fspath(spec)
+    if text in ("mdg", "mdg_no_reuse"):
+        return (text, text, MDGPolicy.pretrained()._core)
+    if text in POLICIES:
+        return (text, text, None)
+    if text.endswith(".safetensors") or os.path.sep in text:
+        path = Path(text)
+        if not path.is_file():
+            raise ConfigError(f"policy checkpoint {text!r} does not exist")
+        return (path.stem, path.stem, MDGPolicy.load(path)._core)
+    raise ConfigError(f"unknown sim-agent policy {text!r}: expected one of {', '.join(POLICIES)} or a checkpoint file")
+
+
+def _files(scenarios: Any) -> list[str]:
+    specs = [scenarios] if isinstance(scenarios, (str, os.PathLike)) else list(scenarios)
+    out: list[str] = []
+    for spec in specs:
+        text = os.fspath(spec)
+        if text.split(":")[0] == "builtin":
+            raise ConfigError("a submission is scored against scenario files, not built-in scenes")
+        import glob
+
+        hits = sorted(glob.glob(text)) if any(c in text for c in "*?[") else [text]
+        if not hits:
+            raise ConfigError(f"no scenario file matches {text!r}")
+        out.extend(hits)
+    if not out:
+        raise ConfigError("no scenario files given")
+    return out
+
+
+def wosac(
+    scenarios: Any,
+    *,
+    submission: str | os.PathLike[str] | None = None,
+    policy: Any = None,
+    rollouts: int = ROLLOUTS,
+    config: str = "2025",
+    first_seed: int = HELD_OUT_SEED,
+    scenes: int | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    write_submission: str | os.PathLike[str] | None = None,
+    json_path: str | os.PathLike[str] | None = None,
+    quiet: bool = True,
+) -> dict[str, Any]:
+    """The WOSAC metrics of a ``submission`` file against ``scenarios``
+    (WOMD files or globs), or of ``rollouts`` simulated with ``policy`` on
+    ``scenarios`` (files, globs, ``"builtin"`` or ``"builtin:FAMILY,..."``
+    with ``scenes`` seeds from ``first_seed``).
+
+    ``config``: ``"2024"``, ``"2025"`` or ``"testdata"``. Returns
+    ``{"config", "policy", "valid_sim_agent", "scenario_id", "metrics",
+    "bucketed", "scenarios"}``: ``metrics`` and ``bucketed`` (official
+    field names) are the dataset aggregate (the plain mean over scenarios,
+    the scenario's own for one, whose id is then ``scenario_id``);
+    ``scenarios`` holds each scenario's ``{"scenario_id", "metrics",
+    "bucketed"}``. ``json_path`` writes the result as JSON.
+    """
+    cfg = _config_name(config)
+    if (submission is None) == (policy is None):
+        raise ConfigError("give either submission= (a file to score) or policy= (rollouts to simulate)")
+    threads = workers if workers is not None else (os.cpu_count() or 1)
+    if not isinstance(threads, int) or not 1 <= threads <= 1024:
+        raise ConfigError(f"workers must be an integer in [1, 1024], got {workers!r}")
+    from tqdm import tqdm
+
+    parts: list[bytes] = []
+    if submission is not None:
+        if write_submission is not None:
+            raise ConfigError("write_submission= goes with policy=, not with a submission to score")
+        files = _files(scenarios)
+        name, valid = Path(submission).stem, None
+        rows = _core.wosac_score(files, os.fspath(submission), cfg)
+    else:
+        if not isinstance(rollouts, int) or not 1 <= rollouts <= 1024:
+            raise ConfigError(f"rollouts must be an integer in [1, 1024], got {rollouts!r}")
+        if rollouts != ROLLOUTS:
+            raise ConfigError(f"the metrics score {ROLLOUTS} rollouts per scenario, got rollouts={rollouts}")
+        name, core_name, model = _policy(policy)
+        valid = core_name not in READS_LOG
+        specs = _scenario_specs(scenarios, first_seed, scenes)
+        items = [("file", key[0], key[1]) if kind == "file" else ("builtin", key[0], key[1]) for kind, key in specs]
+        learned = model is not None
+        chunk = (1 if learned else 8) * threads
+        rows = []
+        bar = tqdm(total=len(items), unit="scenario", disable=quiet, desc=f"wosac {name}")
+        try:
+            for start in range(0, len(items), chunk):
+                idx = list(range(start, min(start + chunk, len(items))))
+                got, protos = _core.wosac_simulate(
+                    [items[k] for k in idx], idx, core_name, model, rollouts, seed, cfg, threads, write_submission is not None
+                )
+                rows.extend(got)
+                parts.extend(protos)
+                bar.update(len(idx))
+        finally:
+            bar.close()
+        if write_submission is not None:
+            _core.wosac_write_submission(os.fspath(write_submission), parts, name, valid)
+    agg = _core.wosac_aggregate([r["metrics"] for r in rows], cfg)
+    result: dict[str, Any] = {
+        "config": CONFIGS[cfg],
+        "policy": name,
+        "valid_sim_agent": valid,
+        "scenario_id": rows[0]["scenario_id"] if len(rows) == 1 else None,
+        "metrics": agg["metrics"],
+        "bucketed": agg["bucketed"],
+        "scenarios": rows,
+    }
+    if len(rows) == 1:
+        result["metrics"]["scenario_id"] = rows[0]["scenario_id"]
+    if json_path is not None:
+        Path(json_path).write_text(json.dumps(result, indent=1))
+    return result
+
+
+def markdown_table(results: Iterable[dict[str, Any]]) -> str:
+    """A Markdown table of results (one row each): meta-metric, buckets,
+    minADE and the rates; policies that read the logged future marked."""
+    head = "| policy | valid sim agent | scenarios | meta-metric | kinematic | interactive | map-based | minADE (m) | collision | off-road | red light |"
+    lines = [head, "|" + "---|" * 11]
+    for r in results:
+        b = r["bucketed"]
+        valid = {True: "yes", False: "**no** (reads the logged future)", None: "(submission)"}[r["valid_sim_agent"]]
+        lines.append(
+            f"| {r['policy']} | {valid} | {len(r['scenarios'])} | {b['realism_meta_metric']:.4f} | {b['kinematic_metrics']:.4f} "
+            f"| {b['interactive_metrics']:.4f} | {b['map_based_metrics']:.4f} | {b['min_ade']:.3f} "
+            f"| {b['simulated_collision_rate']:.3f} | {b['simulated_offroad_rate']:.3f} | {b['simulated_traffic_light_violation_rate']:.3f} |"
+        )
+    return "\n".join(lines)
