@@ -3,14 +3,14 @@
 # (log replay, constant velocity, IDM, the shipped MDG model) for the SDC
 # against log (non-reactive), IDM and MDG (reactive) traffic on held-out
 # built-in scenarios, scored by nuPlan's closed-loop rules, with the plots
-# in bench/; then score the shipped MDG checkpoint open loop, and summarise
+# in bench/, and the backgrounds as Sim Agents (WOSAC 2025) on the first 3; then score the shipped MDG checkpoint open loop, and summarise
 # any scenario files given (default: the WOMD and GPUDrive fixtures in
 # ../shared/data, when present).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
 
-.venv/bin/mdgsim bench --scenes "${SCENES:-30}" --out "${BENCH_OUT:-bench}" --quiet
+.venv/bin/mdgsim bench --scenes "${SCENES:-30}" --wosac "${WOSAC_SCENES:-3}" --out "${BENCH_OUT:-bench}" --quiet
 
 # The shipped MDG checkpoint, open loop on held-out built-in scenes.
 echo

@@ -36,3 +36,11 @@ def test_benchmark_snippet_runs(tmp_path, monkeypatch):
     rows = table.to_dict("records") if hasattr(table, "to_dict") else table
     assert len(rows) == 12 and {r["planner"] for r in rows} == {"log", "idm", "mdg", "cautious"}
     assert (tmp_path / "bench" / "cls.png").exists()
+
+
+def test_wosac_snippet_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scope = _run_first_python_block("## Sim Agents realism")
+    sim, m = scope["sim"], scope["m"]
+    assert m["metrics"] == sim["metrics"] and len(m["scenarios"]) == 2
+    assert 0.0 < m["bucketed"]["realism_meta_metric"] < 1.0

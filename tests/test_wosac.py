@@ -104,3 +104,20 @@ def test_bad_input_is_a_clear_error(womd_path, gpudrive_path, submission_path, t
         mdgsim.wosac("builtin", policy="idm", rollouts=8)
     with pytest.raises(mdgsim.ConfigError, match="not built-in scenes"):
         mdgsim.wosac("builtin", submission=submission_path)
+
+
+def test_the_benchmark_gains_wosac_rows_for_its_backgrounds(tmp_path):
+    out = tmp_path / "b"
+    table = mdgsim.benchmark(planners=["idm"], backgrounds=["log", "idm"], scenes=2, horizon_s=2.0, quiet=True,
+                             workers=2, out=out, wosac=1)
+    rows = table.to_dict("records") if hasattr(table, "to_dict") else table
+    by_bg = {r["background"]: r for r in rows}
+    assert by_bg["log"]["wosac_policy"] == "log" and by_bg["log"]["wosac_valid_sim_agent"] is False
+    assert by_bg["idm"]["wosac_scenarios"] == 1
+    saved = json.loads((out / "results.json").read_text())["wosac"]
+    assert [w["background"] for w in saved] == ["log", "idm"]
+    # The same as scoring the benchmark's first scenario directly.
+    direct = mdgsim.wosac("builtin", policy="idm", scenes=1)
+    assert saved[1]["realism_meta_metric"] == pytest.approx(direct["bucketed"]["realism_meta_metric"], abs=1e-7)
+    with pytest.raises(mdgsim.ConfigError, match="wosac must be"):
+        mdgsim.benchmark(planners=["idm"], backgrounds=["log"], scenes=1, wosac=0)

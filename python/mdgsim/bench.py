@@ -286,6 +286,7 @@ def benchmark(
     per_scenario: bool = False,
     chunk: int | None = None,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
+    wosac: bool | int = False,
 ) -> Any:
     """Runs every planner against every background on a scenario set and
     scores the ego by nuPlan's closed-loop rules.
@@ -308,6 +309,14 @@ def benchmark(
     - ``out``: a folder for ``scenarios.jsonl`` (streamed), ``results.json``,
       ``scenarios.csv`` and ``cls.png``, ``components.png``,
       ``cls_hist.png``; ``resume=True`` continues an interrupted run there.
+
+    - ``wosac``: also score each background as Sim Agents (WOSAC 2025,
+      32 rollouts of every sim agent; :func:`mdgsim.wosac`) on the set's
+      scenarios (``True``) or its first ``wosac`` ones: each summary gains
+      its background's ``wosac_policy``, ``wosac_valid_sim_agent``,
+      ``wosac_scenarios``, ``wosac_realism_meta_metric``, the three buckets
+      (``wosac_kinematic_metrics``, ...) and ``wosac_min_ade``;
+      ``results.json`` a ``wosac`` list, one row per background.
 
     Returns one summary per (planner, background) (a pandas DataFrame when
     pandas is installed), or the per-scenario rows with ``per_scenario=True``.
@@ -333,6 +342,8 @@ def benchmark(
     if py_planners and list(ego) != ["sdc"]:
         raise ConfigError(f"Python planners drive the SDC (through mdgsim/Ego-v0); ego={list(ego)!r} needs Rust planners")
     config = _config(planner_specs, bg_names, specs, horizon, seed, ego)
+    if wosac is not False and (isinstance(wosac, bool) is False and (not isinstance(wosac, int) or wosac < 1)):
+        raise ConfigError(f"wosac must be True, False or a positive number of scenarios, got {wosac!r}")
 
     rows: list[dict[str, Any]] = []
     done: set[int] = set()
@@ -426,9 +437,21 @@ def benchmark(
     border = {name: i for i, name in enumerate(bg_names)}
     rows.sort(key=lambda r: (r["index"], order.get(r["planner"], 0), border.get(r["background"], 0), r["ego_id"]))
     summaries = _summaries(rows)
+    results: dict[str, Any] = {"config": config, "rows": summaries}
+    if wosac:
+        from .sim_agents import background_rows
+
+        n = len(specs) if wosac is True else min(int(wosac), len(specs))
+        scored = background_rows(specs[:n], bg_names, seed=seed, workers=threads, quiet=quiet)
+        by_bg = {w["background"]: w for w in scored}
+        for s_ in summaries:
+            w = by_bg[s_["background"]]
+            for k in ("realism_meta_metric", "kinematic_metrics", "interactive_metrics", "map_based_metrics", "min_ade", "valid_sim_agent", "scenarios", "policy"):
+                s_[f"wosac_{k}"] = w[k]
+        results["wosac"] = scored
     if out is not None:
         folder = Path(out)
-        (folder / "results.json").write_text(json.dumps({"config": config, "rows": summaries}, indent=1))
+        (folder / "results.json").write_text(json.dumps(results, indent=1))
         with open(folder / "scenarios.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(ROW_KEYS))
             w.writeheader()

@@ -30,9 +30,13 @@ from .errors import ConfigError
 from .policy import MDGPolicy
 
 #: Sim-agent policies besides checkpoint files.
-POLICIES = ("log", "constant_velocity", "idm", "mdg", "mdg_no_reuse")
-#: Policies that read the logged future (not valid sim agents).
-READS_LOG = ("log", "idm")
+POLICIES = ("log", "constant_velocity", "idm", "mdg", "mdg_no_reuse", "mdg_traffic")
+#: Policies that read the logged future (not valid sim agents): log replay,
+#: IDM (routes to the logged end) and MDG traffic (route guidance along the
+#: logged path, as the benchmark's MDG background drives).
+READS_LOG = ("log", "idm", "mdg_traffic")
+#: The sim-agent policy of each benchmark background.
+BACKGROUND_POLICIES = {"log": "log", "idm": "idm", "mdg": "mdg_traffic"}
 #: Metrics configs by name, and the official names the results use.
 CONFIGS = {"2024": "challenge_2024", "2025": "challenge_2025", "testdata": "testdata_test_config"}
 #: Rollouts per scenario the challenge scores.
@@ -56,7 +60,7 @@ def _policy(spec: Any) -> tuple[str, str, Any]:
             "(Python policies are not supported here yet)"
         )
     text = os.fspath(spec)
-    if text in ("mdg", "mdg_no_reuse"):
+    if text in ("mdg", "mdg_no_reuse", "mdg_traffic"):
         return (text, text, MDGPolicy.pretrained()._core)
     if text in POLICIES:
         return (text, text, None)
@@ -83,6 +87,59 @@ def _files(scenarios: Any) -> list[str]:
         out.extend(hits)
     if not out:
         raise ConfigError("no scenario files given")
+    return out
+
+
+def _items(specs: list[tuple[str, Any]]) -> list[tuple[str, Any, int]]:
+    """The Rust side's scenario specs: ``("file", path, record)`` or ``("builtin", family, seed)``."""
+    return [(kind, key[0], key[1]) for kind, key in specs]
+
+
+def _simulate(
+    items: list[tuple[str, Any, int]],
+    name: str,
+    core_name: str,
+    model: Any,
+    rollouts: int,
+    seed: int,
+    cfg: str,
+    threads: int,
+    parts: list[bytes] | None,
+    quiet: bool,
+) -> list[dict[str, Any]]:
+    """Simulates and scores `items` in chunks (a progress bar per chunk),
+    collecting each scenario's rollouts into `parts` when given."""
+    from tqdm import tqdm
+
+    chunk = (1 if model is not None else 8) * threads
+    rows: list[dict[str, Any]] = []
+    bar = tqdm(total=len(items), unit="scenario", disable=quiet, desc=f"wosac {name}")
+    try:
+        for start in range(0, len(items), chunk):
+            idx = list(range(start, min(start + chunk, len(items))))
+            got, protos = _core.wosac_simulate([items[k] for k in idx], idx, core_name, model, rollouts, seed, cfg, threads, parts is not None)
+            rows.extend(got)
+            if parts is not None:
+                parts.extend(protos)
+            bar.update(len(idx))
+    finally:
+        bar.close()
+    return rows
+
+
+def background_rows(specs: list[tuple[str, Any]], backgrounds: Iterable[str], *, seed: int, workers: int, config: str = "2025", quiet: bool = True) -> list[dict[str, Any]]:
+    """The WOSAC rows of benchmark backgrounds on the benchmark's scenario
+    `specs`: one per background, its sim-agent policy, whether that is a
+    valid sim agent, the scenario count and the aggregate buckets."""
+    cfg = _config_name(config)
+    out = []
+    for b in backgrounds:
+        policy = BACKGROUND_POLICIES[b]
+        name, core_name, model = _policy(policy)
+        rows = _simulate(_items(list(specs)), name, core_name, model, ROLLOUTS, seed, cfg, workers, None, quiet)
+        agg = _core.wosac_aggregate([r["metrics"] for r in rows], cfg)
+        out.append({"background": b, "policy": policy, "valid_sim_agent": core_name not in READS_LOG, "scenarios": len(rows),
+                    "config": CONFIGS[cfg], **agg["bucketed"]})
     return out
 
 
@@ -120,8 +177,6 @@ def wosac(
     threads = workers if workers is not None else (os.cpu_count() or 1)
     if not isinstance(threads, int) or not 1 <= threads <= 1024:
         raise ConfigError(f"workers must be an integer in [1, 1024], got {workers!r}")
-    from tqdm import tqdm
-
     parts: list[bytes] = []
     if submission is not None:
         if write_submission is not None:
@@ -136,23 +191,8 @@ def wosac(
             raise ConfigError(f"the metrics score {ROLLOUTS} rollouts per scenario, got rollouts={rollouts}")
         name, core_name, model = _policy(policy)
         valid = core_name not in READS_LOG
-        specs = _scenario_specs(scenarios, first_seed, scenes)
-        items = [("file", key[0], key[1]) if kind == "file" else ("builtin", key[0], key[1]) for kind, key in specs]
-        learned = model is not None
-        chunk = (1 if learned else 8) * threads
-        rows = []
-        bar = tqdm(total=len(items), unit="scenario", disable=quiet, desc=f"wosac {name}")
-        try:
-            for start in range(0, len(items), chunk):
-                idx = list(range(start, min(start + chunk, len(items))))
-                got, protos = _core.wosac_simulate(
-                    [items[k] for k in idx], idx, core_name, model, rollouts, seed, cfg, threads, write_submission is not None
-                )
-                rows.extend(got)
-                parts.extend(protos)
-                bar.update(len(idx))
-        finally:
-            bar.close()
+        items = _items(_scenario_specs(scenarios, first_seed, scenes))
+        rows = _simulate(items, name, core_name, model, rollouts, seed, cfg, threads, parts if write_submission is not None else None, quiet)
         if write_submission is not None:
             _core.wosac_write_submission(os.fspath(write_submission), parts, name, valid)
     agg = _core.wosac_aggregate([r["metrics"] for r in rows], cfg)

@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
         out=args.out,
         resume=args.resume,
         quiet=args.quiet,
+        wosac=args.wosac if args.wosac is not None else False,
     )
     rows: list[dict[str, Any]] = result.to_dict("records") if hasattr(result, "to_dict") else result
     print(markdown_table(rows))
@@ -44,6 +45,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"\n{runs} scenario-runs in {seconds:.1f} s ({runs / seconds:.1f} scenario-runs/s, {steps / seconds:,.0f} agent-steps/s)")
     for r in rows:
         print(f"  {r['planner']} vs {r['background']}: background collisions {100 * r['background_collision_rate']:.2f} %, off-road {100 * r['background_offroad_rate']:.2f} % of vehicle agent-steps")
+    if args.wosac is not None:
+        print("\nThe backgrounds as Sim Agents (WOSAC 2025 realism, 32 rollouts of every sim agent):\n")
+        print("| background | policy | valid sim agent | scenarios | meta-metric | kinematic | interactive | map-based | minADE (m) |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        seen = set()
+        for r in rows:
+            if r["background"] in seen:
+                continue
+            seen.add(r["background"])
+            valid = "yes" if r["wosac_valid_sim_agent"] else "**no** (reads the logged future)"
+            print(f"| {r['background']} | {r['wosac_policy']} | {valid} | {r['wosac_scenarios']} | {r['wosac_realism_meta_metric']:.4f} "
+                  f"| {r['wosac_kinematic_metrics']:.4f} | {r['wosac_interactive_metrics']:.4f} | {r['wosac_map_based_metrics']:.4f} | {r['wosac_min_ade']:.3f} |")
     if args.out:
         print(f"wrote {args.out}/results.json, scenarios.csv, cls.png, components.png, cls_hist.png")
     return 0
@@ -63,5 +76,6 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--ego", default="sdc", help="comma-separated selectors of the scored egos (default: sdc)")
     p.add_argument("--out", default=None, help="folder for results.json, scenarios.csv and the plots")
     p.add_argument("--resume", action="store_true", help="continue the interrupted run in --out")
+    p.add_argument("--wosac", type=bounded(1, 10**7), default=None, metavar="N", help="also score the backgrounds as Sim Agents (WOSAC 2025) on the first N scenarios")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

@@ -7,8 +7,14 @@ use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
 
 /// The policy names [`SimAgentPolicy::from_name`] takes besides a checkpoint.
-pub const SIM_AGENT_POLICY_NAMES: [&str; 5] =
-    ["log", "constant_velocity", "idm", "mdg", "mdg_no_reuse"];
+pub const SIM_AGENT_POLICY_NAMES: [&str; 6] = [
+    "log",
+    "constant_velocity",
+    "idm",
+    "mdg",
+    "mdg_no_reuse",
+    "mdg_traffic",
+];
 
 /// What drives every sim agent (the tracks valid at the current step).
 #[derive(Clone, Debug)]
@@ -21,9 +27,11 @@ pub enum SimAgentPolicy {
     /// The simulator's IDM for vehicles, routed to each vehicle's last
     /// logged position (reads the future); other agents at constant velocity.
     Idm,
-    /// MDG for vehicles in closed loop (1 Hz; with or without reuse; no
-    /// route guidance and no logged rows, so it reads only the history);
-    /// other agents at constant velocity.
+    /// MDG for vehicles in closed loop (1 Hz; `mdg` and `mdg_no_reuse`:
+    /// with or without reuse, no route guidance and no logged rows, so it
+    /// reads only the history; `mdg_traffic`: `MDGTraffic`'s defaults, the
+    /// benchmark's MDG background, guided along routes matched to the
+    /// logged paths); other agents at constant velocity.
     Mdg {
         /// Name in tables.
         name: String,
