@@ -121,3 +121,24 @@ def test_the_benchmark_gains_wosac_rows_for_its_backgrounds(tmp_path):
     assert saved[1]["realism_meta_metric"] == pytest.approx(direct["bucketed"]["realism_meta_metric"], abs=1e-7)
     with pytest.raises(mdgsim.ConfigError, match="wosac must be"):
         mdgsim.benchmark(planners=["idm"], backgrounds=["log"], scenes=1, wosac=0)
+
+
+def test_a_python_policy_drives_every_sim_agent(tmp_path):
+    import numpy as np
+
+    calls = []
+
+    def coast(observations):
+        calls.append(len(observations))
+        return {a: np.zeros(2, dtype=np.float32) for a in observations}
+
+    out = tmp_path / "coast.binproto"
+    got = mdgsim.wosac("builtin:highway", policy=coast, scenes=1, write_submission=out)
+    assert got["policy"] == "coast" and got["valid_sim_agent"] is False
+    assert len(calls) == 32 * 80 and len(set(calls)) == 1, "32 episodes of 80 steps, every sim agent each step"
+    assert 0.0 < got["metrics"]["metametric"] < 1.0
+    assert mdgsim.wosac("builtin:highway", policy=coast, scenes=1)["metrics"] == got["metrics"]
+    # The file it wrote scores the same.
+    scenes = tmp_path / "s.tfrecord"
+    mdgsim.save_scenarios(scenes, [mdgsim.embedded("highway", mdgsim.bench.HELD_OUT_SEED)])
+    assert mdgsim.wosac(scenes, submission=out)["metrics"] == got["metrics"]

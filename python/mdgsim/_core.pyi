@@ -33,6 +33,8 @@ __all__ = [
     "save_scenarios",
     "train",
     "wosac_aggregate",
+    "wosac_joint_scene",
+    "wosac_score_joint_scenes",
     "wosac_score",
     "wosac_simulate",
     "wosac_write_submission",
@@ -347,6 +349,8 @@ def wosac_simulate(
     keep: bool,
 ) -> tuple[list[dict[str, Any]], list[bytes]]: ...
 def wosac_aggregate(metrics: list[dict[str, Any]], config: str) -> dict[str, Any]: ...
+def wosac_joint_scene(env: Env) -> bytes: ...
+def wosac_score_joint_scenes(scenario: Scenario, scenes: list[bytes], config: str) -> tuple[dict[str, Any], bytes]: ...
 def wosac_write_submission(
     path: str | os.PathLike[str], parts: list[bytes], method: str, closed_loop: bool
 ) -> None: ...

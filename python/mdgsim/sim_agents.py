@@ -10,9 +10,14 @@ of a submission file or of rollouts simulated here.
   checkpoint) and scores them; ``write_submission=`` saves them as a
   ``SimAgentsChallengeSubmission``.
 
+A Python policy ``f(observations) -> actions`` (or with ``act(env)``)
+drives every sim agent of :func:`mdgsim.parallel_env` for 32 episodes.
+
 A policy that reads the logged future (log replay; IDM, whose routes end
-at the logged final position) is not a valid sim agent: the challenge
-allows only the history up to the current step. The result says so in
+at the logged final position; MDG traffic and Python policies, whose
+route guidance or observed route points follow the logged path) is not a
+valid sim agent: the challenge allows only the history up to the current
+step. The result says so in
 ``valid_sim_agent``, and the command line marks it in its table.
 """
 
@@ -50,14 +55,58 @@ def _config_name(config: str) -> str:
     raise ConfigError(f"unknown WOSAC config {config!r}: expected one of {', '.join(CONFIGS)}")
 
 
+class _PythonSimAgents:
+    """A sim-agent policy written in Python: ``f(observations) -> actions``
+    (dicts by agent name) or an object with ``act(env)``, called once per
+    step on :func:`mdgsim.parallel_env` with every sim agent controlled."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+        self.name = getattr(policy, "__name__", None) or type(policy).__name__
+
+    def actions(self, env: Any, observations: dict[str, Any]) -> Any:
+        if hasattr(self.policy, "act"):
+            return self.policy.act(env)
+        return self.policy(observations)
+
+
+def _python_rows(policy: _PythonSimAgents, specs: list[tuple[str, Any]], rollouts: int, seed: int, cfg: str,
+                 parts: list[bytes] | None, quiet: bool) -> list[dict[str, Any]]:
+    """Rollouts of a Python policy, each an episode of a parallel env whose
+    agents are every sim agent (the tracks valid at the current step), 80
+    steps, nobody removed on collision, off-road or goal; episode ``r``
+    is reset with seed ``seed + r``."""
+    from tqdm import tqdm
+
+    from .bench import _load_all
+    from .parallel import parallel_env
+
+    rows: list[dict[str, Any]] = []
+    for scenario in tqdm(_load_all(specs), unit="scenario", disable=quiet, desc=f"wosac {policy.name}"):
+        env = parallel_env(scenarios=[scenario], controlled="all_valid", background="log", horizon=80,
+                           terminate_on_collision=False, terminate_on_offroad=False, terminate_on_goal=False)
+        scenes = []
+        for r in range(rollouts):
+            observations, _ = env.reset(seed=seed + r)
+            while env.agents:
+                observations, *_ = env.step(policy.actions(env, observations))
+            scenes.append(_core.wosac_joint_scene(env._core))
+        row, proto = _core.wosac_score_joint_scenes(scenario, scenes, cfg)
+        rows.append(row)
+        if parts is not None:
+            parts.append(proto)
+        env.close()
+    return rows
+
+
 def _policy(spec: Any) -> tuple[str, str, Any]:
     """``(table name, core policy name, core model or None)``."""
     if isinstance(spec, MDGPolicy):
         return (spec.path.stem, spec.path.stem, spec._core)
     if not isinstance(spec, (str, os.PathLike)):
         raise ConfigError(
-            f"a sim-agent policy is one of {', '.join(POLICIES)} or a checkpoint; got {type(spec).__name__} "
-            "(Python policies are not supported here yet)"
+            f"a sim-agent policy is one of {', '.join(POLICIES)}, a checkpoint, a callable "
+            f"f(observations) -> actions or an object with act(env); got {type(spec).__name__}"
         )
     text = os.fspath(spec)
     if text in ("mdg", "mdg_no_reuse", "mdg_traffic"):
@@ -189,10 +238,18 @@ def wosac(
             raise ConfigError(f"rollouts must be an integer in [1, 1024], got {rollouts!r}")
         if rollouts != ROLLOUTS:
             raise ConfigError(f"the metrics score {ROLLOUTS} rollouts per scenario, got rollouts={rollouts}")
-        name, core_name, model = _policy(policy)
-        valid = core_name not in READS_LOG
-        items = _items(_scenario_specs(scenarios, first_seed, scenes))
-        rows = _simulate(items, name, core_name, model, rollouts, seed, cfg, threads, parts if write_submission is not None else None, quiet)
+        keep = parts if write_submission is not None else None
+        specs = _scenario_specs(scenarios, first_seed, scenes)
+        if not isinstance(policy, (str, os.PathLike, MDGPolicy)) and (callable(policy) or hasattr(policy, "act")):
+            py = _PythonSimAgents(policy)
+            name = py.name
+            # Its observations hold route points built from the logged path.
+            valid = False
+            rows = _python_rows(py, specs, rollouts, seed, cfg, keep, quiet)
+        else:
+            name, core_name, model = _policy(policy)
+            valid = core_name not in READS_LOG
+            rows = _simulate(_items(specs), name, core_name, model, rollouts, seed, cfg, threads, keep, quiet)
         if write_submission is not None:
             _core.wosac_write_submission(os.fspath(write_submission), parts, name, valid)
     agg = _core.wosac_aggregate([r["metrics"] for r in rows], cfg)

@@ -62,6 +62,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(wosac::wosac_simulate, m)?)?;
     m.add_function(wrap_pyfunction!(wosac::wosac_aggregate, m)?)?;
     m.add_function(wrap_pyfunction!(wosac::wosac_write_submission, m)?)?;
+    m.add_function(wrap_pyfunction!(wosac::wosac_joint_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(wosac::wosac_score_joint_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::eval_openloop, m)?)?;
     m.add_function(wrap_pyfunction!(runs::eval_guidance, m)?)?;

@@ -8,11 +8,12 @@ use std::sync::Arc;
 
 use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::wosac::{self, LogScene, MetricsConfig, SimAgentMetrics};
-use mdgsim_policy::wosac::{SimAgentPolicy, WosacJob, WosacOptions, score_jobs};
+use mdgsim_policy::wosac::{SimAgentPolicy, WosacJob, WosacOptions, joint_scene_of, score_jobs};
 use prost::Message;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
+use crate::env::Env;
 use crate::errors::{config_error, policy_err, to_py};
 use crate::policy::MdgPolicy;
 use crate::scenario::Scenario;
@@ -218,4 +219,53 @@ pub fn wosac_write_submission(
         ..Default::default()
     };
     wosac::write_submission(&path, &sub).map_err(to_py)
+}
+
+/// The joint scene (`JointScene` proto bytes) of an env's finished
+/// 80-step episode: every sim agent of its scenario, as a rollout.
+#[pyfunction]
+pub fn wosac_joint_scene<'py>(
+    py: Python<'py>,
+    env: PyRef<'py, Env>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let core = env.core();
+    let sim = core.sim();
+    let scene = LogScene::from_scenario(sim.scenario()).map_err(to_py)?;
+    let joint = joint_scene_of(sim, &scene).map_err(policy_err)?;
+    Ok(PyBytes::new(py, &joint.encode_to_vec()))
+}
+
+/// Scores joint scenes (`JointScene` proto bytes, 32 of them) of the
+/// scenario `scenario` under `config`: the row and the `ScenarioRollouts`
+/// proto bytes.
+#[pyfunction]
+pub fn wosac_score_joint_scenes<'py>(
+    py: Python<'py>,
+    scenario: PyRef<'py, Scenario>,
+    scenes: Vec<Vec<u8>>,
+    config: String,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyBytes>)> {
+    let c = config_of(&config)?;
+    let scene = LogScene::from_scenario(&scenario.inner).map_err(to_py)?;
+    let joint_scenes = scenes
+        .iter()
+        .map(|b| {
+            wosac::proto::JointScene::decode(&b[..])
+                .map_err(|e| config_error(format!("JointScene bytes: {e}")))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let rollouts = wosac::proto::ScenarioRollouts {
+        scenario_id: scene.scenario_id.clone(),
+        joint_scenes,
+    };
+    let m = py
+        .detach(|| {
+            wosac::validate_rollouts(&rollouts, &scene, "<python policy>", 0)?;
+            wosac::scenario_metrics(&scene, &rollouts, &c)
+        })
+        .map_err(to_py)?;
+    Ok((
+        row(py, &m, &c)?,
+        PyBytes::new(py, &rollouts.encode_to_vec()),
+    ))
 }

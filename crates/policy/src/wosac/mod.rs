@@ -10,4 +10,4 @@ pub mod policy;
 pub mod rollouts;
 
 pub use policy::{SIM_AGENT_POLICY_NAMES, SimAgentPolicy};
-pub use rollouts::{WosacJob, WosacOptions, scenario_rollouts, score_jobs};
+pub use rollouts::{WosacJob, WosacOptions, joint_scene_of, scenario_rollouts, score_jobs};

@@ -58,22 +58,24 @@ impl SimAgentPolicy {
     /// (with a model) a checkpoint's name, driven as `mdg`; the MDG ones
     /// need `model`.
     pub fn from_name(name: &str, model: Option<Arc<Mdg>>) -> Result<Self> {
+        const BUILTIN: [&str; 3] = ["log", "constant_velocity", "idm"];
         match (name, model) {
             ("log", None) => Ok(Self::Log),
             ("constant_velocity", None) => Ok(Self::ConstantVelocity),
             ("idm", None) => Ok(Self::Idm),
-            ("mdg" | "mdg_no_reuse", None) => {
+            ("mdg" | "mdg_no_reuse" | "mdg_traffic", None) => {
                 Err(Error::Config(format!("the {name} policy needs a model")))
             }
-            (n, Some(model))
-                if !n.is_empty() && !["log", "constant_velocity", "idm"].contains(&n) =>
-            {
-                Ok(Self::Mdg {
-                    name: n.to_string(),
-                    model,
-                    options: sim_agent_options(n != "mdg_no_reuse"),
-                })
-            }
+            ("mdg_traffic", Some(model)) => Ok(Self::Mdg {
+                name: name.to_string(),
+                model,
+                options: ControllerOptions::default(),
+            }),
+            (n, Some(model)) if !n.is_empty() && !BUILTIN.contains(&n) => Ok(Self::Mdg {
+                name: n.to_string(),
+                model,
+                options: sim_agent_options(n != "mdg_no_reuse"),
+            }),
             (n, _) => Err(Error::Config(format!(
                 "unknown sim-agent policy {n:?}: expected one of {} or a checkpoint file",
                 SIM_AGENT_POLICY_NAMES.join(", ")
@@ -101,10 +103,5 @@ impl SimAgentPolicy {
             Self::ConstantVelocity => false,
             Self::Mdg { options, .. } => options.route_guidance || options.known_log,
         }
-    }
-
-    /// Whether the rollouts differ with the seed.
-    pub fn is_stochastic(&self) -> bool {
-        matches!(self, Self::Mdg { .. })
     }
 }

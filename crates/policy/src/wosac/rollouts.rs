@@ -128,20 +128,16 @@ fn simulated_scene(job: &WosacJob, policy: &SimAgentPolicy, seed: u64) -> Result
             policy.name()
         ))
     };
-    let tracks: Vec<usize> = job
+    let overrides = job
         .scene
         .agents
         .iter()
-        .map(|a| {
-            s.tracks.iter().position(|t| t.id == a.id).ok_or_else(|| {
-                Error::Config(format!("scenario {}: no track {}", s.scenario_id, a.id))
-            })
+        .filter(|a| {
+            s.tracks
+                .iter()
+                .any(|t| t.id == a.id && t.object_type != ObjectType::Vehicle)
         })
-        .collect::<Result<_>>()?;
-    let overrides = tracks
-        .iter()
-        .filter(|&&i| s.tracks[i].object_type != ObjectType::Vehicle)
-        .map(|&i| (s.tracks[i].id, Controller::ConstantVelocity))
+        .map(|a| (a.id, Controller::ConstantVelocity))
         .collect();
     let (background, mut policy_box): (BackgroundMode, Option<MdgController>) = match policy {
         SimAgentPolicy::Idm => (BackgroundMode::Idm, None),
@@ -172,35 +168,44 @@ fn simulated_scene(job: &WosacJob, policy: &SimAgentPolicy, seed: u64) -> Result
             .map(|p| p as &mut dyn mdgsim_env::sim::Policy);
         sim.step(&[], &[], p).map_err(context)?;
     }
+    joint_scene_of(&sim, &job.scene)
+}
+
+/// The joint scene of a finished simulation of `scene`'s scenario (any
+/// controllers: the rollouts', or an env driven from Python): every sim
+/// agent's 80 steps in global `f32`; an agent the simulator dropped holds
+/// its last state.
+pub fn joint_scene_of(sim: &Simulator, scene: &LogScene) -> Result<JointScene> {
+    let s = sim.scenario();
     let states = sim.episode_states();
     if states.len() != SIM_STEPS + 1 {
         return Err(Error::Config(format!(
-            "scenario {}: the simulation ran {} steps, not {SIM_STEPS}",
+            "scenario {}: the episode has run {} steps; a Sim Agents rollout has {SIM_STEPS}",
             s.scenario_id,
-            states.len() - 1
+            states.len().saturating_sub(1)
         )));
     }
     let o = s.origin;
+    let mut out = Vec::with_capacity(scene.agents.len());
+    for a in &scene.agents {
+        let i = s.tracks.iter().position(|t| t.id == a.id).ok_or_else(|| {
+            Error::Config(format!("scenario {}: no track {}", s.scenario_id, a.id))
+        })?;
+        let mut last: TrackState = states[0][i];
+        let (mut x, mut y, mut z, mut h) = (vec![], vec![], vec![], vec![]);
+        for row in &states[1..] {
+            if row[i].valid {
+                last = row[i];
+            }
+            x.push((f64::from(last.x) + o.x) as f32);
+            y.push((f64::from(last.y) + o.y) as f32);
+            z.push((f64::from(last.z) + o.z) as f32);
+            h.push(last.heading);
+        }
+        out.push(trajectory(a.id, a.object_type, x, y, z, h));
+    }
     Ok(JointScene {
-        simulated_trajectories: tracks
-            .iter()
-            .zip(&job.scene.agents)
-            .map(|(&i, a)| {
-                // An agent the simulator dropped holds its last state.
-                let mut last: TrackState = states[0][i];
-                let (mut x, mut y, mut z, mut h) = (vec![], vec![], vec![], vec![]);
-                for row in &states[1..] {
-                    if row[i].valid {
-                        last = row[i];
-                    }
-                    x.push((f64::from(last.x) + o.x) as f32);
-                    y.push((f64::from(last.y) + o.y) as f32);
-                    z.push((f64::from(last.z) + o.z) as f32);
-                    h.push(last.heading);
-                }
-                trajectory(a.id, a.object_type, x, y, z, h)
-            })
-            .collect(),
+        simulated_trajectories: out,
     })
 }
 

@@ -116,6 +116,11 @@ fn mdg_rollouts_sample_per_seed_and_threads_do_not_matter() {
     let mdg = SimAgentPolicy::from_name("mdg", Some(model.clone())).unwrap();
     let no_reuse = SimAgentPolicy::from_name("mdg_no_reuse", Some(model)).unwrap();
     assert!(!mdg.reads_logged_future() && !no_reuse.reads_logged_future());
+    let traffic = SimAgentPolicy::from_name("mdg_traffic", Some(pretrained())).unwrap();
+    assert!(
+        traffic.reads_logged_future(),
+        "MDGTraffic's route guidance follows the logged path"
+    );
     let job = builtin_job(3, Family::TJunction, 8);
     let o = WosacOptions {
         rollouts: 3,
@@ -148,6 +153,11 @@ fn mdg_rollouts_sample_per_seed_and_threads_do_not_matter() {
     );
     let plain = scenario_rollouts(&job, &no_reuse, &o).unwrap();
     assert_ne!(plain.joint_scenes[0], one.joint_scenes[0], "reuse matters");
+    let guided = scenario_rollouts(&job, &traffic, &o).unwrap();
+    assert_ne!(
+        guided.joint_scenes[0], one.joint_scenes[0],
+        "route guidance matters"
+    );
 }
 
 #[test]
