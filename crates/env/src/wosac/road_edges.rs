@@ -17,10 +17,38 @@ const Z_STRETCH: f32 = 3.0;
 /// Points per chunk of an edge's bounding-box pruning.
 const CHUNK: usize = 16;
 
-/// The road edges of a scene, prepared for queries.
+/// Side of a cell of the chunk grid (m).
+const CELL_M: f32 = 8.0;
+/// Most cells of the chunk grid (a larger map gets larger cells).
+const MAX_CELLS: usize = 1 << 16;
+
+/// The road edges of a scene, prepared for queries: their segments in
+/// chunks with bounding boxes, and a grid of the chunks by cell.
 #[derive(Clone, Debug, Default)]
 pub struct RoadEdges {
     edges: Vec<Edge>,
+    /// Every chunk as `(edge, index in the edge's chunks)`, in edge order.
+    chunks: Vec<(u32, u32)>,
+    grid: Grid,
+}
+
+/// A uniform grid over the edges' extent: per cell, the chunks whose
+/// bounding box overlaps it, in increasing order.
+#[derive(Clone, Debug, Default)]
+struct Grid {
+    origin: [f32; 2],
+    cell: f32,
+    nx: usize,
+    ny: usize,
+    cells: Vec<Vec<u32>>,
+}
+
+impl Grid {
+    fn range(&self, lo: f32, hi: f32, o: f32, n: usize) -> (usize, usize) {
+        let a = ((lo - o) / self.cell).floor().max(0.0) as usize;
+        let b = ((hi - o) / self.cell).floor().max(0.0) as usize;
+        (a.min(n - 1), b.min(n - 1))
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -144,8 +172,55 @@ impl Edge {
 impl RoadEdges {
     /// Prepares `edges` (each with at least two points, global `f32`).
     pub fn new(edges: &[Vec<[f32; 3]>]) -> Self {
+        let edges = Self::edges_of(edges);
+        let mut chunks = Vec::new();
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for (e, edge) in edges.iter().enumerate() {
+            for (c, &(_, l, h)) in edge.chunks.iter().enumerate() {
+                chunks.push((e as u32, c as u32));
+                for i in 0..2 {
+                    lo[i] = lo[i].min(l[i]);
+                    hi[i] = hi[i].max(h[i]);
+                }
+            }
+        }
+        let mut grid = Grid::default();
+        if !chunks.is_empty() && lo.iter().chain(&hi).all(|v| v.is_finite()) {
+            let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1.0);
+            let mut cell = CELL_M;
+            while ((span / cell).ceil() as usize + 1).pow(2) > MAX_CELLS {
+                cell *= 2.0;
+            }
+            let nx = ((hi[0] - lo[0]) / cell).floor() as usize + 1;
+            let ny = ((hi[1] - lo[1]) / cell).floor() as usize + 1;
+            grid = Grid {
+                origin: lo,
+                cell,
+                nx,
+                ny,
+                cells: vec![Vec::new(); nx * ny],
+            };
+            for (id, &(e, c)) in chunks.iter().enumerate() {
+                let (_, l, h) = edges[e as usize].chunks[c as usize];
+                let (x0, x1) = grid.range(l[0], h[0], lo[0], nx);
+                let (y0, y1) = grid.range(l[1], h[1], lo[1], ny);
+                for y in y0..=y1 {
+                    for x in x0..=x1 {
+                        grid.cells[y * nx + x].push(id as u32);
+                    }
+                }
+            }
+        }
+        Self {
+            edges,
+            chunks,
+            grid,
+        }
+    }
+
+    fn edges_of(edges: &[Vec<[f32; 3]>]) -> Vec<Edge> {
         let longest = edges.iter().map(Vec::len).max().unwrap_or(0);
-        let edges = edges
+        edges
             .iter()
             .filter(|e| e.len() >= 2)
             .map(|e| {
@@ -169,8 +244,7 @@ impl RoadEdges {
                     chunks,
                 }
             })
-            .collect();
-        Self { edges }
+            .collect()
     }
 
     /// Whether there are no edges.
@@ -200,24 +274,38 @@ impl RoadEdges {
             let r = limit + margin;
             bbox_distance2(q, lo, hi) > r * r
         };
-        for (ei, edge) in self.edges.iter().enumerate() {
-            if far(
-                edge.lo,
-                edge.hi,
-                found.as_ref().map_or(best, |f| f.0.min(best)),
-            ) {
+        // The chunks within the hint's distance, from the grid (in edge
+        // order, so the first of equal distances wins as in a full scan),
+        // or every chunk.
+        let g = &self.grid;
+        let candidates: Vec<u32> = if best.is_finite() && !g.cells.is_empty() {
+            let r = best + margin;
+            let (x0, x1) = g.range(q[0] - r, q[0] + r, g.origin[0], g.nx);
+            let (y0, y1) = g.range(q[1] - r, q[1] + r, g.origin[1], g.ny);
+            let mut c = Vec::new();
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    c.extend_from_slice(&g.cells[y * g.nx + x]);
+                }
+            }
+            c.sort_unstable();
+            c.dedup();
+            c
+        } else {
+            (0..self.chunks.len() as u32).collect()
+        };
+        for id in candidates {
+            let (ei, ci) = self.chunks[id as usize];
+            let edge = &self.edges[ei as usize];
+            let (s, lo, hi) = edge.chunks[ci as usize];
+            if far(lo, hi, found.as_ref().map_or(best, |f| f.0.min(best))) {
                 continue;
             }
-            for &(s, lo, hi) in &edge.chunks {
-                if far(lo, hi, found.as_ref().map_or(best, |f| f.0.min(best))) {
-                    continue;
-                }
-                let end = (s + CHUNK).min(edge.points.len() - 1);
-                for k in s..end {
-                    let h = edge.hit(p, k);
-                    if found.as_ref().is_none_or(|f| h.d3 < f.0) {
-                        found = Some((h.d3, ei, k, h));
-                    }
+            let end = (s + CHUNK).min(edge.points.len() - 1);
+            for k in s..end {
+                let h = edge.hit(p, k);
+                if found.as_ref().is_none_or(|f| h.d3 < f.0) {
+                    found = Some((h.d3, ei as usize, k, h));
                 }
             }
         }
@@ -270,5 +358,40 @@ mod tests {
         let (d, (e, _)) = two.signed_distance([5.0, 1.0, 0.0], None);
         assert_eq!(e, 1);
         assert!((d - 4.0).abs() < 1e-6, "{d}");
+    }
+
+    /// The grid and the hint only prune: every answer equals a full scan's.
+    #[test]
+    fn pruned_queries_equal_full_scans() {
+        let mut seed = 7u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let edges: Vec<Vec<[f32; 3]>> = (0..12)
+            .map(|_| {
+                let (mut x, mut y, mut h) = (r() * 300.0 + 4000.0, r() * 300.0 - 2000.0, r() * 6.0);
+                (0..(5 + (r() * 60.0) as usize))
+                    .map(|_| {
+                        h += (r() - 0.5) * 0.4;
+                        x += h.cos() * (0.5 + r() * 3.0);
+                        y += h.sin() * (0.5 + r() * 3.0);
+                        [x, y, r()]
+                    })
+                    .collect()
+            })
+            .collect();
+        let e = RoadEdges::new(&edges);
+        for _ in 0..2000 {
+            let p = [r() * 320.0 + 3990.0, r() * 320.0 - 2010.0, r()];
+            let full = e.signed_distance(p, None);
+            let hint = ((r() * edges.len() as f32) as usize % edges.len(), 0);
+            let pruned = e.signed_distance(p, Some(hint));
+            assert_eq!(full.0.to_bits(), pruned.0.to_bits(), "{p:?}");
+            assert_eq!(full.1, pruned.1);
+            assert_eq!(e.signed_distance(p, Some(full.1)), full);
+        }
     }
 }
