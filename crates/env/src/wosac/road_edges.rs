@@ -56,10 +56,6 @@ struct Edge {
     points: Vec<[f32; 3]>,
     /// Whether the first and last segments are each other's neighbours.
     wraps: bool,
-    /// 2-D bounding box of the whole edge.
-    lo: [f32; 2],
-    /// Its upper corner.
-    hi: [f32; 2],
     /// 2-D bounding boxes of chunks of segments: `(first segment, min, max)`.
     chunks: Vec<(usize, [f32; 2], [f32; 2])>,
 }
@@ -235,10 +231,7 @@ impl RoadEdges {
                         (s, lo, hi)
                     })
                     .collect();
-                let (lo, hi) = bounds(e);
                 Edge {
-                    lo,
-                    hi,
                     points: e.clone(),
                     wraps: cyclic && e.len() == longest,
                     chunks,
