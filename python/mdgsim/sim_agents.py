@@ -1,14 +1,15 @@
-"""``mdgsim.wosac`` (this module: ``mdgsim.sim_agents``): the Waymo Open Sim Agents Challenge realism metrics,
-as the official package computes them (in Rust, ``mdgsim_env::wosac``),
-of a submission file or of rollouts simulated here.
+"""``mdgsim.wosac`` (this module: ``mdgsim.sim_agents``): the Waymo Open
+Sim Agents Challenge realism metrics, as the official package computes
+them (in Rust, ``mdgsim_env::wosac``), of a submission file or of rollouts
+simulated here.
 
 - Score a submission: ``mdgsim.wosac("validation.tfrecord-*",
   submission="sub.binproto")``.
 - Simulate and score: ``mdgsim.wosac("builtin", policy="mdg")`` runs 32
   closed-loop rollouts of 8 s for every sim agent of each scenario
-  (``log``, ``constant_velocity``, ``idm``, ``mdg``, ``mdg_no_reuse`` or a
-  checkpoint) and scores them; ``write_submission=`` saves them as a
-  ``SimAgentsChallengeSubmission``.
+  (``log``, ``constant_velocity``, ``idm``, ``mdg``, ``mdg_no_reuse``,
+  ``mdg_traffic`` or a checkpoint) and scores them; ``write_submission=``
+  saves them as a ``SimAgentsChallengeSubmission``.
 
 A Python policy ``f(observations) -> actions`` (or with ``act(env)``)
 drives every sim agent of :func:`mdgsim.parallel_env` for 32 episodes.
@@ -17,8 +18,8 @@ A policy that reads the logged future (log replay; IDM, whose routes end
 at the logged final position; MDG traffic and Python policies, whose
 route guidance or observed route points follow the logged path) is not a
 valid sim agent: the challenge allows only the history up to the current
-step. The result says so in
-``valid_sim_agent``, and the command line marks it in its table.
+step. The result says so in ``valid_sim_agent``, and the command line
+marks it in its table.
 """
 
 from __future__ import annotations
