@@ -15,7 +15,7 @@ from .common import HELD_OUT_SEED, bounded, writable_file
 
 def run(args: argparse.Namespace) -> int:
     if (args.submission is None) == (args.policy is None):
-        raise ConfigError("mdgsim wosac: give exactly one of --submission FILE or --policy NAME")
+        raise ConfigError("wosac: give exactly one of --submission FILE or --policy NAME")
     for path, what in ((args.json, "--json"), (args.write_submission, "--write-submission")):
         if path is not None:
             writable_file(path, what)
