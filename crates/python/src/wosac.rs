@@ -44,14 +44,6 @@ fn row<'py>(
     Ok(d.into_any())
 }
 
-fn scenes_of(files: &[PathBuf]) -> PyResult<Vec<(mdgsim_env::scenario::Scenario, LogScene)>> {
-    let mut out = Vec::new();
-    for f in files {
-        out.extend(wosac::read_log_scenes(f, None).map_err(to_py)?);
-    }
-    Ok(out)
-}
-
 /// Scores the submission file `submission` against the scenarios of
 /// `scenario_files` under `config` (`2024`, `2025` or `testdata`):
 /// one row per submitted scenario.
@@ -114,52 +106,71 @@ pub fn wosac_simulate<'py>(
     let c = config_of(&config)?;
     let policy =
         SimAgentPolicy::from_name(&policy, model.map(|m| m.model.clone())).map_err(policy_err)?;
-    let mut jobs = Vec::with_capacity(scenarios.len());
-    // Each file is read once, however many of its records the chunk holds.
-    let mut files: std::collections::HashMap<
-        PathBuf,
-        Vec<(mdgsim_env::scenario::Scenario, LogScene)>,
-    > = std::collections::HashMap::new();
+    // Converted while attached; file records are read after detaching,
+    // each file once, decoding only the records the chunk names.
+    enum Spec {
+        Ready(Arc<mdgsim_env::scenario::Scenario>, LogScene),
+        File(PathBuf, usize),
+    }
+    let mut specs = Vec::with_capacity(scenarios.len());
     for (s, &index) in scenarios.iter().zip(&indices) {
-        let (scenario, scene) = if let Ok(s) = s.cast::<Scenario>() {
+        specs.push(if let Ok(s) = s.cast::<Scenario>() {
             let scenario = s.get().inner.clone();
             let scene = LogScene::from_scenario(&scenario).map_err(to_py)?;
-            (scenario, scene)
+            Spec::Ready(scenario, scene)
         } else if let Ok((kind, family, seed)) = s.extract::<(String, String, u64)>()
             && kind == "builtin"
         {
             let scenario = Arc::new(generate(Family::from_name(&family).map_err(to_py)?, seed));
             let scene = LogScene::from_scenario(&scenario).map_err(to_py)?;
-            (scenario, scene)
+            Spec::Ready(scenario, scene)
         } else if let Ok((kind, path, record)) = s.extract::<(String, PathBuf, usize)>()
             && kind == "file"
         {
-            if !files.contains_key(&path) {
-                let read = scenes_of(std::slice::from_ref(&path))?;
-                files.insert(path.clone(), read);
-            }
-            let all = &files[&path];
-            if record >= all.len() {
-                return Err(config_error(format!(
-                    "{}: no scenario {record} ({} in the file)",
-                    path.display(),
-                    all.len()
-                )));
-            }
-            let (scenario, scene) = all[record].clone();
-            (Arc::new(scenario), scene)
+            Spec::File(path, record)
         } else {
             return Err(config_error(format!(
                 "scenario {index}: expected a Scenario, (\"builtin\", family, seed) or (\"file\", path, record)"
             )));
-        };
-        jobs.push(WosacJob {
-            index,
-            scenario,
-            scene: Arc::new(scene),
         });
     }
+    let read = |specs: Vec<Spec>| -> mdgsim_env::Result<Vec<WosacJob>> {
+        let mut wanted: std::collections::BTreeMap<PathBuf, Vec<usize>> = Default::default();
+        for s in &specs {
+            if let Spec::File(p, r) = s {
+                wanted.entry(p.clone()).or_default().push(*r);
+            }
+        }
+        let mut loaded = std::collections::HashMap::new();
+        for (path, mut records) in wanted {
+            records.sort_unstable();
+            records.dedup();
+            let got = wosac::read_log_scenes_at(&path, None, &records)?;
+            for (r, pair) in records.into_iter().zip(got) {
+                loaded.insert((path.clone(), r), pair);
+            }
+        }
+        Ok(specs
+            .into_iter()
+            .zip(&indices)
+            .map(|(s, &index)| {
+                let (scenario, scene) = match s {
+                    Spec::Ready(a, b) => (a, b),
+                    Spec::File(p, r) => {
+                        let (a, b) = loaded[&(p, r)].clone();
+                        (Arc::new(a), b)
+                    }
+                };
+                WosacJob {
+                    index,
+                    scenario,
+                    scene: Arc::new(scene),
+                }
+            })
+            .collect())
+    };
     let options = WosacOptions { rollouts, seed };
+    let jobs = py.detach(|| read(specs)).map_err(to_py)?;
     let out = py
         .detach(|| score_jobs(&jobs, &policy, &c, &options, threads, keep))
         .map_err(policy_err)?;

@@ -34,7 +34,7 @@ pub use config::MetricsConfig;
 pub use metrics::{
     BucketedMetrics, SimAgentMetrics, aggregate, bucketed, scenario_metrics, score_submission,
 };
-pub use scene::{LogScene, Sample, read_log_scenes};
+pub use scene::{LogScene, Sample, read_log_scenes, read_log_scenes_at};
 pub use submission::{
     ROLLOUTS, SIM_STEPS, Submission, decode_submission, encode_submission, read_submission,
     validate_rollouts, write_submission,

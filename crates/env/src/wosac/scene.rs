@@ -299,6 +299,39 @@ pub fn read_log_scenes(
     path: &std::path::Path,
     format: Option<crate::io::Format>,
 ) -> Result<Vec<(Scenario, LogScene)>> {
+    read_records(path, format, None).map(|(out, _)| out)
+}
+
+/// Reads the scenarios at `records` (0-based, increasing) of `path` in
+/// one pass, skipping the records before and between them undecoded; a
+/// record past the file's end is an error naming it.
+pub fn read_log_scenes_at(
+    path: &std::path::Path,
+    format: Option<crate::io::Format>,
+    records: &[usize],
+) -> Result<Vec<(Scenario, LogScene)>> {
+    if records.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(Error::Config(format!(
+            "{}: records must be increasing, got {records:?}",
+            path.display()
+        )));
+    }
+    let (out, available) = read_records(path, format, Some(records))?;
+    if out.len() < records.len() {
+        return Err(Error::IndexOutOfRange {
+            file: path.display().to_string(),
+            index: records[out.len()],
+            available,
+        });
+    }
+    Ok(out)
+}
+
+fn read_records(
+    path: &std::path::Path,
+    format: Option<crate::io::Format>,
+    wanted: Option<&[usize]>,
+) -> Result<(Vec<(Scenario, LogScene)>, usize)> {
     use prost::Message;
     let format = match format {
         Some(f) => f,
@@ -306,11 +339,27 @@ pub fn read_log_scenes(
     };
     let file = path.display().to_string();
     let mut out = Vec::new();
+    let mut next = wanted.map(|w| w.iter().copied().peekable());
+    // Records seen (read or skipped) up to where the reading stopped.
+    let seen;
     if format == crate::io::Format::Womd {
         let mut reader = crate::io::TfRecordReader::open(path)?;
         let mut buf = Vec::new();
         loop {
             let record = reader.position();
+            match next.as_mut().map(|n| n.peek().copied()) {
+                Some(None) => break,
+                Some(Some(r)) if r > record => {
+                    if !reader.skip_record()? {
+                        break;
+                    }
+                    continue;
+                }
+                Some(Some(_)) => {
+                    next.as_mut().map(|n| n.next());
+                }
+                None => {}
+            }
             if !reader.read_record(&mut buf)? {
                 break;
             }
@@ -323,14 +372,18 @@ pub fn read_log_scenes(
             let scene = LogScene::from_proto(&proto, &format!("{file} (record {record})"))?;
             out.push((model, scene));
         }
-    } else {
+        seen = reader.position();
+    } else if wanted.is_none_or(|w| w.first() == Some(&0)) {
         for s in crate::io::ScenarioReader::open(path, Some(format))? {
             let s = s?;
             let scene = LogScene::from_scenario(&s)?;
             out.push((s, scene));
         }
+        seen = out.len();
+    } else {
+        seen = 1;
     }
-    Ok(out)
+    Ok((out, seen))
 }
 
 /// One joint scene over [`STEPS`] steps: every agent's trajectory and

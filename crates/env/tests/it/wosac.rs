@@ -348,3 +348,21 @@ fn red_lights_are_run_only_when_crossed_on_red() {
         "no violation before the crossing"
     );
 }
+
+#[test]
+fn chosen_records_are_read_in_one_pass() {
+    let Some(p) = fixture("womd/motion_data_one_scenario.tfrecord") else {
+        return;
+    };
+    let all = wosac::read_log_scenes(&p, None).unwrap();
+    let one = wosac::read_log_scenes_at(&p, None, &[0]).unwrap();
+    assert_eq!(one[0].1, all[0].1);
+    let e = wosac::read_log_scenes_at(&p, None, &[0, 3])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("motion_data_one_scenario") && e.contains('3'),
+        "{e}"
+    );
+    assert!(wosac::read_log_scenes_at(&p, None, &[1, 0]).is_err());
+}
