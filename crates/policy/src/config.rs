@@ -48,7 +48,12 @@ pub struct MdgConfig {
     pub levels: usize,
     /// Modes of the auxiliary predictor (M).
     pub modes: usize,
-    /// Mean of the (acceleration, yaw rate) actions, for normalisation.
+    /// The action space: (acceleration, yaw rate) or (acceleration,
+    /// curvature); checkpoints written before this setting are unicycle.
+    #[serde(default)]
+    pub actions: ActionSpace,
+    /// Mean of the (acceleration, yaw rate or curvature) actions, for
+    /// normalisation.
     pub action_mean: [f32; 2],
     /// Standard deviation of the actions, for normalisation.
     pub action_std: [f32; 2],
@@ -66,6 +71,29 @@ pub struct MdgConfig {
     pub lr_decay_every: usize,
     /// Gradient-norm clip.
     pub grad_clip: f64,
+}
+
+/// The two action components after the acceleration (m/s^2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionSpace {
+    /// Yaw rate (rad/s): the simulator's unicycle; turns an agent at rest.
+    #[default]
+    Unicycle,
+    /// Curvature (1/m): the simulator's curvature model, yaw rate = speed x
+    /// curvature with the curvature bounded by the agent's length.
+    Curvature,
+}
+
+impl ActionSpace {
+    /// The simulator's dynamics model of these actions (default bounds).
+    pub fn dynamics(self) -> mdgsim_env::dynamics::DynamicsModel {
+        use mdgsim_env::dynamics::DynamicsModel;
+        match self {
+            ActionSpace::Unicycle => DynamicsModel::Unicycle(Default::default()),
+            ActionSpace::Curvature => DynamicsModel::Curvature(Default::default()),
+        }
+    }
 }
 
 /// How the map pieces of a scene are chosen.
@@ -146,6 +174,7 @@ impl MdgConfig {
             chunk: 2,
             levels: 5,
             modes: 6,
+            actions: ActionSpace::Unicycle,
             action_mean: [0.0, 0.0],
             action_std: [1.0, 0.5],
             prediction_weight: 5.0,
@@ -190,7 +219,7 @@ impl MdgConfig {
         self.horizon / self.chunk
     }
 
-    /// The physical action (m/s^2, rad/s) of a normalised one.
+    /// The physical action (m/s^2, then rad/s or 1/m) of a normalised one.
     pub fn physical_action(&self, a: [f32; 2]) -> [f32; 2] {
         [
             a[0] * self.action_std[0] + self.action_mean[0],
@@ -198,7 +227,7 @@ impl MdgConfig {
         ]
     }
 
-    /// The normalised action of a physical one (m/s^2, rad/s).
+    /// The normalised action of a physical one (m/s^2, then rad/s or 1/m).
     pub fn normalised_action(&self, a: [f32; 2]) -> [f32; 2] {
         [
             (a[0] - self.action_mean[0]) / self.action_std[0],

@@ -2,7 +2,7 @@
 //!
 //! MDG (Masked Denoising Generation, Huang et al., CVPR 2026) for mdgsim:
 //! a multi-agent behaviour model that denoises the future actions of all
-//! agents, `x: [N agents, T_a action steps, 2]` (acceleration, yaw rate,
+//! agents, `x: [N agents, T_a action steps, 2]` (acceleration, yaw rate or curvature,
 //! normalised), under a noise-level mask `m: [N, T_a]` in `0..=K`.
 //!
 //! The modules follow the dependency order, each using only those above it:
@@ -14,7 +14,7 @@
 //!   (built-in families, scenario files);
 //! - [`model`]: the noise schedule and masks, the per-modality MLP-Mixer
 //!   encoder with query-centric relative attention, the denoiser over
-//!   actions rolled out by the differentiable unicycle layer (proven equal
+//!   actions rolled out by the differentiable dynamics layer (proven equal
 //!   to the simulator's by test), layers and fused kernels with working
 //!   gradients, the whole model with its auxiliary predictor and loss
 //!   `L_d + lambda L_p`, and safetensors checkpoints checked tensor by tensor;
@@ -46,7 +46,7 @@ pub mod sampling;
 pub mod train;
 pub mod wosac;
 
-pub use config::{MapAround, MdgConfig};
+pub use config::{ActionSpace, MapAround, MdgConfig};
 pub use error::{Error, Result};
 pub use model::{Mask, MaskKind, Mdg, NoiseSchedule, training_masks};
 pub use sampling::Schedule;

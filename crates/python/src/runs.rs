@@ -81,7 +81,7 @@ fn eval_json<T: serde::Serialize + Send>(
 /// step and stops the run (with a checkpoint) by returning False or raising.
 #[pyfunction]
 #[pyo3(signature = (out_dir, on_step, preset_name="cpu-small", steps=1000, batch_size=4, seed=0,
-    checkpoint_every=200, resume=None, max_seconds=None, notes=String::new(),
+    checkpoint_every=200, resume=None, init=None, max_seconds=None, notes=String::new(),
     data="builtin", families=Vec::new(), first_seed=0, paths=Vec::new(), overrides_json=None,
     eval_every=0, eval_scenes=24, eval_samples=2, densities=Vec::new(), ema_decay=0.999))]
 #[allow(clippy::too_many_arguments)]
@@ -95,6 +95,7 @@ pub fn train<'py>(
     seed: u64,
     checkpoint_every: usize,
     resume: Option<PathBuf>,
+    init: Option<PathBuf>,
     max_seconds: Option<f64>,
     notes: String,
     data: &str,
@@ -121,6 +122,7 @@ pub fn train<'py>(
         out_dir,
         checkpoint_every,
         resume,
+        init,
         max_seconds,
         notes,
         eval_every,

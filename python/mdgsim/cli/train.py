@@ -29,6 +29,15 @@ def overrides(pairs: list[str]) -> str | None:
     return json.dumps(out) if out else None
 
 
+def pretrained_file() -> Path:
+    """The shipped checkpoint's file (installed with the package)."""
+    from importlib import resources
+
+    from ..policy import PRETRAINED_FILE
+
+    return Path(str(resources.files("mdgsim").joinpath("weights", PRETRAINED_FILE)))
+
+
 def ema_decay(text: str) -> float:
     """An EMA decay in [0, 1) (0: no average)."""
     try:
@@ -47,6 +56,13 @@ def run_train(args: argparse.Namespace) -> int:
         resume = Path(args.resume) if args.resume != "last" else out / "model.safetensors"
         if not resume.exists():
             raise ConfigError(f"--resume: no checkpoint at {resume}")
+    init = None
+    if args.init is not None:
+        if resume is not None:
+            raise ConfigError("--init and --resume exclude each other: a resumed run keeps its own weights")
+        init = pretrained_file() if args.init == "pretrained" else Path(args.init)
+        if not init.is_file():
+            raise ConfigError(f"--init: no checkpoint at {init}")
     source = data(args.data, args.first_seed, args.densities)
     command = "mdgsim " + " ".join(shlex.quote(a) for a in (args.argv or []))
     bar: Any = None
@@ -74,6 +90,7 @@ def run_train(args: argparse.Namespace) -> int:
             seed=args.seed,
             checkpoint_every=args.checkpoint_every,
             resume=None if resume is None else str(resume),
+            init=None if init is None else str(init),
             max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes,
             notes=f"trained with: {command}",
             overrides_json=overrides(args.set),
@@ -111,6 +128,9 @@ def add_commands(sub: Any) -> None:
     tr.add_argument("--checkpoint-every", type=bounded(1, 10**9), default=200)
     tr.add_argument("--resume", nargs="?", const="last", default=None,
                     help="continue from a checkpoint (default: the one in --out)")
+    tr.add_argument("--init", default=None, metavar="CKPT",
+                    help="warm start: a fresh run (step 0) from this checkpoint's weights, or 'pretrained' "
+                    "for the shipped model's; the run's own config (e.g. --set actions=...) says what they learn")
     tr.add_argument("--densities", default=None, metavar="D,D,...",
                     help="built-in traffic densities cycled over the seeds, e.g. 0.5,1,1.5,2 (default 1)")
     tr.add_argument("--eval-every", type=bounded(0, 10**9), default=0,

@@ -102,5 +102,6 @@ pub fn spec() -> TrafficSpec {
         truck_share: 0.1,
         cyclist_share: 0.0,
         warmup: 500,
+        parked: Vec::new(),
     }
 }

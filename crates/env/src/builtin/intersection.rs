@@ -184,5 +184,6 @@ pub fn spec() -> TrafficSpec {
         truck_share: 0.05,
         cyclist_share: 0.05,
         warmup: 600,
+        parked: Vec::new(),
     }
 }

@@ -7,10 +7,12 @@
 //! simulation of varied traffic (see [`recorder`]). The result depends only
 //! on `(family, seed)`.
 
+mod arterial;
 mod highway;
 mod intersection;
 mod map_builder;
 pub mod recorder;
+mod roundabout;
 mod shapes;
 mod tjunction;
 
@@ -26,18 +28,33 @@ pub enum Family {
     TJunction,
     /// Three-lane highway with an on-ramp merge.
     Highway,
+    /// Curved two-way arterial, two lanes each way, parked cars along the
+    /// curbs, a signalised mid-block crosswalk, cyclists, lane changes;
+    /// its layout (widths, speed limit, bends) varies with the seed.
+    Arterial,
+    /// Single-lane four-arm roundabout with give-way entries; its layout
+    /// (radius, widths, arm angles) varies with the seed.
+    Roundabout,
 }
 
 impl Family {
     /// All families.
-    pub const ALL: [Family; 3] = [Family::Intersection, Family::TJunction, Family::Highway];
+    pub const ALL: [Family; 5] = [
+        Family::Intersection,
+        Family::TJunction,
+        Family::Highway,
+        Family::Arterial,
+        Family::Roundabout,
+    ];
 
-    /// Name: `intersection`, `t_junction`, `highway`.
+    /// Name: `intersection`, `t_junction`, `highway`, `arterial`, `roundabout`.
     pub fn name(self) -> &'static str {
         match self {
             Family::Intersection => "intersection",
             Family::TJunction => "t_junction",
             Family::Highway => "highway",
+            Family::Arterial => "arterial",
+            Family::Roundabout => "roundabout",
         }
     }
 
@@ -68,6 +85,11 @@ pub fn check_density(density: f32) -> Result<f32> {
     }
 }
 
+/// The generator of a family's layout for `seed`.
+fn layout_rng(family: Family, seed: u64) -> crate::rng::Rng {
+    crate::rng::Rng::new(seed, 0x6c61_796f_7574 + family as u64)
+}
+
 /// Generates the scenario of `family` for `seed`.
 pub fn generate(family: Family, seed: u64) -> Scenario {
     generate_with_density(family, seed, 1.0)
@@ -80,6 +102,10 @@ pub fn generate_with_density(family: Family, seed: u64, density: f32) -> Scenari
         Family::Intersection => intersection::spec(),
         Family::TJunction => tjunction::spec(),
         Family::Highway => highway::spec(),
+        // The layouts have a stream of their own, so that the traffic's
+        // draws are the same whatever the layout drew.
+        Family::Arterial => arterial::spec(&mut layout_rng(family, seed)),
+        Family::Roundabout => roundabout::spec(&mut layout_rng(family, seed)),
     };
     for e in &mut spec.entries {
         e.rate *= density;

@@ -45,6 +45,18 @@ pub struct Walkway {
     pub b: [f32; 2],
 }
 
+/// A vehicle parked for the whole recording (along a curb or in a lot):
+/// an obstacle to traffic, never the SDC nor a track to predict.
+#[derive(Clone, Debug)]
+pub struct ParkedCar {
+    /// Centre (m).
+    pub at: [f32; 2],
+    /// Heading (rad).
+    pub heading: f32,
+    /// Length, width, height (m).
+    pub size: (f32, f32, f32),
+}
+
 /// One phase of a fixed-time signal program.
 #[derive(Clone, Debug)]
 pub struct Phase {
@@ -80,11 +92,14 @@ pub struct TrafficSpec {
     pub cyclist_share: f32,
     /// Warm-up before recording (steps).
     pub warmup: usize,
+    /// Parked vehicles.
+    pub parked: Vec<ParkedCar>,
 }
 
 enum Kind {
     Driven(Box<IdmAgent>),
     Walking { to: [f32; 2], speed: f32 },
+    Parked,
 }
 
 struct Agent {
@@ -236,7 +251,7 @@ fn lane_change(i: usize, agents: &[Agent], lanes: &LaneIndex, spec: &TrafficSpec
                 let gap = -along - half;
                 let follower = match &o.kind {
                     Kind::Driven(d) => d.params.clone(),
-                    Kind::Walking { .. } => IdmParams::default(),
+                    Kind::Walking { .. } | Kind::Parked => IdmParams::default(),
                 };
                 gap > 5.0
                     && crate::idm::idm_acceleration(
@@ -290,6 +305,18 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
     let mut next_id: i64 = 1;
     let mut grid = PointGrid::new(25.0);
     let mut dynamic = Vec::with_capacity(RECORDED_STEPS);
+    for p in &spec.parked {
+        agents.push(Agent {
+            id: next_id,
+            object_type: ObjectType::Vehicle,
+            state: state_at(p.at[0], p.at[1], p.heading, 0.0, p.size),
+            kind: Kind::Parked,
+            recorded: Vec::new(),
+            next_change_check: usize::MAX,
+        });
+        next_id += 1;
+    }
+    let parked_ids = 1..next_id;
     for t in 0..total {
         let (signals, phase, in_phase) = signal_table(&spec, &lanes, t, offset);
         // Arrivals.
@@ -449,14 +476,14 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
             .iter()
             .map(|a| match &a.kind {
                 Kind::Driven(d) => d.waiting_since,
-                Kind::Walking { .. } => 0,
+                Kind::Walking { .. } | Kind::Parked => 0,
             })
             .collect();
         let cleared_at: Vec<u32> = agents
             .iter()
             .map(|a| match &a.kind {
                 Kind::Driven(d) => d.cleared_at,
-                Kind::Walking { .. } => 0,
+                Kind::Walking { .. } | Kind::Parked => 0,
             })
             .collect();
         grid.rebuild(states.iter().enumerate().map(|(i, s)| (i, s.x, s.y)));
@@ -489,6 +516,7 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
                         done.push(i);
                     }
                 }
+                Kind::Parked => {}
                 Kind::Walking { to, speed } => {
                     let (dx, dy) = (to[0] - a.state.x, to[1] - a.state.y);
                     let d = dx.hypot(dy);
@@ -540,7 +568,8 @@ pub fn record(spec: TrafficSpec, rng: &mut Rng, scenario_id: String) -> Scenario
             }
         })
         .collect();
-    let (sdc, ttp) = choose_sdc(&tracks);
+    let parked: Vec<bool> = tracks.iter().map(|t| parked_ids.contains(&t.id)).collect();
+    let (sdc, ttp) = choose_sdc(&tracks, &parked);
     Scenario {
         scenario_id,
         timestamps: (0..RECORDED_STEPS)
@@ -573,11 +602,14 @@ pub const MAX_TRACKS_TO_PREDICT: usize = 8;
 
 /// The SDC: the vehicle valid at the current step with the most valid steps,
 /// nearest the map origin on ties; tracks to predict: up to 8 other vehicles
-/// valid now and for at least 50 steps, nearest the SDC first.
-fn choose_sdc(tracks: &[Track]) -> (Option<usize>, Vec<usize>) {
+/// valid now and for at least 50 steps, nearest the SDC first. `parked`
+/// vehicles are neither.
+fn choose_sdc(tracks: &[Track], parked: &[bool]) -> (Option<usize>, Vec<usize>) {
     let now = |t: &Track| t.states[CURRENT_INDEX];
     let candidates: Vec<usize> = (0..tracks.len())
-        .filter(|&i| tracks[i].object_type == ObjectType::Vehicle && now(&tracks[i]).valid)
+        .filter(|&i| {
+            tracks[i].object_type == ObjectType::Vehicle && now(&tracks[i]).valid && !parked[i]
+        })
         .collect();
     let sdc = candidates.iter().copied().max_by(|&a, &b| {
         let (sa, sb) = (now(&tracks[a]), now(&tracks[b]));

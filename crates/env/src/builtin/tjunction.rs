@@ -140,5 +140,6 @@ pub fn spec() -> TrafficSpec {
         truck_share: 0.05,
         cyclist_share: 0.05,
         warmup: 500,
+        parked: Vec::new(),
     }
 }

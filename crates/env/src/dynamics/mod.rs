@@ -6,11 +6,13 @@
 //! velocity projected on its heading ([`signed_speed`]).
 
 mod bicycle;
+mod curvature;
 mod delta;
 mod state;
 mod unicycle;
 
 pub use bicycle::BicycleConfig;
+pub use curvature::CurvatureConfig;
 pub use delta::DeltaConfig;
 pub use unicycle::UnicycleConfig;
 
@@ -35,6 +37,10 @@ pub enum DynamicsModel {
     Unicycle(UnicycleConfig),
     /// Action `(acceleration m/s^2, steering angle rad)`, kinematic bicycle.
     Bicycle(BicycleConfig),
+    /// Action `(acceleration m/s^2, curvature 1/m)`: yaw rate = speed x
+    /// curvature, the curvature bounded by the agent's class (box length);
+    /// an agent at rest cannot turn.
+    Curvature(CurvatureConfig),
     /// Action `(dx m, dy m, dheading rad)` per step, scenario frame.
     Delta(DeltaConfig),
     /// Action `(x m, y m, heading rad, speed m/s)`: the next state itself.
@@ -43,10 +49,10 @@ pub enum DynamicsModel {
 
 impl DynamicsModel {
     /// Names of the models (each with its default bounds).
-    pub const NAMES: [&'static str; 4] = ["unicycle", "bicycle", "delta", "state"];
+    pub const NAMES: [&'static str; 5] = ["unicycle", "bicycle", "curvature", "delta", "state"];
     /// The models with bounded actions, which an RL env can normalise to
     /// `[-1, 1]` (`state` sets the next state itself, unbounded).
-    pub const NORMALISABLE: [&'static str; 3] = ["unicycle", "bicycle", "delta"];
+    pub const NORMALISABLE: [&'static str; 4] = ["unicycle", "bicycle", "curvature", "delta"];
 }
 
 impl std::str::FromStr for DynamicsModel {
@@ -56,6 +62,7 @@ impl std::str::FromStr for DynamicsModel {
         Ok(match name {
             "unicycle" => DynamicsModel::Unicycle(Default::default()),
             "bicycle" => DynamicsModel::Bicycle(Default::default()),
+            "curvature" => DynamicsModel::Curvature(Default::default()),
             "delta" => DynamicsModel::Delta(Default::default()),
             "state" => DynamicsModel::State,
             other => return Err(crate::names::unknown("dynamics", other, &Self::NAMES)),
@@ -73,24 +80,28 @@ impl DynamicsModel {
     /// Number of action components.
     pub fn action_dim(&self) -> usize {
         match self {
-            DynamicsModel::Unicycle(_) | DynamicsModel::Bicycle(_) => 2,
+            DynamicsModel::Unicycle(_)
+            | DynamicsModel::Bicycle(_)
+            | DynamicsModel::Curvature(_) => 2,
             DynamicsModel::Delta(_) => 3,
             DynamicsModel::State => 4,
         }
     }
 
-    /// Name used in configs: `unicycle`, `bicycle`, `delta`, `state`.
+    /// Name used in configs: `unicycle`, `bicycle`, `curvature`, `delta`, `state`.
     pub fn name(&self) -> &'static str {
         match self {
             DynamicsModel::Unicycle(_) => "unicycle",
             DynamicsModel::Bicycle(_) => "bicycle",
+            DynamicsModel::Curvature(_) => "curvature",
             DynamicsModel::Delta(_) => "delta",
             DynamicsModel::State => "state",
         }
     }
 
     /// Lower and upper bounds of each action component, `[action_dim]` each
-    /// (infinite for the state model's pose).
+    /// (infinite for the state model's pose; for curvature the bound of the
+    /// smallest agents, [`CurvatureConfig::max_curvature`] clips per agent).
     pub fn bounds(&self) -> (Vec<f32>, Vec<f32>) {
         match self {
             DynamicsModel::Unicycle(c) => (
@@ -100,6 +111,10 @@ impl DynamicsModel {
             DynamicsModel::Bicycle(c) => (
                 vec![-c.max_decel, -c.max_steer],
                 vec![c.max_accel, c.max_steer],
+            ),
+            DynamicsModel::Curvature(c) => (
+                vec![-c.max_decel, -1.0 / c.min_radius],
+                vec![c.max_accel, 1.0 / c.min_radius],
             ),
             DynamicsModel::Delta(c) => (
                 vec![-c.max_step, -c.max_step, -c.max_dheading],
@@ -126,6 +141,7 @@ impl DynamicsModel {
         match self {
             DynamicsModel::Unicycle(c) => unicycle::step(c, s, &a),
             DynamicsModel::Bicycle(c) => bicycle::step(c, s, &a),
+            DynamicsModel::Curvature(c) => curvature::step(c, s, &a),
             DynamicsModel::Delta(_) => delta::step(s, &a),
             DynamicsModel::State => state::step(s, &a),
         }
@@ -136,6 +152,7 @@ impl DynamicsModel {
         let a = match self {
             DynamicsModel::Unicycle(_) => unicycle::expert(s, next),
             DynamicsModel::Bicycle(c) => bicycle::expert(c, s, next),
+            DynamicsModel::Curvature(c) => curvature::expert(c, s, next),
             DynamicsModel::Delta(_) => delta::expert(s, next),
             DynamicsModel::State => state::expert(next),
         };
@@ -177,6 +194,7 @@ pub(crate) fn with_motion(s: &TrackState, x: f32, y: f32, heading: f32, speed: f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::wrap_angle;
 
     fn state(x: f32, y: f32, heading: f32, speed: f32) -> TrackState {
         with_motion(
@@ -220,11 +238,18 @@ mod tests {
         let models = [
             DynamicsModel::Unicycle(UnicycleConfig::default()),
             DynamicsModel::Bicycle(BicycleConfig::default()),
+            DynamicsModel::Curvature(CurvatureConfig::default()),
             DynamicsModel::Delta(DeltaConfig::default()),
             DynamicsModel::State,
         ];
         for m in &models {
             for (s, next) in pairs() {
+                let sharp = wrap_angle(next.heading - s.heading) / (signed_speed(&next) * DT);
+                if matches!(m, DynamicsModel::Curvature(c) if sharp.abs() > c.max_curvature(s.length))
+                {
+                    // Tighter than a car can turn: the bound holds instead.
+                    continue;
+                }
                 let a = m.expert_action(&s, &next);
                 let got = m.step(&s, &a);
                 let err = (got.x - next.x).hypot(got.y - next.y);
@@ -241,6 +266,33 @@ mod tests {
         let next = state(5.0, 0.0, 0.0, 50.0);
         let a = m.expert_action(&s, &next);
         assert_eq!(a[0], UnicycleConfig::default().max_accel);
+    }
+
+    #[test]
+    fn an_agent_at_rest_cannot_turn_under_curvature() {
+        let m = DynamicsModel::Curvature(CurvatureConfig::default());
+        let s = state(1.0, 2.0, 0.4, 0.0);
+        for k in [-2.0, -0.2, 0.1, 2.0] {
+            let next = m.step(&s, &[0.0, k, 0.0, 0.0]);
+            assert_eq!(next.heading, s.heading, "curvature {k}");
+            assert_eq!((next.x, next.y), (s.x, s.y));
+        }
+        // The unicycle turns the same car on the spot.
+        let u = DynamicsModel::default().step(&s, &[0.0, 1.0, 0.0, 0.0]);
+        assert!((u.heading - s.heading).abs() > 0.09);
+        // Moving, the yaw rate is speed x curvature, bounded by the length:
+        // a 4.5 m car turns at most 1 / 4.95 m.
+        let moving = state(0.0, 0.0, 0.0, 5.0);
+        let next = m.step(&moving, &[0.0, 0.1, 0.0, 0.0]);
+        assert!((next.heading - 5.0 * 0.1 * DT).abs() < 1e-6);
+        let sharp = m.step(&moving, &[0.0, 2.0, 0.0, 0.0]);
+        assert!((sharp.heading - 5.0 / 4.95 * DT).abs() < 1e-5);
+        let truck = TrackState {
+            length: 12.0,
+            ..moving
+        };
+        let t = m.step(&truck, &[0.0, 2.0, 0.0, 0.0]);
+        assert!((t.heading - 5.0 / 13.2 * DT).abs() < 1e-5);
     }
 
     #[test]

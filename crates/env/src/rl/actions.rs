@@ -72,12 +72,12 @@ impl ActionScale {
 
     /// The normalised action that brakes as hard as the model allows with
     /// no turning (what finished agents do): -1 on the first component for
-    /// unicycle and bicycle, all zero for delta.
+    /// unicycle, bicycle and curvature, all zero for delta.
     pub fn brake(&self, model: &DynamicsModel) -> Vec<f32> {
         let mut a = vec![0.0; self.dim()];
         if matches!(
             model,
-            DynamicsModel::Unicycle(_) | DynamicsModel::Bicycle(_)
+            DynamicsModel::Unicycle(_) | DynamicsModel::Bicycle(_) | DynamicsModel::Curvature(_)
         ) {
             a[0] = -1.0;
         }

@@ -2,7 +2,7 @@
 //! it reads the step's [`SceneView`] and returns a [`Plan`].
 
 use super::view::SceneView;
-use crate::dynamics::Action;
+use crate::dynamics::{Action, DynamicsModel};
 use crate::error::Result;
 
 /// Actions planned for several steps: `actions[k][i]` is the action at step
@@ -19,6 +19,13 @@ pub struct Plan {
 pub trait Policy: Send + Sync + PolicyClone {
     /// Plans actions for `view.agents`.
     fn plan(&mut self, view: &SceneView<'_>) -> Result<Plan>;
+
+    /// The dynamics the plan's actions are meant for, when the policy has
+    /// its own (a learned model trained on one action space); `None`: the
+    /// simulator's `SimConfig::dynamics`, as for external agents.
+    fn dynamics(&self) -> Option<&DynamicsModel> {
+        None
+    }
 
     /// Steps between replans (1 = every step).
     fn replan_interval(&self) -> usize {

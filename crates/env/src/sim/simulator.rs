@@ -9,7 +9,7 @@ use super::plan_cache::PlanCache;
 use super::policy::Policy;
 use super::reference::Reference;
 use super::view::SceneView;
-use crate::dynamics::{Action, DT};
+use crate::dynamics::{Action, DT, DynamicsModel};
 use crate::error::{Error, Result};
 use crate::geometry::Path;
 use crate::idm::IdmAgent;
@@ -357,7 +357,8 @@ impl Simulator {
         values: &[f32],
         policy: Option<&mut dyn Policy>,
     ) -> Result<()> {
-        let policy_actions = self.policy_actions(policy)?;
+        let (policy_actions, policy_dynamics) = self.policy_actions(policy)?;
+        let policy_dynamics = policy_dynamics.unwrap_or_else(|| self.config.dynamics.clone());
         let dim = self.config.dynamics.action_dim();
         let n = self.states.len();
         let t1 = self.t + 1;
@@ -416,7 +417,7 @@ impl Simulator {
                         .iter()
                         .find(|(j, _)| *j == i)
                         .map_or([0.0; 4], |(_, a)| *a);
-                    self.config.dynamics.step(cur, &a)
+                    policy_dynamics.step(cur, &a)
                 }
             };
         }
@@ -452,10 +453,15 @@ impl Simulator {
         Ok(())
     }
 
-    fn policy_actions(&mut self, policy: Option<&mut dyn Policy>) -> Result<Vec<(usize, Action)>> {
+    /// The policy agents' actions of this step, with the dynamics they are
+    /// for when the policy has its own.
+    fn policy_actions(
+        &mut self,
+        policy: Option<&mut dyn Policy>,
+    ) -> Result<(Vec<(usize, Action)>, Option<DynamicsModel>)> {
         let live = self.live_agents(Controller::Policy);
         if live.is_empty() {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), None));
         }
         let Some(policy) = policy else {
             return Err(Error::State(format!(
@@ -472,7 +478,7 @@ impl Simulator {
             self.plan = Some(PlanCache::new(plan, live)?);
         }
         let out = self.plan.as_mut().expect("set above").next_actions();
-        Ok(out)
+        Ok((out, policy.dynamics().cloned()))
     }
 
     /// Puts the valid agents' current centres into the agent grid.

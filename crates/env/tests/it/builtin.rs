@@ -64,8 +64,87 @@ fn scenarios_are_complete() {
                     .iter()
                     .any(|l| l.exit_lanes.is_empty() && l.polyline.len() < 200)
             ),
+            Family::Arterial => {
+                assert_eq!(m.crosswalks.len(), 1);
+                assert_eq!(m.road_edges.len(), 2);
+                assert_eq!(s.dynamic_map_states.len(), 91);
+                assert!(
+                    s.dynamic_map_states
+                        .iter()
+                        .all(|d| d.lane_states.len() == 4)
+                );
+            }
+            Family::Roundabout => {
+                assert_eq!(m.stop_signs.len(), 4);
+                assert_eq!(m.road_edges.len(), 2);
+                assert!(s.dynamic_map_states.is_empty());
+                // The ring's eight pieces form one cycle.
+                let ring: Vec<i64> = (30..34).chain(40..44).collect();
+                let mut at = 30;
+                for _ in 0..8 {
+                    let lane = &m.lanes[m.lane_index(at).unwrap()];
+                    at = *lane
+                        .exit_lanes
+                        .iter()
+                        .find(|e| ring.contains(e))
+                        .expect("the ring continues");
+                }
+                assert_eq!(at, 30);
+            }
         }
     }
+}
+
+/// The arterial's parked cars stand still for the whole log and are never
+/// the SDC or a track to predict; cyclists ride; the layout (lane width,
+/// speed limit, bends) differs between seeds.
+#[test]
+fn arterial_has_parked_cars_cyclists_and_a_layout_per_seed() {
+    let mut widths = Vec::new();
+    let mut limits = Vec::new();
+    let mut cyclists = 0;
+    for seed in 0..SEEDS {
+        let s = generate(Family::Arterial, seed);
+        let parked: Vec<usize> = (0..s.tracks.len())
+            .filter(|&i| {
+                let st = &s.tracks[i].states;
+                s.tracks[i].object_type == ObjectType::Vehicle
+                    && st.iter().all(|x| x.valid && x.speed() == 0.0)
+                    && st.iter().all(|x| (x.x, x.y) == (st[0].x, st[0].y))
+            })
+            .collect();
+        assert!(
+            parked.len() >= 5,
+            "seed {seed}: {} parked cars",
+            parked.len()
+        );
+        let sdc = s.sdc_track_index.unwrap();
+        assert!(
+            !parked.contains(&sdc),
+            "seed {seed}: a parked car is the SDC"
+        );
+        for p in &s.tracks_to_predict {
+            assert!(!parked.contains(&p.track_index));
+        }
+        cyclists += s
+            .tracks
+            .iter()
+            .filter(|t| t.object_type == ObjectType::Cyclist)
+            .count();
+        // The lane width: between the starts of the two eastbound lanes
+        // (inner lane 100, outer lane 110).
+        let start = |id: i64| s.map.lanes[s.map.lane_index(id).unwrap()].polyline[0];
+        let (a, b) = (start(100), start(110));
+        widths.push((a.x - b.x).hypot(a.y - b.y));
+        limits.push(s.map.lanes[0].speed_limit_mps);
+    }
+    assert!(cyclists > 0, "no cyclist in {SEEDS} seeds");
+    let spread = |v: &[f32]| {
+        v.iter().copied().fold(f32::MIN, f32::max) - v.iter().copied().fold(f32::MAX, f32::min)
+    };
+    assert!(spread(&widths) > 0.3, "lane widths {widths:?}");
+    assert!(spread(&limits) > 2.0, "speed limits {limits:?}");
+    assert!(widths.iter().all(|w| (3.1..=3.9).contains(w)), "{widths:?}");
 }
 
 #[test]

@@ -46,6 +46,13 @@ impl MdgActor {
     /// agents no longer running get the env's braking action.
     pub fn act(&mut self, env: &MultiAgentEnv) -> Result<Vec<f32>> {
         let sim = env.sim();
+        let own = self.controller.dynamics().map_or("unicycle", |d| d.name());
+        let env_dynamics = env.config().sim.dynamics.name();
+        if own != env_dynamics {
+            return Err(Error::Config(format!(
+                "MDG plans {own} actions, but the env's dynamics is `{env_dynamics}`: make the env with dynamics=\"{own}\""
+            )));
+        }
         if env.episode_over() {
             return Err(Error::Env(mdgsim_env::Error::State(
                 "the episode is over: reset the env before acting".into(),

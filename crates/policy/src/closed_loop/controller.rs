@@ -179,6 +179,9 @@ pub struct MdgController {
     /// actions `[T_a][2]` and levels `[T_a]` of the reused plan.
     started: HashMap<usize, (Vec<[f32; 2]>, Vec<u8>)>,
     stats: ClosedLoopStats,
+    /// The simulator's model of the model's actions, which the plans'
+    /// actions are stepped through whatever the simulation's own dynamics.
+    dynamics: DynamicsModel,
 }
 
 impl MdgController {
@@ -186,6 +189,7 @@ impl MdgController {
     pub fn new(model: Arc<Mdg>, options: ControllerOptions) -> crate::Result<Self> {
         let schedule = options.validate(&model.config)?;
         Ok(Self {
+            dynamics: model.config.actions.dynamics(),
             model,
             options,
             schedule,
@@ -256,14 +260,9 @@ impl MdgController {
     }
 
     fn plan_inner(&mut self, view: &SceneView<'_>) -> crate::Result<Plan> {
-        if !matches!(view.dynamics, DynamicsModel::Unicycle(_)) {
-            return Err(crate::Error::Config(format!(
-                "MDG plans unicycle actions, but the policy agents' dynamics is `{}`",
-                view.dynamics.name()
-            )));
-        }
         let model = self.model.clone();
         let c = &model.config;
+        let model_dynamics = self.dynamics.clone();
         let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
         let builder = self.builder(view.scenario);
         let groups = self.groups(view);
@@ -390,10 +389,11 @@ impl MdgController {
                     }
                 }
                 let st = scene.agent_state[r];
-                let positions: Vec<[f32; 2]> = guidance::rollout(st, &phys, c.chunk)
-                    .into_iter()
-                    .map(|s| [s[0], s[1]])
-                    .collect();
+                let positions: Vec<[f32; 2]> =
+                    guidance::rollout(&model_dynamics, st, scene.agent_length[r], &phys, c.chunk)
+                        .into_iter()
+                        .map(|s| [s[0], s[1]])
+                        .collect();
                 if let Some(prev) = self.last.get(&i) {
                     let off = view.t - prev.t0;
                     for (j, p) in positions.iter().enumerate() {
@@ -425,6 +425,10 @@ impl Policy for MdgController {
     fn plan(&mut self, view: &SceneView<'_>) -> mdgsim_env::Result<Plan> {
         self.plan_inner(view)
             .map_err(|e| EnvError::Policy(format!("MDG: {e}")))
+    }
+
+    fn dynamics(&self) -> Option<&DynamicsModel> {
+        Some(&self.dynamics)
     }
 
     fn replan_interval(&self) -> usize {

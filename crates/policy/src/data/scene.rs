@@ -21,7 +21,7 @@
 //!
 //! Padding rows are zero with validity false.
 
-use mdgsim_env::dynamics::{DynamicsModel, signed_speed};
+use mdgsim_env::dynamics::signed_speed;
 use mdgsim_env::geometry::wrap_angle;
 use mdgsim_env::lanes::Route;
 use mdgsim_env::rl::{ChunkKind, MapChunks, ObsConfig};
@@ -50,6 +50,9 @@ pub struct SceneTensors {
     pub agent_type: Vec<u8>,
     /// Current state of each agent for the dynamics layer, `[N][x, y, heading, speed]`.
     pub agent_state: Vec<[f32; 4]>,
+    /// Box length of each agent (m), `[N]` (padding 0): the class that
+    /// bounds the curvature action.
+    pub agent_length: Vec<f32>,
     /// `[N_m, N_w, 3]`.
     pub polylines: Vec<f32>,
     /// `[N_m]`: the piece exists.
@@ -198,6 +201,7 @@ impl SceneBuilder {
             agent_pose: vec![[0.0; 3]; n],
             agent_type: vec![3; n],
             agent_state: vec![[0.0; 4]; n],
+            agent_length: vec![0.0; n],
             polylines: vec![0.0; nm * nw * POLYLINE_FEATURES],
             polyline_valid: vec![false; nm],
             polyline_pose: vec![[0.0; 3]; nm],
@@ -212,12 +216,13 @@ impl SceneBuilder {
             signal_state: vec![0; c.signals],
             signal_valid: vec![false; c.signals],
         };
-        let model = DynamicsModel::default();
+        let model = c.actions.dynamics();
         for (row, &i) in order.iter().enumerate() {
             let me = states[i];
             out.agents[row] = Some(i);
             out.agent_pose[row] = [me.x, me.y, me.heading];
             out.agent_state[row] = [me.x, me.y, me.heading, signed_speed(&me)];
+            out.agent_length[row] = me.length;
             out.agent_type[row] = match s.tracks[i].object_type {
                 ObjectType::Vehicle => 0,
                 ObjectType::Pedestrian => 1,

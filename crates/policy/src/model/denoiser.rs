@@ -12,8 +12,8 @@ use candle_nn::{Embedding, Module, VarBuilder, embedding};
 
 use crate::config::MdgConfig;
 use crate::error::Result;
+use crate::model::dynamics::DynamicsLayer;
 use crate::model::layers::{Dropout, Mlp, Norm, Relations, RelativeAttention, mask_bias};
-use crate::model::unicycle::UnicycleLayer;
 
 /// One denoiser layer: three residual attentions and a feed-forward.
 #[derive(Clone, Debug)]
@@ -64,18 +64,21 @@ pub struct DenoiserContext {
     map_bias: Tensor,
     /// Current states `[B * N, 4]`.
     state: Tensor,
+    /// Box lengths `[B * N]` (m).
+    lengths: Tensor,
 }
 
 impl DenoiserContext {
     /// From the encoder's tokens `[B, N + N_m + R, D]`, relations `[B, T, T, D]`,
     /// its attention mask `[B, T, T]` (which lets only the ego see the route)
-    /// and the agents' states `[B * N, 4]`. The scene keys of the
+    /// and the agents' states `[B * N, 4]` and box lengths `[B * N]`. The scene keys of the
     /// agent-scene attention are the map and route pieces.
     pub fn new(
         tokens: &Tensor,
         relations: &Tensor,
         attend: &Tensor,
         state: &Tensor,
+        lengths: &Tensor,
         config: &MdgConfig,
     ) -> Result<Self> {
         let (b, t, _) = tokens.dims3()?;
@@ -97,6 +100,7 @@ impl DenoiserContext {
             map_rel: agent_rows.narrow(2, n, nm)?.contiguous()?,
             map_bias: mask_bias(&map_mask)?,
             state: state.clone(),
+            lengths: lengths.clone(),
         })
     }
 }
@@ -104,7 +108,7 @@ impl DenoiserContext {
 /// The denoiser.
 #[derive(Clone, Debug)]
 pub struct Denoiser {
-    dynamics: UnicycleLayer,
+    dynamics: DynamicsLayer,
     embed: Mlp,
     level: Embedding,
     step: Embedding,
@@ -122,7 +126,7 @@ impl Denoiser {
         let d = c.dim;
         let dropout = Dropout::new(c.dropout);
         Ok(Self {
-            dynamics: UnicycleLayer::new(c),
+            dynamics: DynamicsLayer::new(c),
             embed: Mlp::new(6, d, d, vb.pp("embed"))?,
             level: embedding(c.levels + 1, d, vb.pp("level"))?,
             step: embedding(c.action_steps(), d, vb.pp("step"))?,
@@ -144,7 +148,7 @@ impl Denoiser {
         let dev: &Device = z.device();
         // Noised actions as states in each agent's start frame.
         let zf = z.reshape((b * n, ta, 2))?;
-        let states = self.dynamics.rollout(&ctx.state, &zf)?;
+        let states = self.dynamics.rollout(&ctx.state, &ctx.lengths, &zf)?;
         let col = |t: &Tensor, k: usize| t.narrow(D::Minus1, k, 1);
         let (x0, y0, h0) = (
             col(&ctx.state, 0)?.unsqueeze(1)?,
@@ -203,7 +207,7 @@ impl Denoiser {
     }
 
     /// The dynamics layer (to roll predictions out for the state loss).
-    pub fn dynamics(&self) -> &UnicycleLayer {
+    pub fn dynamics(&self) -> &DynamicsLayer {
         &self.dynamics
     }
 }

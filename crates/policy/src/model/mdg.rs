@@ -38,6 +38,8 @@ pub struct Prepared {
     batch: SceneBatch,
     /// `[B * N, 4]`.
     pub(crate) state: Tensor,
+    /// Box lengths `[B * N]` (m).
+    pub(crate) lengths: Tensor,
     /// Normalised target actions `[B * N, T_a, 2]`.
     target: Tensor,
     /// `[B * N, T_a, 1]` 0 / 1.
@@ -170,6 +172,10 @@ impl Mdg {
             .iter()
             .flat_map(|s| s.target_actions.iter().copied())
             .collect();
+        let lengths: Vec<f32> = scenes
+            .iter()
+            .flat_map(|s| s.agent_length.iter().copied())
+            .collect();
         let valid: Vec<f32> = scenes
             .iter()
             .flat_map(|s| s.target_valid.iter().map(|&v| v as u8 as f32))
@@ -177,6 +183,7 @@ impl Mdg {
         Ok(Prepared {
             batch: SceneBatch::new(scenes, c, dev)?,
             state: Tensor::from_vec(state, (b * n, 4), dev)?,
+            lengths: Tensor::from_vec(lengths, b * n, dev)?,
             target: Tensor::from_vec(target, (b * n, ta, 2), dev)?,
             valid: Tensor::from_vec(valid, (b * n, ta, 1), dev)?,
             scenes: b,
@@ -208,7 +215,14 @@ impl Mdg {
 
     pub(crate) fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
         let (tokens, rel) = self.encoder.forward(&p.batch)?;
-        DenoiserContext::new(&tokens, &rel, &p.batch.attend, &p.state, &self.config)
+        DenoiserContext::new(
+            &tokens,
+            &rel,
+            &p.batch.attend,
+            &p.state,
+            &p.lengths,
+            &self.config,
+        )
     }
 
     /// The training loss of a prepared batch under noise levels `levels`
@@ -243,8 +257,8 @@ impl Mdg {
             .denoiser
             .forward(&z.reshape((b, n, ta, 2))?, &lv, &ctx)?;
         let dynamics = self.denoiser.dynamics();
-        let s_hat = dynamics.rollout(&p.state, &x_hat.reshape((b * n, ta, 2))?)?;
-        let s = dynamics.rollout(&p.state, &p.target)?;
+        let s_hat = dynamics.rollout(&p.state, &p.lengths, &x_hat.reshape((b * n, ta, 2))?)?;
+        let s = dynamics.rollout(&p.state, &p.lengths, &p.target)?;
         let count = norm.steps;
         // Headings compared through their sine and cosine would be gentler;
         // the simulator's headings are wrapped the same way on both sides.
@@ -310,10 +324,11 @@ impl Mdg {
     /// speed in the scenario frame after every simulator step).
     pub fn rollout(&self, p: &Prepared, actions: &Tensor) -> Result<Tensor> {
         let (b, n, ta, _) = actions.dims4()?;
-        let s = self
-            .denoiser
-            .dynamics()
-            .rollout_every_step(&p.state, &actions.reshape((b * n, ta, 2))?)?;
+        let s = self.denoiser.dynamics().rollout_every_step(
+            &p.state,
+            &p.lengths,
+            &actions.reshape((b * n, ta, 2))?,
+        )?;
         Ok(s.reshape((b, n, ta * self.config.chunk, 4))?)
     }
 }

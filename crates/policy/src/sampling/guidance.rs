@@ -6,7 +6,7 @@
 //! output is `J` of the last clean estimate (see [`crate::Mdg::sample_with`]).
 //!
 //! `J` works on states: the target rows' actions are rolled out with the
-//! simulator's unicycle model ([`DynamicsModel`]), an [`Objective`] moves
+//! simulator's model of the config's actions ([`DynamicsModel`]), an [`Objective`] moves
 //! the states, and the moved states are tracked back into actions with the
 //! expert inverse, step by step from the real start state, so that the
 //! result is what the dynamics can drive ([`actions_tracking`]).
@@ -29,6 +29,8 @@ pub struct Rollouts<'a> {
     pub all: &'a [Vec<[f32; 4]>],
     /// Every row's current state `[B * N][x, y, heading, speed]`.
     pub starts: &'a [[f32; 4]],
+    /// Every row's box length `[B * N]` (m).
+    pub lengths: &'a [f32],
     /// Agent rows per scene `N` (row `r` is in scene `r / N`).
     pub rows_per_scene: usize,
 }
@@ -290,7 +292,7 @@ pub fn with_motion_from_positions(start: [f32; 4], states: &[[f32; 4]]) -> Vec<[
     out
 }
 
-fn track_state(s: [f32; 4]) -> TrackState {
+fn track_state(s: [f32; 4], length: f32) -> TrackState {
     let (sin, cos) = s[2].sin_cos();
     TrackState {
         x: s[0],
@@ -298,19 +300,25 @@ fn track_state(s: [f32; 4]) -> TrackState {
         heading: s[2],
         vx: s[3] * cos,
         vy: s[3] * sin,
-        length: 4.5,
+        length,
         width: 2.0,
         valid: true,
         ..Default::default()
     }
 }
 
-/// Rolls physical actions `[T_a][accel, yaw rate]`, each held `chunk`
-/// steps, out from `start` `[x, y, heading, speed]`: the states after every
-/// step, `[T_a * chunk][x, y, heading, speed]` (the simulator's unicycle).
-pub fn rollout(start: [f32; 4], actions: &[[f32; 2]], chunk: usize) -> Vec<[f32; 4]> {
-    let model = DynamicsModel::default();
-    let mut s = track_state(start);
+/// Rolls physical actions `[T_a][accel, yaw rate or curvature]`, each
+/// held `chunk` steps, out from `start` `[x, y, heading, speed]` of an agent
+/// `length` metres long: the states after every step, `[T_a * chunk][x, y,
+/// heading, speed]`, under the simulator's `model`.
+pub fn rollout(
+    model: &DynamicsModel,
+    start: [f32; 4],
+    length: f32,
+    actions: &[[f32; 2]],
+    chunk: usize,
+) -> Vec<[f32; 4]> {
+    let mut s = track_state(start, length);
     let mut out = Vec::with_capacity(actions.len() * chunk);
     for a in actions {
         let act: Action = [a[0], a[1], 0.0, 0.0];
@@ -322,22 +330,28 @@ pub fn rollout(start: [f32; 4], actions: &[[f32; 2]], chunk: usize) -> Vec<[f32;
     out
 }
 
-/// Physical actions `[T_a][accel, yaw rate]` that drive from `start`
+/// Physical actions `[T_a][accel, yaw rate or curvature]` of `model` that
+/// drive an agent `length` metres long from `start`
 /// along `target` (`[T_a * chunk][x, y, heading, speed]`): per action step
 /// the mean of the expert actions toward the next `chunk` target states,
 /// the first from the state actually reached, then that action stepped
 /// through the dynamics (so clipping and holding are accounted for).
-pub fn actions_tracking(start: [f32; 4], target: &[[f32; 4]], chunk: usize) -> Vec<[f32; 2]> {
+pub fn actions_tracking(
+    model: &DynamicsModel,
+    start: [f32; 4],
+    length: f32,
+    target: &[[f32; 4]],
+    chunk: usize,
+) -> Vec<[f32; 2]> {
     let target = with_motion_from_positions(start, target);
-    let model = DynamicsModel::default();
-    let mut s = track_state(start);
+    let mut s = track_state(start, length);
     let steps = target.len() / chunk.max(1);
     let mut out = Vec::with_capacity(steps);
     for k in 0..steps {
         let mut sum = [0.0f32; 2];
         let mut from = s;
         for q in 0..chunk {
-            let next = track_state(target[k * chunk + q]);
+            let next = track_state(target[k * chunk + q], length);
             let e = model.expert_action(&from, &next);
             sum[0] += e[0];
             sum[1] += e[1];
@@ -359,7 +373,8 @@ mod tests {
     #[test]
     fn goal_reaching_tracked_back_into_actions_ends_at_the_goal() {
         let start = [0.0, 0.0, 0.0, 10.0];
-        let bounds = DynamicsModel::default().bounds();
+        let u = DynamicsModel::default();
+        let bounds = u.bounds();
         for (goal, within) in [
             ([80.0, 6.0], 1.0),
             ([60.0, -3.0], 1.0),
@@ -368,11 +383,12 @@ mod tests {
             // Too sharp for the yaw-rate bound: nearer, not there.
             ([30.0, 20.0], 10.0),
         ] {
-            let mut states = vec![rollout(start, &[[0.0, 0.0]; 40], 2)];
+            let mut states = vec![rollout(&u, start, 4.5, &[[0.0, 0.0]; 40], 2)];
             let all = states.clone();
             let ctx = Rollouts {
                 all: &all,
                 starts: &[start],
+                lengths: &[4.5],
                 rows_per_scene: 1,
             };
             GoalReaching { goals: vec![goal] }
@@ -380,8 +396,8 @@ mod tests {
                 .unwrap();
             let end = states[0][79];
             assert!((end[0] - goal[0]).hypot(end[1] - goal[1]) < 1e-3);
-            let actions = actions_tracking(start, &states[0], 2);
-            let driven = rollout(start, &actions, 2);
+            let actions = actions_tracking(&u, start, 4.5, &states[0], 2);
+            let driven = rollout(&u, start, 4.5, &actions, 2);
             let e = driven[79];
             let miss = (e[0] - goal[0]).hypot(e[1] - goal[1]);
             assert!(miss < within, "{goal:?}: missed by {miss} m");
@@ -398,7 +414,8 @@ mod tests {
         let path = Path::new([[0.0, 0.0], [200.0, 0.0]]).unwrap();
         // The target drives at 10 m/s 1.2 m left of the centreline.
         let start = [0.0, 1.2, 0.0, 10.0];
-        let target = rollout(start, &[[0.0, 0.0]; 40], 2);
+        let u = DynamicsModel::default();
+        let target = rollout(&u, start, 4.5, &[[0.0, 0.0]; 40], 2);
         let leader = vec![[30.0, 0.2, 0.0, 0.0]; 80];
         let crossing = vec![[15.0, 0.0, 1.57, 5.0]; 80];
         for (other, stops) in [(leader, true), (crossing, false)] {
@@ -407,6 +424,7 @@ mod tests {
             let ctx = Rollouts {
                 all: &all,
                 starts: &starts,
+                lengths: &[4.5, 4.5],
                 rows_per_scene: 2,
             };
             let mut states = vec![target.clone()];

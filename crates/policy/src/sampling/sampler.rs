@@ -443,12 +443,14 @@ impl Mdg {
             .into_iter()
             .map(|s| [s[0], s[1], s[2], s[3]])
             .collect();
+        let lengths = p.lengths.to_vec1::<f32>()?;
+        let model = c.actions.dynamics();
         let roll = |r: usize| {
             let phys: Vec<[f32; 2]> = values[r * ta * 2..(r + 1) * ta * 2]
                 .chunks(2)
                 .map(|a| c.physical_action([a[0], a[1]]))
                 .collect();
-            guidance::rollout(starts[r], &phys, c.chunk)
+            guidance::rollout(&model, starts[r], lengths[r], &phys, c.chunk)
         };
         let all: Vec<Vec<[f32; 4]>> = (0..p.present.len())
             .map(|r| if p.present[r] { roll(r) } else { Vec::new() })
@@ -457,6 +459,7 @@ impl Mdg {
         let rollouts = Rollouts {
             all: &all,
             starts: &starts,
+            lengths: &lengths,
             rows_per_scene: c.agents,
         };
         g.objective.apply(&g.rows, &mut states, &rollouts)?;
@@ -469,7 +472,8 @@ impl Mdg {
                     ta * c.chunk
                 )));
             }
-            for a in guidance::actions_tracking(starts[r], &states[k], c.chunk) {
+            for a in guidance::actions_tracking(&model, starts[r], lengths[r], &states[k], c.chunk)
+            {
                 moved.extend(c.normalised_action(a));
             }
         }

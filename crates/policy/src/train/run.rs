@@ -54,6 +54,11 @@ pub struct TrainOptions {
     /// Continue from this checkpoint (written by an earlier run with the
     /// same config) instead of starting afresh.
     pub resume: Option<PathBuf>,
+    /// Start a fresh run (step 0, new optimiser) from this checkpoint's
+    /// weights instead of random ones: a warm start. Its tensors must have
+    /// this run's shapes; its action space and normalisation may differ
+    /// (this run's config says what the weights are trained toward).
+    pub init: Option<PathBuf>,
     /// Stop (with a checkpoint) after this many seconds of this process.
     pub max_seconds: Option<f64>,
     /// Recorded in the checkpoint's metadata (the data used, the command).
@@ -84,6 +89,7 @@ impl Default for TrainOptions {
             out_dir: PathBuf::from("runs/mdg"),
             checkpoint_every: 200,
             resume: None,
+            init: None,
             max_seconds: None,
             notes: String::new(),
             eval_every: 0,
@@ -200,6 +206,12 @@ pub fn train(
             "eval_scenes and eval_samples must be positive when eval_every is".into(),
         ));
     }
+    if opts.resume.is_some() && opts.init.is_some() {
+        return Err(Error::Config(
+            "resume and init exclude each other: a resumed run keeps the weights it was trained to"
+                .into(),
+        ));
+    }
     if !(0.0..1.0).contains(&opts.ema_decay) {
         return Err(Error::Config(format!(
             "ema_decay must be in [0, 1) (0: no average), got {}",
@@ -218,6 +230,9 @@ pub fn train(
     let mut rows: Vec<LossRow> = Vec::new();
     if let Some(from) = &opts.resume {
         trainer.resume(from)?;
+    }
+    if let Some(from) = &opts.init {
+        trainer.init_weights(from)?;
     }
     if opts.ema_decay > 0.0 {
         trainer.enable_ema(opts.ema_decay, opts.resume.as_deref())?;

@@ -180,6 +180,13 @@ impl Trainer {
         Ok(())
     }
 
+    /// Replaces the weights with `file`'s (same tensor shapes; the config
+    /// may differ in anything that does not change a shape, such as the
+    /// action space), keeping the fresh optimiser and step 0.
+    pub fn init_weights(&mut self, file: &Path) -> Result<()> {
+        checkpoint::load(&self.vars, file)
+    }
+
     /// One optimiser step on `scenes`; returns the losses before the step
     /// and the gradient norm before clipping.
     ///

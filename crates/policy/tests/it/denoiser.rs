@@ -37,7 +37,12 @@ fn loss(
         .flat_map(|s| s.agent_state.iter().flatten().copied())
         .collect();
     let state = Tensor::from_vec(state, (b * n, 4), dev).unwrap();
-    let ctx = DenoiserContext::new(&tokens, &rel, &batch.attend, &state, c).unwrap();
+    let lengths: Vec<f32> = scenes
+        .iter()
+        .flat_map(|s| s.agent_length.iter().copied())
+        .collect();
+    let lengths = Tensor::from_vec(lengths, b * n, dev).unwrap();
+    let ctx = DenoiserContext::new(&tokens, &rel, &batch.attend, &state, &lengths, c).unwrap();
     let x: Vec<f32> = scenes
         .iter()
         .flat_map(|s| s.target_actions.iter().copied())
@@ -59,9 +64,9 @@ fn loss(
         .unwrap();
     let dyn_ = m.den.dynamics();
     let s_hat = dyn_
-        .rollout(&state, &x_hat.reshape((b * n, ta, 2)).unwrap())
+        .rollout(&state, &lengths, &x_hat.reshape((b * n, ta, 2)).unwrap())
         .unwrap();
-    let s = dyn_.rollout(&state, &x).unwrap();
+    let s = dyn_.rollout(&state, &lengths, &x).unwrap();
     let valid: Vec<f32> = scenes
         .iter()
         .flat_map(|s| s.target_valid.iter().map(|&v| v as u8 as f32))

@@ -5,9 +5,9 @@ use candle_core::{Device, Tensor};
 use mdgsim_env::dynamics::{DynamicsModel, signed_speed};
 use mdgsim_env::rng::Rng;
 use mdgsim_env::scenario::TrackState;
+use mdgsim_policy::model::dynamics::DynamicsLayer;
 use mdgsim_policy::model::masks::Mask;
-use mdgsim_policy::model::unicycle::UnicycleLayer;
-use mdgsim_policy::{MaskKind, MdgConfig, NoiseSchedule, Schedule, training_masks};
+use mdgsim_policy::{ActionSpace, MaskKind, MdgConfig, NoiseSchedule, Schedule, training_masks};
 
 #[test]
 fn noise_levels_and_the_renoising_formula() {
@@ -170,29 +170,50 @@ fn schedules_end_clean_and_move_along_their_axis() {
 }
 
 #[test]
-fn the_unicycle_layer_equals_the_simulators_model() {
-    let config = MdgConfig::cpu_small();
-    let layer = UnicycleLayer::new(&config);
-    let model = DynamicsModel::default();
+fn the_dynamics_layer_equals_the_simulators_model() {
+    for (actions, std) in [
+        (ActionSpace::Unicycle, [1.0, 0.5]),
+        (ActionSpace::Curvature, [1.0, 0.1]),
+    ] {
+        let config = MdgConfig {
+            actions,
+            action_std: std,
+            ..MdgConfig::cpu_small()
+        };
+        layer_equals_model(&config, &actions.dynamics());
+    }
+}
+
+fn layer_equals_model(config: &MdgConfig, model: &DynamicsModel) {
+    let layer = DynamicsLayer::new(config);
     let (n, t_a) = (16, config.action_steps());
     let mut rng = Rng::new(11, 0);
     let mut state = Vec::new();
     let mut starts = Vec::new();
-    for _ in 0..n {
+    let mut lengths = Vec::new();
+    for k in 0..n {
         let (x, y, h, v) = (
             rng.range(-50.0, 50.0),
             rng.range(-50.0, 50.0),
             rng.range(-3.1, 3.1),
-            rng.range(-2.0, 15.0),
+            // Some agents at rest, which the curvature model cannot turn.
+            if k % 4 == 0 {
+                0.0
+            } else {
+                rng.range(-2.0, 15.0)
+            },
         );
+        // Pedestrians, cars and trucks: the curvature bound's classes.
+        let length = [0.6, 4.5, 12.0][k % 3];
         state.extend([x, y, h, v]);
+        lengths.push(length);
         starts.push(TrackState {
             x,
             y,
             heading: h,
             vx: v * h.cos(),
             vy: v * h.sin(),
-            length: 4.5,
+            length,
             width: 2.0,
             valid: true,
             ..Default::default()
@@ -203,7 +224,8 @@ fn the_unicycle_layer_equals_the_simulators_model() {
     let dev = Device::Cpu;
     let st = Tensor::from_vec(state, (n, 4), &dev).unwrap();
     let act = Tensor::from_vec(actions.clone(), (n, t_a, 2), &dev).unwrap();
-    let out: Vec<Vec<Vec<f32>>> = layer.rollout(&st, &act).unwrap().to_vec3().unwrap();
+    let len = Tensor::from_vec(lengths, n, &dev).unwrap();
+    let out: Vec<Vec<Vec<f32>>> = layer.rollout(&st, &len, &act).unwrap().to_vec3().unwrap();
     let mut worst = 0.0f32;
     for i in 0..n {
         let mut s = starts[i];
@@ -227,13 +249,22 @@ fn the_unicycle_layer_equals_the_simulators_model() {
                 .max(diff(o[3], signed_speed(&s)));
         }
     }
-    assert!(worst < 1e-5, "largest difference {worst}");
+    assert!(worst < 1e-5, "{}: largest difference {worst}", model.name());
 }
 
 #[test]
-fn the_unicycle_layer_passes_gradients_to_actions() {
-    let config = MdgConfig::cpu_small();
-    let layer = UnicycleLayer::new(&config);
+fn the_dynamics_layer_passes_gradients_to_actions() {
+    for actions in [ActionSpace::Unicycle, ActionSpace::Curvature] {
+        let config = MdgConfig {
+            actions,
+            ..MdgConfig::cpu_small()
+        };
+        layer_passes_gradients(&config);
+    }
+}
+
+fn layer_passes_gradients(config: &MdgConfig) {
+    let layer = DynamicsLayer::new(config);
     let dev = Device::Cpu;
     let t_a = config.action_steps();
     let act = candle_core::Var::from_tensor(
@@ -241,8 +272,9 @@ fn the_unicycle_layer_passes_gradients_to_actions() {
     )
     .unwrap();
     let st = Tensor::new(&[[0.0f32, 0.0, 0.0, 5.0], [1.0, 2.0, 1.0, 3.0]], &dev).unwrap();
+    let lengths = Tensor::new(&[4.5f32, 4.5], &dev).unwrap();
     let loss = layer
-        .rollout(&st, act.as_tensor())
+        .rollout(&st, &lengths, act.as_tensor())
         .unwrap()
         .sqr()
         .unwrap()

@@ -6,9 +6,9 @@ use std::sync::Arc;
 use candle_core::{Device, Tensor};
 use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::sim::{SimConfig, Simulator};
-use mdgsim_policy::MdgConfig;
 use mdgsim_policy::data::scene::{AGENT_FEATURES, POLYLINE_FEATURES, SceneBuilder, relative_poses};
-use mdgsim_policy::model::unicycle::UnicycleLayer;
+use mdgsim_policy::model::dynamics::DynamicsLayer;
+use mdgsim_policy::{ActionSpace, MdgConfig};
 
 #[test]
 fn agents_and_pieces_are_in_their_own_frames() {
@@ -66,8 +66,26 @@ fn agents_and_pieces_are_in_their_own_frames() {
 
 #[test]
 fn target_actions_roll_out_to_the_logged_future() {
-    let config = MdgConfig::cpu_small();
-    let s = Arc::new(generate(Family::Highway, 3));
+    for (actions, std) in [
+        (ActionSpace::Unicycle, [1.0, 0.5]),
+        (ActionSpace::Curvature, [1.0, 0.2]),
+    ] {
+        for family in [Family::Highway, Family::Arterial, Family::Roundabout] {
+            let config = MdgConfig {
+                actions,
+                action_std: std,
+                ..MdgConfig::cpu_small()
+            };
+            targets_roll_out_to_the_log(&config, family);
+        }
+    }
+}
+
+/// The chunk-averaged expert actions of `config`'s action space, rolled
+/// out by its layer, follow the logged vehicles of a `family` scene.
+fn targets_roll_out_to_the_log(config: &MdgConfig, family: Family) {
+    let config = config.clone();
+    let s = Arc::new(generate(family, 3));
     let sim = Simulator::new(s.clone(), SimConfig::replay()).unwrap();
     let scene = SceneBuilder::new(&s, &config).build(&sim.view(&[]));
     let (n, t_a) = (config.agents, config.action_steps());
@@ -75,8 +93,9 @@ fn target_actions_roll_out_to_the_logged_future() {
     let state: Vec<f32> = scene.agent_state.iter().flatten().copied().collect();
     let st = Tensor::from_vec(state, (n, 4), &dev).unwrap();
     let act = Tensor::from_vec(scene.target_actions.clone(), (n, t_a, 2), &dev).unwrap();
-    let out: Vec<Vec<Vec<f32>>> = UnicycleLayer::new(&config)
-        .rollout(&st, &act)
+    let lengths = Tensor::from_vec(scene.agent_length.clone(), n, &dev).unwrap();
+    let out: Vec<Vec<Vec<f32>>> = DynamicsLayer::new(&config)
+        .rollout(&st, &lengths, &act)
         .unwrap()
         .to_vec3()
         .unwrap();
@@ -93,7 +112,11 @@ fn target_actions_roll_out_to_the_logged_future() {
         let log = s.tracks[i].states[sim.t() + (k + 1) * config.chunk];
         let p = &out[row][k];
         let err = (p[0] - log.x).hypot(p[1] - log.y);
-        assert!(err < 0.5, "agent {i}: {err} m from its log after 1 s");
+        assert!(
+            err < 0.5,
+            "{family:?} {:?}: agent {i} {err} m from its log after 1 s",
+            config.actions
+        );
         total += err;
         checked += 1;
     }
