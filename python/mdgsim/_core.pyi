@@ -228,6 +228,7 @@ class MdgPolicy:
         goals: list[tuple[float, float]] | None = None,
         guidance_alpha: float = 0.8,
         objective: Any | None = None,
+        keep_apart: bool = True,
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]: ...
     def traffic(
         self,
@@ -240,6 +241,8 @@ class MdgPolicy:
         seed: int = 0,
         route_guidance: bool = True,
         guidance_alpha: float = 0.8,
+        route_from: str = "log",
+        keep_apart: bool = True,
     ) -> MdgTraffic: ...
 
 @final
@@ -264,6 +267,7 @@ def train(
     seed: int = 0,
     checkpoint_every: int = 200,
     resume: str | os.PathLike[str] | None = None,
+    init: str | os.PathLike[str] | None = None,
     max_seconds: float | None = None,
     notes: str = ...,
     data: str = "builtin",

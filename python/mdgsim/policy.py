@@ -38,6 +38,7 @@ PRETRAINED_FILE = "mdg_cpu_small.safetensors"
 #: Schedules :meth:`MDGPolicy.sample` takes, and those MDG traffic replans with (Rust's names).
 SCHEDULES = NAMES["schedules"]
 CLOSED_LOOP_SCHEDULES = NAMES["closed_loop_schedules"]
+ROUTE_SOURCES = NAMES["route_sources"]
 
 #: Most samples one call draws (``mdgsim_policy::config::limits::SAMPLES``).
 MAX_SAMPLES = int(LIMITS["samples"])
@@ -128,6 +129,7 @@ class MDGPolicy:
         guidance_alpha: float = 0.8,
         objective: Callable[[npt.NDArray[np.float32], list[int]], npt.ArrayLike] | None = None,
         targets: list[int] | None = None,
+        keep_apart: bool = True,
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int64]]:
         """Joint future trajectories of the scene's agents.
 
@@ -159,6 +161,9 @@ class MDGPolicy:
                 with the unicycle model). Targets: the keys of ``goals``,
                 else ``targets``.
             targets: track ids guided by ``objective`` (without ``goals``).
+            keep_apart: guidance also holds each guided agent back along
+                its moved path wherever its box would overlap a neighbour's
+                (so that goals do not drive agents into each other).
 
         Returns:
             ``(trajectories, track_ids)``: ``[S, N, T, 3]`` float32
@@ -191,6 +196,8 @@ class MDGPolicy:
             if raw.dtype.kind not in "biu" or (raw.size and (raw.min() < 0 or raw.max() > 255)):
                 raise ConfigError(f"masks must be integer noise levels in [0, 255], got dtype {raw.dtype}")
             m = np.ascontiguousarray(raw, dtype=np.uint8)
+        if not isinstance(keep_apart, bool):
+            raise ConfigError(f"keep_apart must be a bool, got {keep_apart!r}")
         target_ids, goal_xy = _guidance_args(goals, objective, targets)
         if target_ids is not None:
             guidance_alpha = alpha("guidance_alpha", guidance_alpha)
@@ -206,6 +213,7 @@ class MDGPolicy:
             goals=goal_xy,
             guidance_alpha=float(guidance_alpha),
             objective=objective,
+            keep_apart=keep_apart,
         )
         return traj, ids
 
@@ -303,10 +311,17 @@ class MDGTraffic:
         agents: which background agents MDG drives (selectors as in
             ``controlled``); default every vehicle the caller does not drive.
         route_guidance: guide every driven agent's plan onto its route's
-            centreline (its log matched to the lanes, as IDM drives it),
-            the model keeping its speed profile; off, the shipped model
-            leaves the road in about a tenth of its agent-steps.
+            centreline, the model keeping its speed profile; off, the
+            shipped model leaves the road more often (docs/mdg.md).
         guidance_alpha: the route guidance's alpha, in ``(0, 1]``.
+        route_from: where the routes come from: ``"log"`` (each vehicle's
+            logged path matched to the lanes, as IDM drives it: reads the
+            logged future) or ``"lane_graph"`` (re-chosen at every replan
+            from the vehicle's pose along the lane graph toward its own
+            predicted endpoint: reads only the history, as a sim agent
+            must; with ``known_log=False`` nothing reads the log).
+        keep_apart: route guidance also holds each driven agent back along
+            its route where its box would overlap a neighbour's.
     """
 
     def __init__(
@@ -322,6 +337,8 @@ class MDGTraffic:
         agents: Any = None,
         route_guidance: bool = True,
         guidance_alpha: float = 0.8,
+        route_from: str = "log",
+        keep_apart: bool = True,
     ) -> None:
         if policy is None:
             policy = MDGPolicy.pretrained()
@@ -329,7 +346,10 @@ class MDGTraffic:
             raise ConfigError(f"policy must be an MDGPolicy, got {type(policy).__name__}")
         if schedule not in CLOSED_LOOP_SCHEDULES:
             raise ConfigError(f"unknown schedule {schedule!r}: expected one of {', '.join(CLOSED_LOOP_SCHEDULES)}")
-        for name, v in (("reuse", reuse), ("known_log", known_log), ("route_guidance", route_guidance)):
+        if route_from not in ROUTE_SOURCES:
+            raise ConfigError(f"unknown route_from {route_from!r}: expected one of {', '.join(ROUTE_SOURCES)}")
+        for name, v in (("reuse", reuse), ("known_log", known_log), ("route_guidance", route_guidance),
+                        ("keep_apart", keep_apart)):
             if not isinstance(v, bool):
                 raise ConfigError(f"{name} must be a bool, got {v!r}")
         self.policy = policy
@@ -344,6 +364,8 @@ class MDGTraffic:
             seed=int_in("seed", seed, 0, 2**64 - 1),
             route_guidance=route_guidance,
             guidance_alpha=alpha("guidance_alpha", guidance_alpha),
+            route_from=route_from,
+            keep_apart=keep_apart,
         )
 
     @property

@@ -7,7 +7,7 @@ simulated here.
   submission="sub.binproto")``.
 - Simulate and score: ``mdgsim.wosac("builtin", policy="mdg")`` runs 32
   closed-loop rollouts of 8 s for every sim agent of each scenario
-  (``log``, ``constant_velocity``, ``idm``, ``mdg``, ``mdg_no_reuse``,
+  (``log``, ``constant_velocity``, ``idm``, ``mdg``, ``mdg_unguided``, ``mdg_no_reuse``,
   ``mdg_traffic`` or a checkpoint) and scores them; ``write_submission=``
   saves them as a ``SimAgentsChallengeSubmission``.
 
@@ -36,7 +36,7 @@ from .errors import ConfigError
 from .policy import MDGPolicy
 
 #: Sim-agent policies besides checkpoint files.
-POLICIES = ("log", "constant_velocity", "idm", "mdg", "mdg_no_reuse", "mdg_traffic")
+POLICIES = ("log", "constant_velocity", "idm", "mdg", "mdg_unguided", "mdg_no_reuse", "mdg_traffic")
 #: Policies that read the logged future (not valid sim agents): log replay,
 #: IDM (routes to the logged end) and MDG traffic (route guidance along the
 #: logged path, as the benchmark's MDG background drives).
@@ -110,7 +110,7 @@ def _policy(spec: Any) -> tuple[str, str, Any]:
             f"f(observations) -> actions or an object with act(env); got {type(spec).__name__}"
         )
     text = os.fspath(spec)
-    if text in ("mdg", "mdg_no_reuse", "mdg_traffic"):
+    if text in ("mdg", "mdg_unguided", "mdg_no_reuse", "mdg_traffic"):
         return (text, text, MDGPolicy.pretrained()._core)
     if text in POLICIES:
         return (text, text, None)

@@ -7,6 +7,7 @@ use mdgsim_env::dynamics::DynamicsModel;
 use mdgsim_env::names::Named;
 use mdgsim_env::render::View;
 use mdgsim_env::sim::{BackgroundMode, Controller, NamedSelector, Selector};
+use mdgsim_policy::closed_loop::RouteFrom;
 use mdgsim_policy::data::SceneSource;
 use mdgsim_policy::sampling::ScheduleKind;
 use pyo3::prelude::*;
@@ -16,7 +17,7 @@ use pyo3::prelude::*;
 /// `controllers` (and `builtin_controllers`, those that need no input),
 /// `dynamics` (and `env_dynamics`, those an RL env can
 /// normalise), `render_views`, `formats`, `families`,
-/// `schedules`, `closed_loop_schedules`, `data_kinds`.
+/// `schedules`, `closed_loop_schedules`, `data_kinds`, `route_sources`.
 #[pyfunction]
 pub fn names() -> Vec<(&'static str, Vec<&'static str>)> {
     vec![
@@ -43,6 +44,7 @@ pub fn names() -> Vec<(&'static str, Vec<&'static str>)> {
             ScheduleKind::CLOSED_LOOP.map(ScheduleKind::name).to_vec(),
         ),
         ("data_kinds", SceneSource::KINDS.to_vec()),
+        ("route_sources", RouteFrom::NAMES.to_vec()),
     ]
 }
 

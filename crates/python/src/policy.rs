@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use mdgsim_policy::closed_loop::ControllerOptions;
+use mdgsim_policy::closed_loop::{ControllerOptions, RouteFrom};
 use mdgsim_policy::data::scene::SceneBuilder;
 use mdgsim_policy::data::scene_of;
 use mdgsim_policy::model::checkpoint::{self, Metadata};
@@ -127,7 +127,7 @@ impl MdgPolicy {
     }
 
     /// Closed-loop settings of this model (`mdgsim_policy::closed_loop::controller::ControllerOptions`).
-    #[pyo3(signature = (replan_every=10, reuse=true, schedule="one_step", steps=1, reuse_level=1, known_log=true, seed=0, route_guidance=true, guidance_alpha=0.8))]
+    #[pyo3(signature = (replan_every=10, reuse=true, schedule="one_step", steps=1, reuse_level=1, known_log=true, seed=0, route_guidance=true, guidance_alpha=0.8, route_from="log", keep_apart=true))]
     #[allow(clippy::too_many_arguments)]
     fn traffic(
         slf: &Bound<'_, Self>,
@@ -140,6 +140,8 @@ impl MdgPolicy {
         seed: u64,
         route_guidance: bool,
         guidance_alpha: f32,
+        route_from: &str,
+        keep_apart: bool,
     ) -> PyResult<MdgTraffic> {
         let options = ControllerOptions {
             replan_every,
@@ -151,6 +153,8 @@ impl MdgPolicy {
             seed,
             route_guidance,
             guidance_alpha,
+            route_from: RouteFrom::from_name(route_from).map_err(policy_err)?,
+            keep_apart,
         };
         MdgTraffic::new(
             slf.clone().into_any().unbind(),
@@ -177,7 +181,7 @@ impl MdgPolicy {
     /// step, scenario frame), track ids [N] int64)`. With `targets` (track
     /// ids), guided: toward `goals` (`[targets][x, y]`, m) or by
     /// `objective(states [targets, T, 4] float32, target ids) -> [targets, T, >= 2]`.
-    #[pyo3(signature = (source, schedule="one_step", steps=1, num_samples=1, seed=0, order=None, masks=None, targets=None, goals=None, guidance_alpha=0.8, objective=None))]
+    #[pyo3(signature = (source, schedule="one_step", steps=1, num_samples=1, seed=0, order=None, masks=None, targets=None, goals=None, guidance_alpha=0.8, objective=None, keep_apart=true))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn sample<'py>(
         &self,
@@ -193,6 +197,7 @@ impl MdgPolicy {
         goals: Option<Vec<[f32; 2]>>,
         guidance_alpha: f32,
         objective: Option<Py<PyAny>>,
+        keep_apart: bool,
     ) -> PyResult<(Bound<'py, PyArray4<f32>>, Bound<'py, PyArray1<i64>>)> {
         let request = SampleRequest {
             schedule: schedule.to_string(),
@@ -209,6 +214,7 @@ impl MdgPolicy {
             targets,
             goals,
             alpha: guidance_alpha,
+            keep_apart,
         };
         let model = self.model.clone();
         // The scene tensors, from a scenario's current step or an env's state.

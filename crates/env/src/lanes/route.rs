@@ -80,6 +80,40 @@ impl Step {
 }
 
 /// Builds the route path from a start point and a lane sequence.
+/// The shortest chain of lanes (by length, Dijkstra) from lane `start` to
+/// lane `target`, both included; `None` when `target` is unreachable.
+fn lane_chain(index: &LaneIndex, start: usize, target: usize) -> Option<Vec<usize>> {
+    let n = index.lanes.len();
+    let mut dist = vec![f32::INFINITY; n];
+    let mut prev = vec![usize::MAX; n];
+    let mut heap = BinaryHeap::new();
+    dist[start] = 0.0;
+    heap.push(std::cmp::Reverse((ordered(0.0), start)));
+    while let Some(std::cmp::Reverse((d, u))) = heap.pop() {
+        let d = f32::from_bits(d);
+        if u == target || d > dist[u] {
+            continue;
+        }
+        for &v in &index.lanes[u].exits {
+            let nd = d + index.lanes[u].path.length();
+            if nd < dist[v] {
+                dist[v] = nd;
+                prev[v] = u;
+                heap.push(std::cmp::Reverse((ordered(nd), v)));
+            }
+        }
+    }
+    if start != target && prev[target] == usize::MAX {
+        return None;
+    }
+    let mut chain = vec![target];
+    while *chain.last().expect("non-empty") != start {
+        chain.push(prev[*chain.last().expect("non-empty")]);
+    }
+    chain.reverse();
+    Some(chain)
+}
+
 fn build(
     index: &LaneIndex,
     start: [f32; 2],
@@ -286,35 +320,29 @@ impl Route {
             }
         }
         let (_, target) = goal_lane?;
-        // Dijkstra on lane lengths.
-        let n = index.lanes.len();
-        let mut dist = vec![f32::INFINITY; n];
-        let mut prev = vec![usize::MAX; n];
-        let mut heap = BinaryHeap::new();
-        dist[start] = 0.0;
-        heap.push(std::cmp::Reverse((ordered(0.0), start)));
-        while let Some(std::cmp::Reverse((d, u))) = heap.pop() {
-            let d = f32::from_bits(d);
-            if u == target || d > dist[u] {
-                continue;
-            }
-            for &v in &index.lanes[u].exits {
-                let nd = d + index.lanes[u].path.length();
-                if nd < dist[v] {
-                    dist[v] = nd;
-                    prev[v] = u;
-                    heap.push(std::cmp::Reverse((ordered(nd), v)));
-                }
-            }
-        }
-        if start != target && prev[target] == usize::MAX {
-            return None;
-        }
-        let mut chain = vec![target];
-        while *chain.last().expect("non-empty") != start {
-            chain.push(prev[*chain.last().expect("non-empty")]);
-        }
-        chain.reverse();
+        let chain = lane_chain(index, start, target)?;
+        let steps: Vec<Step> = chain.into_iter().map(Step::Follow).collect();
+        let mut route = build(index, [x, y], &steps, Some(goal))?;
+        route.source = RouteSource::Goal;
+        Some(route)
+    }
+
+    /// Routes from a pose to a goal pose (a predicted endpoint and heading)
+    /// along the shortest lane-graph path, the goal matched to the lane
+    /// that runs with its heading ([`LaneIndex::nearest_lane`]); `None` when
+    /// either end matches no lane or the goal's lane is unreachable. Reads
+    /// nothing but the two poses and the map.
+    pub fn toward(
+        index: &LaneIndex,
+        x: f32,
+        y: f32,
+        heading: f32,
+        goal: [f32; 2],
+        goal_heading: f32,
+    ) -> Option<Route> {
+        let (start, _) = index.nearest_lane(x, y, heading)?;
+        let (target, _) = index.nearest_lane(goal[0], goal[1], goal_heading)?;
+        let chain = lane_chain(index, start, target)?;
         let steps: Vec<Step> = chain.into_iter().map(Step::Follow).collect();
         let mut route = build(index, [x, y], &steps, Some(goal))?;
         route.source = RouteSource::Goal;

@@ -31,6 +31,7 @@ use std::sync::Arc;
 use candle_core::Device;
 use mdgsim_env::dynamics::DynamicsModel;
 use mdgsim_env::error::Error as EnvError;
+use mdgsim_env::lanes::Route;
 use mdgsim_env::scenario::Scenario;
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView};
 
@@ -72,6 +73,52 @@ pub struct ControllerOptions {
     pub route_guidance: bool,
     /// Guidance alpha of route guidance, in `(0, 1]`.
     pub guidance_alpha: f32,
+    /// Where route guidance's routes come from: the log (reads the logged
+    /// future) or the lane graph (reads only the current scene).
+    #[serde(default)]
+    pub route_from: RouteFrom,
+    /// Route guidance also holds each driven agent back along its route
+    /// where its box would overlap a neighbour's
+    /// ([`crate::sampling::separation`]); checkpoints' options written
+    /// before this setting leave it off.
+    #[serde(default)]
+    pub keep_apart: bool,
+}
+
+/// The routes of route guidance.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RouteFrom {
+    /// Each driven agent's IDM route, else its logged path matched to the
+    /// lanes: knows where the agent turns, so it reads the logged future.
+    #[default]
+    Log,
+    /// At every replan, from the agent's current pose along the shortest
+    /// lane path to the endpoint of the model's own predictor's most likely
+    /// mode (scene of the current step only): valid for sim agents.
+    LaneGraph,
+}
+
+impl RouteFrom {
+    /// Names: `log`, `lane_graph`.
+    pub const NAMES: [&'static str; 2] = ["log", "lane_graph"];
+
+    /// Parses [`RouteFrom::NAMES`].
+    pub fn from_name(name: &str) -> crate::Result<Self> {
+        match name {
+            "log" => Ok(RouteFrom::Log),
+            "lane_graph" => Ok(RouteFrom::LaneGraph),
+            other => Err(crate::Error::Config(format!(
+                "unknown route source {other:?}: expected one of {}",
+                Self::NAMES.join(", ")
+            ))),
+        }
+    }
+
+    /// Whether routes from this source read the logged future.
+    pub fn reads_logged_future(self) -> bool {
+        self == RouteFrom::Log
+    }
 }
 
 impl ControllerOptions {
@@ -121,6 +168,8 @@ impl Default for ControllerOptions {
             seed: 0,
             route_guidance: true,
             guidance_alpha: 0.8,
+            route_from: RouteFrom::Log,
+            keep_apart: true,
         }
     }
 }
@@ -336,15 +385,27 @@ impl MdgController {
         // Route guidance: every driven row with a route.
         let mut guided = Vec::new();
         let mut routes = Vec::new();
+        let lane_routes = match (self.options.route_guidance, self.options.route_from) {
+            (true, RouteFrom::LaneGraph) => lane_graph_routes(&model, &p, &scenes, &groups, view)?,
+            _ => Vec::new(),
+        };
         if self.options.route_guidance {
             for (b, group) in groups.iter().enumerate() {
                 for (r, &i) in group.iter().enumerate() {
                     if scenes[b].agents.get(r).copied().flatten() != Some(i) {
                         continue;
                     }
-                    if let Some((path, _, seg)) = view.route_of(i) {
-                        guided.push(b * n + r);
-                        routes.push((path, seg));
+                    let row = b * n + r;
+                    let route = match self.options.route_from {
+                        RouteFrom::Log => view.route_of(i).map(|(path, _, seg)| (path, seg)),
+                        RouteFrom::LaneGraph => lane_routes
+                            .iter()
+                            .find(|(q, _)| *q == row)
+                            .map(|(_, route)| (&route.path, 0)),
+                    };
+                    if let Some(route) = route {
+                        guided.push(row);
+                        routes.push(route);
                     }
                 }
             }
@@ -357,6 +418,7 @@ impl MdgController {
             rows: guided,
             alpha: self.options.guidance_alpha,
             objective: &mut keeping,
+            keep_apart: self.options.keep_apart,
         };
         let use_guidance = !guidance.rows.is_empty();
         let sample = model
@@ -419,6 +481,41 @@ impl MdgController {
         self.stats.reused_rows += reused;
         Ok(Plan { actions })
     }
+}
+
+/// The lane-graph routes of the driven rows: from each row's current pose
+/// along the shortest lane path to the endpoint (and heading) of its most
+/// likely predicted mode; rows whose ends match no lane get none. Reads the
+/// scene tensors of the current step and the map only.
+fn lane_graph_routes(
+    model: &Mdg,
+    p: &crate::model::mdg::Prepared,
+    scenes: &[crate::data::scene::SceneTensors],
+    groups: &[Vec<usize>],
+    view: &SceneView<'_>,
+) -> crate::Result<Vec<(usize, Route)>> {
+    let n = model.config.agents;
+    let (traj, logits) = model.predict(p)?;
+    let ta = traj.dim(2)?;
+    let best = logits.argmax(1)?.to_vec1::<u32>()?;
+    let ends = traj.narrow(2, ta - 1, 1)?.squeeze(2)?.to_vec3::<f32>()?; // [B*N, M, 3]
+    let mut out = Vec::new();
+    for (b, group) in groups.iter().enumerate() {
+        for (r, &i) in group.iter().enumerate() {
+            if scenes[b].agents.get(r).copied().flatten() != Some(i) {
+                continue;
+            }
+            let row = b * n + r;
+            let [x, y, h, _] = scenes[b].agent_state[r];
+            let e = &ends[row][best[row] as usize];
+            let (sin, cos) = h.sin_cos();
+            let goal = [x + e[0] * cos - e[1] * sin, y + e[0] * sin + e[1] * cos];
+            if let Some(route) = Route::toward(&view.map.lanes, x, y, h, goal, h + e[2]) {
+                out.push((row, route));
+            }
+        }
+    }
+    Ok(out)
 }
 
 impl Policy for MdgController {

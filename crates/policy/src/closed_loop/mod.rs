@@ -6,4 +6,4 @@ pub mod actor;
 pub mod controller;
 
 pub use actor::MdgActor;
-pub use controller::{ClosedLoopStats, ControllerOptions, MdgController};
+pub use controller::{ClosedLoopStats, ControllerOptions, MdgController, RouteFrom};

@@ -53,6 +53,8 @@ pub struct SceneTensors {
     /// Box length of each agent (m), `[N]` (padding 0): the class that
     /// bounds the curvature action.
     pub agent_length: Vec<f32>,
+    /// Box width of each agent (m), `[N]` (padding 0).
+    pub agent_width: Vec<f32>,
     /// `[N_m, N_w, 3]`.
     pub polylines: Vec<f32>,
     /// `[N_m]`: the piece exists.
@@ -202,6 +204,7 @@ impl SceneBuilder {
             agent_type: vec![3; n],
             agent_state: vec![[0.0; 4]; n],
             agent_length: vec![0.0; n],
+            agent_width: vec![0.0; n],
             polylines: vec![0.0; nm * nw * POLYLINE_FEATURES],
             polyline_valid: vec![false; nm],
             polyline_pose: vec![[0.0; 3]; nm],
@@ -223,6 +226,7 @@ impl SceneBuilder {
             out.agent_pose[row] = [me.x, me.y, me.heading];
             out.agent_state[row] = [me.x, me.y, me.heading, signed_speed(&me)];
             out.agent_length[row] = me.length;
+            out.agent_width[row] = me.width;
             out.agent_type[row] = match s.tracks[i].object_type {
                 ObjectType::Vehicle => 0,
                 ObjectType::Pedestrian => 1,

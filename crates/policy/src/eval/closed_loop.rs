@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use mdgsim_env::sim::{Controller, Policy, Selector, SimConfig, Simulator};
 
-use crate::closed_loop::controller::{ControllerOptions, MdgController};
+use crate::closed_loop::controller::{ControllerOptions, MdgController, RouteFrom};
 use crate::data::sources::SceneSource;
 use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
@@ -42,14 +42,15 @@ impl Driver {
     pub fn name(&self) -> String {
         match self {
             Self::Mdg(o) => format!(
-                "MDG {} Hz{}{}",
+                "MDG {} Hz{}{}{}",
                 10.0 / o.replan_every as f64,
                 if o.reuse { ", reuse" } else { "" },
-                if o.route_guidance {
-                    ", route guidance"
-                } else {
-                    ""
-                }
+                match (o.route_guidance, o.route_from) {
+                    (false, _) => "",
+                    (true, RouteFrom::Log) => ", log routes",
+                    (true, RouteFrom::LaneGraph) => ", lane-graph routes",
+                },
+                if o.known_log { "" } else { ", no logged rows" }
             ),
             Self::Idm => "IDM".into(),
             Self::Log => "log".into(),
@@ -59,23 +60,28 @@ impl Driver {
 
 /// The table's drivers: MDG replanning every `replan_every` steps along
 /// `schedule` with `steps` denoising steps, with and without route
-/// guidance and reuse (the default, both on, first), then IDM and the log.
+/// guidance from the log and reuse (the default, both on, first); MDG with
+/// reuse and lane-graph routes and no logged rows (reads only the
+/// history); then IDM and the log.
 pub fn drivers_for(replan_every: usize, schedule: ScheduleKind, steps: usize) -> Vec<Driver> {
-    let mdg = |reuse, route_guidance| {
+    let mdg = |reuse, route_guidance, route_from| {
         Driver::Mdg(ControllerOptions {
             replan_every,
             reuse,
             route_guidance,
+            route_from,
+            known_log: route_from == RouteFrom::Log,
             schedule,
             steps,
             ..Default::default()
         })
     };
     vec![
-        mdg(true, true),
-        mdg(false, true),
-        mdg(true, false),
-        mdg(false, false),
+        mdg(true, true, RouteFrom::Log),
+        mdg(false, true, RouteFrom::Log),
+        mdg(true, true, RouteFrom::LaneGraph),
+        mdg(true, false, RouteFrom::Log),
+        mdg(false, false, RouteFrom::Log),
         Driver::Idm,
         Driver::Log,
     ]

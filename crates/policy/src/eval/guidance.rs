@@ -41,6 +41,9 @@ pub enum GuidanceMethod {
         steps: usize,
         /// Goal guidance on the targets.
         guided: bool,
+        /// Guidance also keeps the targets' boxes apart from their
+        /// neighbours' ([`crate::sampling::separation`]).
+        keep_apart: bool,
     },
     /// The auxiliary predictor's mode nearest each target's goal.
     PredictorGoal,
@@ -52,9 +55,17 @@ impl GuidanceMethod {
     /// The method's name in tables.
     pub fn name(&self) -> String {
         match self {
-            Self::Mdg { steps, guided } => format!(
+            Self::Mdg {
+                steps,
+                guided,
+                keep_apart,
+            } => format!(
                 "MDG {} {steps}-step",
-                if *guided { "guide" } else { "unguided" }
+                match (guided, keep_apart) {
+                    (false, _) => "unguided",
+                    (true, false) => "guide",
+                    (true, true) => "guide + apart",
+                }
             ),
             Self::PredictorGoal => "predictor (goal)".into(),
             Self::ConstantVelocity => "constant velocity".into(),
@@ -71,25 +82,23 @@ impl GuidanceMethod {
 
 /// The table's methods for guided step counts `steps` (e.g. 1, 5, 10):
 /// MDG unguided one-step and with each `L > 1` (the runtime baseline),
-/// MDG guided with each `L`, the predictor's goal mode, constant velocity.
+/// MDG guided with each `L` (goal only, then goal and boxes kept apart),
+/// the predictor's goal mode, constant velocity.
 pub fn methods_for(steps: &[usize]) -> Vec<GuidanceMethod> {
-    let mut out = vec![GuidanceMethod::Mdg {
-        steps: 1,
-        guided: false,
-    }];
+    let mdg = |steps, guided, keep_apart| GuidanceMethod::Mdg {
+        steps,
+        guided,
+        keep_apart,
+    };
+    let mut out = vec![mdg(1, false, false)];
     out.extend(
         steps
             .iter()
             .filter(|&&l| l > 1)
-            .map(|&l| GuidanceMethod::Mdg {
-                steps: l,
-                guided: false,
-            }),
+            .map(|&l| mdg(l, false, false)),
     );
-    out.extend(steps.iter().map(|&l| GuidanceMethod::Mdg {
-        steps: l,
-        guided: true,
-    }));
+    out.extend(steps.iter().map(|&l| mdg(l, true, false)));
+    out.extend(steps.iter().map(|&l| mdg(l, true, true)));
     out.extend([
         GuidanceMethod::PredictorGoal,
         GuidanceMethod::ConstantVelocity,
@@ -245,7 +254,11 @@ pub fn guidance_table(
                 let seed = opts.seed ^ ((opts.first + s as u64) << 20) ^ seed_k as u64;
                 let start = std::time::Instant::now();
                 let future: Future = match m {
-                    GuidanceMethod::Mdg { steps, guided } => {
+                    GuidanceMethod::Mdg {
+                        steps,
+                        guided,
+                        keep_apart,
+                    } => {
                         let schedule = if *steps == 1 {
                             Schedule::one_step(n, ta, k)
                         } else {
@@ -259,6 +272,7 @@ pub fn guidance_table(
                             rows: targets.clone(),
                             alpha: opts.alpha,
                             objective: &mut objective,
+                            keep_apart: *keep_apart,
                         };
                         let actions = model
                             .sample_with(&p, &opts_s, guided.then_some(&mut g))?

@@ -40,6 +40,8 @@ pub struct Prepared {
     pub(crate) state: Tensor,
     /// Box lengths `[B * N]` (m).
     pub(crate) lengths: Tensor,
+    /// Box widths `[B * N]` (m).
+    pub(crate) widths: Vec<f32>,
     /// Normalised target actions `[B * N, T_a, 2]`.
     target: Tensor,
     /// `[B * N, T_a, 1]` 0 / 1.
@@ -184,6 +186,10 @@ impl Mdg {
             batch: SceneBatch::new(scenes, c, dev)?,
             state: Tensor::from_vec(state, (b * n, 4), dev)?,
             lengths: Tensor::from_vec(lengths, b * n, dev)?,
+            widths: scenes
+                .iter()
+                .flat_map(|s| s.agent_width.iter().copied())
+                .collect(),
             target: Tensor::from_vec(target, (b * n, ta, 2), dev)?,
             valid: Tensor::from_vec(valid, (b * n, ta, 1), dev)?,
             scenes: b,

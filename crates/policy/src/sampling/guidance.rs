@@ -31,6 +31,8 @@ pub struct Rollouts<'a> {
     pub starts: &'a [[f32; 4]],
     /// Every row's box length `[B * N]` (m).
     pub lengths: &'a [f32],
+    /// Every row's box width `[B * N]` (m).
+    pub widths: &'a [f32],
     /// Agent rows per scene `N` (row `r` is in scene `r / N`).
     pub rows_per_scene: usize,
 }
@@ -226,6 +228,10 @@ pub struct Guidance<'o> {
     pub alpha: f32,
     /// `J`.
     pub objective: &'o mut dyn Objective,
+    /// After the objective, hold the guided rows back along their paths
+    /// where their boxes would overlap a neighbour's
+    /// ([`crate::sampling::separation`]).
+    pub keep_apart: bool,
 }
 
 impl Guidance<'_> {
@@ -389,6 +395,7 @@ mod tests {
                 all: &all,
                 starts: &[start],
                 lengths: &[4.5],
+                widths: &[2.0],
                 rows_per_scene: 1,
             };
             GoalReaching { goals: vec![goal] }
@@ -425,6 +432,7 @@ mod tests {
                 all: &all,
                 starts: &starts,
                 lengths: &[4.5, 4.5],
+                widths: &[2.0, 2.0],
                 rows_per_scene: 2,
             };
             let mut states = vec![target.clone()];

@@ -39,6 +39,9 @@ pub struct SampleRequest {
     pub goals: Option<Vec<[f32; 2]>>,
     /// Guidance alpha, in `(0, 1]`.
     pub alpha: f32,
+    /// Keep the guided agents' boxes apart from their neighbours'
+    /// ([`crate::sampling::separation`]).
+    pub keep_apart: bool,
 }
 
 impl Default for SampleRequest {
@@ -53,6 +56,7 @@ impl Default for SampleRequest {
             targets: None,
             goals: None,
             alpha: 0.8,
+            keep_apart: true,
         }
     }
 }
@@ -140,6 +144,7 @@ impl SampleRequest {
                     rows,
                     alpha: self.alpha,
                     objective,
+                    keep_apart: self.keep_apart,
                 };
                 trajectories(model, tensors, &opts, Some(&mut g))?
             }

@@ -25,6 +25,7 @@ use crate::model::masks::Mask;
 use crate::model::mdg::{Mdg, Prepared};
 use crate::sampling::guidance::{self, Guidance, Rollouts};
 use crate::sampling::schedule::{Schedule, ScheduleKind};
+use crate::sampling::separation::keep_apart;
 
 /// How to sample: the schedule, one seed per sample, and optionally known
 /// rows and an initial plan.
@@ -460,9 +461,13 @@ impl Mdg {
             all: &all,
             starts: &starts,
             lengths: &lengths,
+            widths: &p.widths,
             rows_per_scene: c.agents,
         };
         g.objective.apply(&g.rows, &mut states, &rollouts)?;
+        if g.keep_apart {
+            keep_apart(&g.rows, &mut states, &rollouts);
+        }
         let mut moved = Vec::with_capacity(g.rows.len() * ta * 2);
         for (k, &r) in g.rows.iter().enumerate() {
             if states[k].len() != ta * c.chunk || states[k].iter().flatten().any(|v| !v.is_finite())

@@ -2,16 +2,17 @@
 
 use std::sync::Arc;
 
-use crate::closed_loop::controller::ControllerOptions;
+use crate::closed_loop::controller::{ControllerOptions, RouteFrom};
 use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
 
 /// The policy names [`SimAgentPolicy::from_name`] takes besides a checkpoint.
-pub const SIM_AGENT_POLICY_NAMES: [&str; 6] = [
+pub const SIM_AGENT_POLICY_NAMES: [&str; 7] = [
     "log",
     "constant_velocity",
     "idm",
     "mdg",
+    "mdg_unguided",
     "mdg_no_reuse",
     "mdg_traffic",
 ];
@@ -27,11 +28,12 @@ pub enum SimAgentPolicy {
     /// The simulator's IDM for vehicles, routed to each vehicle's last
     /// logged position (reads the future); other agents at constant velocity.
     Idm,
-    /// MDG for vehicles in closed loop (1 Hz; `mdg` and `mdg_no_reuse`:
-    /// with or without reuse, no route guidance and no logged rows, so it
-    /// reads only the history; `mdg_traffic`: `MDGTraffic`'s defaults, the
-    /// benchmark's MDG background, guided along routes matched to the
-    /// logged paths); other agents at constant velocity.
+    /// MDG for vehicles in closed loop, 1 Hz, no logged rows; other agents
+    /// at constant velocity. `mdg`: with reuse and route guidance along
+    /// lane-graph routes to its own predicted endpoints (reads only the
+    /// history); `mdg_unguided` and `mdg_no_reuse`: no route guidance, with
+    /// or without reuse; `mdg_traffic`: `MDGTraffic`'s defaults, the
+    /// benchmark's MDG background (its routes and logged rows read the log).
     Mdg {
         /// Name in tables.
         name: String,
@@ -43,11 +45,13 @@ pub enum SimAgentPolicy {
 }
 
 /// MDG's settings for sim agents: the closed-loop defaults (1 Hz, one
-/// denoising step, reuse) without route guidance or logged rows.
-pub fn sim_agent_options(reuse: bool) -> ControllerOptions {
+/// denoising step) without logged rows, with or without reuse, with route
+/// guidance along lane-graph routes or none (never routes from the log).
+pub fn sim_agent_options(reuse: bool, lane_graph_routes: bool) -> ControllerOptions {
     ControllerOptions {
         reuse,
-        route_guidance: false,
+        route_guidance: lane_graph_routes,
+        route_from: RouteFrom::LaneGraph,
         known_log: false,
         ..ControllerOptions::default()
     }
@@ -63,7 +67,7 @@ impl SimAgentPolicy {
             ("log", None) => Ok(Self::Log),
             ("constant_velocity", None) => Ok(Self::ConstantVelocity),
             ("idm", None) => Ok(Self::Idm),
-            ("mdg" | "mdg_no_reuse" | "mdg_traffic", None) => {
+            ("mdg" | "mdg_unguided" | "mdg_no_reuse" | "mdg_traffic", None) => {
                 Err(Error::Config(format!("the {name} policy needs a model")))
             }
             ("mdg_traffic", Some(model)) => Ok(Self::Mdg {
@@ -74,7 +78,10 @@ impl SimAgentPolicy {
             (n, Some(model)) if !n.is_empty() && !BUILTIN.contains(&n) => Ok(Self::Mdg {
                 name: n.to_string(),
                 model,
-                options: sim_agent_options(n != "mdg_no_reuse"),
+                options: sim_agent_options(
+                    n != "mdg_no_reuse",
+                    n != "mdg_no_reuse" && n != "mdg_unguided",
+                ),
             }),
             (n, _) => Err(Error::Config(format!(
                 "unknown sim-agent policy {n:?}: expected one of {} or a checkpoint file",
@@ -96,12 +103,15 @@ impl SimAgentPolicy {
     /// Whether the policy reads the logged future (then it is not a valid
     /// sim agent: the challenge allows only the history up to the current
     /// step): log replay, IDM's routes to the logged end, and MDG with
-    /// route guidance (built from the logged path) or logged rows.
+    /// route guidance from the log or logged rows.
     pub fn reads_logged_future(&self) -> bool {
         match self {
             Self::Log | Self::Idm => true,
             Self::ConstantVelocity => false,
-            Self::Mdg { options, .. } => options.route_guidance || options.known_log,
+            Self::Mdg { options, .. } => {
+                options.route_guidance && options.route_from.reads_logged_future()
+                    || options.known_log
+            }
         }
     }
 }

@@ -10,7 +10,7 @@ use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::sim::{
     BackgroundMode, Controller, Plan, Policy, SceneView, Selector, SimConfig, Simulator,
 };
-use mdgsim_policy::closed_loop::controller::{ControllerOptions, MdgController};
+use mdgsim_policy::closed_loop::controller::{ControllerOptions, MdgController, RouteFrom};
 use mdgsim_policy::data::scene::SceneBuilder;
 use mdgsim_policy::model::checkpoint;
 use mdgsim_policy::sampling::guidance::{GoalReaching, Guidance, held_levels};
@@ -40,6 +40,10 @@ impl Policy for Recording {
             .unwrap()
             .push((view.t, view.agents.to_vec()));
         self.inner.plan(view)
+    }
+
+    fn dynamics(&self) -> Option<&mdgsim_env::dynamics::DynamicsModel> {
+        self.inner.dynamics()
     }
 
     fn replan_interval(&self) -> usize {
@@ -259,6 +263,7 @@ fn guidance_moves_its_targets_toward_their_goals() {
             rows: targets.clone(),
             alpha: 0.8,
             objective: &mut objective,
+            keep_apart: false,
         };
         let guided = model
             .sample_with(&p, &opts, Some(&mut g))
@@ -307,6 +312,7 @@ fn guidance_holds_its_targets_and_leaves_the_others_levels() {
             rows,
             alpha,
             objective: &mut objective,
+            keep_apart: true,
         };
         assert!(model.sample_with(&p, &opts, Some(&mut g)).is_err());
     }
@@ -340,6 +346,83 @@ fn mdg_as_reactive_background_traffic_behind_an_external_agent() {
         ..Default::default()
     };
     assert!(Simulator::new(Arc::new(generate(Family::TJunction, 5)), bad).is_err());
+}
+
+/// Every vehicle driven by MDG with `options` for 40 steps: the states of
+/// every track after every step.
+fn mdg_rollout(
+    s: Arc<mdgsim_env::scenario::Scenario>,
+    options: &ControllerOptions,
+) -> Vec<Vec<mdgsim_env::scenario::TrackState>> {
+    let config = SimConfig {
+        controlled: vec![Selector::Vehicles],
+        controller: Controller::Policy,
+        horizon: Some(40),
+        ..Default::default()
+    };
+    let mut sim = Simulator::new(s, config).unwrap();
+    let mut ctl = MdgController::new(pretrained(), options.clone()).unwrap();
+    let mut out = Vec::new();
+    while !sim.done() {
+        sim.step(&[], &[], Some(&mut ctl)).unwrap();
+        out.push(sim.states().to_vec());
+    }
+    out
+}
+
+/// The scenario with the logged future (after the current step) of every
+/// vehicle valid now, the ones MDG drives, moved: the turns, stops and
+/// speeds a route from the log would read. (Agents that replay the log or
+/// appear later are the log by definition.)
+fn altered_future(s: &mdgsim_env::scenario::Scenario) -> mdgsim_env::scenario::Scenario {
+    let mut out = s.clone();
+    let now = s.current_time_index;
+    for tr in &mut out.tracks {
+        if tr.object_type != mdgsim_env::scenario::ObjectType::Vehicle || !tr.states[now].valid {
+            continue;
+        }
+        for (k, st) in tr.states.iter_mut().enumerate().skip(now + 1) {
+            st.x += 0.3 * (k - now) as f32;
+            st.y -= 0.2 * (k - now) as f32;
+            st.heading += 0.01 * (k - now) as f32;
+        }
+    }
+    out
+}
+
+#[test]
+fn lane_graph_routes_read_nothing_past_the_current_step() {
+    let s = generate(Family::Intersection, 1_004);
+    let altered = altered_future(&s);
+    assert_ne!(s.tracks, altered.tracks);
+    let history_only = ControllerOptions {
+        route_from: RouteFrom::LaneGraph,
+        known_log: false,
+        ..Default::default()
+    };
+    let a = mdg_rollout(Arc::new(s.clone()), &history_only);
+    let b = mdg_rollout(Arc::new(altered.clone()), &history_only);
+    assert_eq!(
+        a, b,
+        "lane-graph routes: the same rollouts whatever the logged future"
+    );
+    // Routes from the log read it: the same change moves the rollouts.
+    let from_log = ControllerOptions {
+        known_log: false,
+        ..Default::default()
+    };
+    let c = mdg_rollout(Arc::new(s), &from_log);
+    let d = mdg_rollout(Arc::new(altered), &from_log);
+    assert!(c != d, "routes from the log follow the logged future");
+    // Lane-graph guidance is guidance: it moves the plans.
+    let unguided = ControllerOptions {
+        route_guidance: false,
+        ..history_only
+    };
+    assert_ne!(
+        a,
+        mdg_rollout(Arc::new(generate(Family::Intersection, 1_004)), &unguided)
+    );
 }
 
 #[test]

@@ -1,0 +1,207 @@
+//! Keeping guided agents' boxes apart from their neighbours': after an
+//! objective has moved the guided rows' states, each guided agent is held
+//! back along its own moved path wherever its box would overlap another
+//! agent's at the same step (it yields by slowing, keeping its path), so
+//! that goal and route guidance do not drive agents into each other.
+//!
+//! The other agents are every present row of the same scene: unguided rows
+//! at their current estimate, guided rows already processed at their kept
+//! states (the first guided rows have the right of way), the rest at their
+//! moved states. Pairs that already overlap at the start are left alone
+//! (holding back cannot part them), and neighbours behind do not hold an
+//! agent back. An agent advances from where it was held while its box
+//! stays clear, so it never passes through another.
+
+use mdgsim_env::geometry::boxes_overlap;
+
+use crate::sampling::guidance::Rollouts;
+
+/// Clearance added to every box's length and width (m).
+pub const MARGIN_M: f32 = 0.4;
+/// Resolution of the search for a clear position along the path (m).
+const STEP_M: f32 = 0.25;
+
+/// Box width of a row (m): carried by the rollouts, at least 0.3.
+fn width(rollouts: &Rollouts<'_>, row: usize) -> f32 {
+    rollouts.widths.get(row).copied().unwrap_or(2.0).max(0.3)
+}
+
+fn length(rollouts: &Rollouts<'_>, row: usize) -> f32 {
+    rollouts.lengths.get(row).copied().unwrap_or(4.5).max(0.3)
+}
+
+/// The point and heading at arc length `s` of the polyline `pts` with
+/// cumulative lengths `cum` (`cum[0] = 0`), headings from the segments
+/// (`fallback` where the path does not move).
+fn point_at(pts: &[[f32; 2]], cum: &[f32], s: f32, fallback: f32) -> ([f32; 2], f32) {
+    let k = cum.partition_point(|&c| c < s).clamp(1, pts.len() - 1);
+    let (a, b) = (pts[k - 1], pts[k]);
+    let seg = cum[k] - cum[k - 1];
+    if seg < 1e-4 {
+        return (b, fallback);
+    }
+    let f = ((s - cum[k - 1]) / seg).clamp(0.0, 1.0);
+    let h = (b[1] - a[1]).atan2(b[0] - a[0]);
+    ([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])], h)
+}
+
+/// Holds each guided row (`rows[k]`, states `states[k]`, `[T][x, y,
+/// heading, speed]`, after every simulator step) back along its path where
+/// its box would overlap a neighbour's (see the module docs). Headings and
+/// speeds are left for the caller to recompute from the positions.
+pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollouts<'_>) {
+    let n = rollouts.rows_per_scene.max(1);
+    for k in 0..rows.len() {
+        let row = rows[k];
+        let t_len = states[k].len();
+        if t_len == 0 {
+            continue;
+        }
+        let start = rollouts.starts[row];
+        let me = (
+            length(rollouts, row) + MARGIN_M,
+            width(rollouts, row) + MARGIN_M,
+        );
+        // Neighbours: (row, trajectory) in the same scene.
+        let scene = row / n;
+        let mut others: Vec<(usize, &[[f32; 4]])> = Vec::new();
+        for o in scene * n..((scene + 1) * n).min(rollouts.all.len()) {
+            if o == row || rollouts.all[o].is_empty() {
+                continue;
+            }
+            let traj: &[[f32; 4]] = match rows.iter().position(|&r| r == o) {
+                Some(j) => &states[j],
+                None => &rollouts.all[o],
+            };
+            if traj.len() < t_len {
+                continue;
+            }
+            let os = rollouts.starts[o];
+            let (ol, ow) = (length(rollouts, o), width(rollouts, o));
+            let overlapping_now = boxes_overlap(
+                [start[0], start[1], start[2], me.0, me.1],
+                [os[0], os[1], os[2], ol, ow],
+            );
+            if !overlapping_now {
+                others.push((o, traj));
+            }
+        }
+        if others.is_empty() {
+            continue;
+        }
+        let mut pts = Vec::with_capacity(t_len + 1);
+        pts.push([start[0], start[1]]);
+        pts.extend(states[k].iter().map(|s| [s[0], s[1]]));
+        let mut cum = vec![0.0f32; pts.len()];
+        for i in 1..pts.len() {
+            cum[i] = cum[i - 1] + (pts[i][0] - pts[i - 1][0]).hypot(pts[i][1] - pts[i - 1][1]);
+        }
+        // Clear of every neighbour ahead (one behind is not a reason to stop).
+        let clear = |t: usize, p: [f32; 2], h: f32| {
+            others.iter().all(|(o, traj)| {
+                let q = traj[t];
+                let ahead = (q[0] - p[0]) * h.cos() + (q[1] - p[1]) * h.sin() > 0.0;
+                !ahead
+                    || !boxes_overlap(
+                        [p[0], p[1], h, me.0, me.1],
+                        [q[0], q[1], q[2], length(rollouts, *o), width(rollouts, *o)],
+                    )
+            })
+        };
+        let mut held = 0.0f32;
+        let mut heading = start[2];
+        let mut out = states[k].clone();
+        for t in 0..t_len {
+            let want = cum[t + 1].max(held);
+            // Advance from where it was held toward `want` while the box
+            // stays clear: it may not pass through a neighbour.
+            let mut s = held;
+            while s < want {
+                let next = (s + STEP_M).min(want);
+                let (p, h) = point_at(&pts, &cum, next, heading);
+                if !clear(t, p, h) {
+                    break;
+                }
+                s = next;
+            }
+            let (p, h) = point_at(&pts, &cum, s, heading);
+            heading = h;
+            held = s;
+            out[t][0] = p[0];
+            out[t][1] = p[1];
+        }
+        states[k] = out;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hand-built conflict: the guided agent drives east at 10 m/s through
+    /// a crossing where another agent stands for the whole horizon.
+    #[test]
+    fn a_guided_agent_stops_short_of_a_box_in_its_path() {
+        let guided: Vec<[f32; 4]> = (1..=80).map(|k| [k as f32, 0.0, 0.0, 10.0]).collect();
+        let blocker = vec![[40.0, 0.5, 1.57, 0.0]; 80];
+        let all = vec![guided.clone(), blocker];
+        let starts = [[0.0, 0.0, 0.0, 10.0], [40.0, 0.5, 1.57, 0.0]];
+        let ctx = Rollouts {
+            all: &all,
+            starts: &starts,
+            lengths: &[4.5, 4.5],
+            widths: &[2.0, 2.0],
+            rows_per_scene: 2,
+        };
+        let mut states = vec![guided];
+        keep_apart(&[0], &mut states, &ctx);
+        let xs: Vec<f32> = states[0].iter().map(|s| s[0]).collect();
+        assert!(xs.windows(2).all(|w| w[1] >= w[0]), "never backwards");
+        for s in &states[0] {
+            assert!(!boxes_overlap(
+                [s[0], s[1], 0.0, 4.5, 2.0],
+                [40.0, 0.5, 1.57, 4.5, 2.0]
+            ));
+        }
+        // Held just short of the blocker: its front 0.2 m margin from
+        // the blocker's side (x = 40 - 1 - 2.25 - 0.2).
+        let end = xs[79];
+        assert!((36.3..36.8).contains(&end), "held at {end}");
+        // Once the blocker has gone, the path is free again.
+        let moving: Vec<[f32; 4]> = (0..80)
+            .map(|k| [40.0, 0.5 + 0.5 * k as f32, 1.57, 5.0])
+            .collect();
+        let all = vec![all[0].clone(), moving];
+        let ctx = Rollouts { all: &all, ..ctx };
+        let mut states = vec![all[0].clone()];
+        keep_apart(&[0], &mut states, &ctx);
+        assert!(states[0][79][0] > 70.0, "it goes on after the crossing");
+    }
+
+    #[test]
+    fn agents_apart_behind_or_overlapping_from_the_start_are_left_alone() {
+        let guided: Vec<[f32; 4]> = (1..=80).map(|k| [k as f32, 0.0, 0.0, 10.0]).collect();
+        // Beside the path, never in it.
+        let beside = vec![[40.0, 5.0, 0.0, 0.0]; 80];
+        // Overlapping the guided agent at the start: holding back cannot help.
+        let stuck = vec![[1.0, 0.0, 0.0, 10.0]; 80];
+        // Catching up from behind: stopping would only be hit.
+        let behind: Vec<[f32; 4]> = (0..80)
+            .map(|k| [k as f32 * 1.02 - 6.0, 0.0, 0.0, 10.2])
+            .collect();
+        for other in [beside, stuck, behind] {
+            let all = vec![guided.clone(), other.clone()];
+            let starts = [[0.0, 0.0, 0.0, 10.0], other[0]];
+            let ctx = Rollouts {
+                all: &all,
+                starts: &starts,
+                lengths: &[4.5, 4.5],
+                widths: &[2.0, 2.0],
+                rows_per_scene: 2,
+            };
+            let mut states = vec![guided.clone()];
+            keep_apart(&[0], &mut states, &ctx);
+            assert_eq!(states[0], guided);
+        }
+    }
+}
