@@ -134,10 +134,24 @@ def test_act_returns_actions_in_the_action_space_for_exactly_the_env_agents(poli
     assert ego.action_space.contains(a)
     with pytest.raises(mdgsim.ConfigError, match="act"):
         policy.act(object())
-    bicycle = mdgsim.parallel_env(scenarios="highway", dynamics="bicycle", horizon=5)
-    bicycle.reset(seed=0)
-    with pytest.raises(mdgsim.MdgsimError, match="unicycle"):
-        policy.act(bicycle)
+
+
+def test_act_drives_envs_of_any_bounded_dynamics_along_the_same_plan(policy: mdgsim.MDGPolicy) -> None:
+    # The actor tracks the model's planned states with the env's own
+    # dynamics, so the agents end up where the plan takes them whatever
+    # the env's action space.
+    ends = {}
+    for dynamics in ("unicycle", "bicycle", "curvature", "delta"):
+        env = mdgsim.parallel_env(scenarios="highway", controlled="all_valid", max_agents=4, dynamics=dynamics, horizon=10)
+        env.reset(seed=0)
+        actor = policy.actor()
+        while env.agents:
+            acts = actor.act(env)
+            assert all(env.action_space(a).contains(v) for a, v in acts.items()), dynamics
+            env.step(acts)
+        ends[dynamics] = _vehicle_positions(env)
+    for dynamics, xy in ends.items():
+        assert np.abs(xy - ends[policy.actions]).max() < 0.5, dynamics
 
 
 def _vehicle_positions(env: mdgsim.MdgsimParallelEnv) -> np.ndarray:
@@ -240,14 +254,17 @@ def test_eval_guidance_and_closed_loop_commands(tmp_path: Path) -> None:
     rows = json.loads(g.read_text())
     keys = {"method", "steps", "guided", "collision_rate", "goal_reach_rate", "sade", "ms_per_scene"}
     assert all(keys <= set(r) for r in rows)
-    assert [(r["steps"], r["guided"]) for r in rows[:4]] == [(1, False), (3, False), (1, True), (3, True)]
+    assert [(r["steps"], r["guided"], r["keep_apart"]) for r in rows[:6]] == [
+        (1, False, False), (3, False, False), (1, True, False), (3, True, False), (1, True, True), (3, True, True),
+    ]
     assert all(0.0 <= r["goal_reach_rate"] <= 1.0 for r in rows)
     c = tmp_path / "closed.json"
     assert main(["eval-closedloop", "pretrained", "--scenes", "2", "--horizon", "20", "--json", str(c), "--quiet"]) == 0
     rows = json.loads(c.read_text())
     assert [r["method"] for r in rows] == [
-        "MDG 1 Hz, reuse, route guidance",
-        "MDG 1 Hz, route guidance",
+        "MDG 1 Hz, reuse, log routes",
+        "MDG 1 Hz, log routes",
+        "MDG 1 Hz, reuse, lane-graph routes, no logged rows",
         "MDG 1 Hz, reuse",
         "MDG 1 Hz",
         "IDM",

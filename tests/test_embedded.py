@@ -23,6 +23,11 @@ def test_embedded_scenarios_are_complete_and_deterministic(family):
     if family == "intersection":
         assert summary["map_feature_types"]["crosswalk"] == 4
         assert summary["dynamic_map_states_steps"] == 91
+    if family == "arterial":
+        assert summary["map_feature_types"]["crosswalk"] == 1
+        assert summary["dynamic_map_states_steps"] == 91
+    if family == "roundabout":
+        assert summary["map_feature_types"]["stop_sign"] == 4
     assert not np.array_equal(mdgsim.embedded(family, 4).trajectories()[:1], a.trajectories()[:1]) or family
 
 
@@ -35,7 +40,7 @@ def test_embedded_round_trips_through_womd_files(tmp_path):
 
 
 def test_embedded_rejects_bad_arguments():
-    with pytest.raises(mdgsim.ConfigError, match="unknown built-in family 'roundabout'"):
-        mdgsim.embedded("roundabout", 0)
+    with pytest.raises(mdgsim.ConfigError, match="unknown built-in family 'volcano'"):
+        mdgsim.embedded("volcano", 0)
     with pytest.raises(mdgsim.ConfigError, match="seed must be an int"):
         mdgsim.embedded("highway", -1)

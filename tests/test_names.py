@@ -36,7 +36,7 @@ def test_every_dynamics_name_steps_or_is_refused_for_its_unbounded_actions(dynam
         with pytest.raises(mdgsim.ConfigError, match="dynamics"):
             mdgsim.parallel_env(scenarios="intersection", dynamics=dynamics)
         core = mdgsim.EnvConfig(scenarios="intersection").to_core()
-        with pytest.raises(mdgsim.ConfigError, match="unbounded actions.*unicycle, bicycle, delta"):
+        with pytest.raises(mdgsim.ConfigError, match="unbounded actions.*unicycle, bicycle, curvature, delta"):
             _core.Env(mdgsim.embedded("intersection", 0), {**core, "dynamics": dynamics})
         return
     env = mdgsim.parallel_env(scenarios="intersection", dynamics=dynamics, horizon=3)

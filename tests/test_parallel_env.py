@@ -253,6 +253,7 @@ def test_documented_action_bounds_match_the_models():
     for dynamics, bounds in {
         "unicycle": ([-10.0, -3.0], [6.0, 3.0]),
         "bicycle": ([-10.0, -0.7], [6.0, 0.7]),
+        "curvature": ([-10.0, -2.0], [6.0, 2.0]),
         "delta": ([-6.0, -6.0, -1.0], [6.0, 6.0, 1.0]),
     }.items():
         env = mdgsim.parallel_env(scenarios=BUILTIN, dynamics=dynamics)

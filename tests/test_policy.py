@@ -79,15 +79,39 @@ def test_resume_continues_the_run(tmp_path: Path, tiny_checkpoint: Path) -> None
     assert json.loads((out / "model.safetensors.json").read_text())["step"] == 5
 
 
+def test_init_warm_starts_a_fresh_run_in_another_action_space(tmp_path: Path, tiny_checkpoint: Path) -> None:
+    out = tmp_path / "warm"
+    args = ["train", "--out", str(out), "--steps", "2", "--batch-size", "2", "--quiet", *_tiny_args(),
+            "--init", str(tiny_checkpoint), "--set", 'actions="curvature"', "--set", "action_std=[1.0,0.2]"]
+    assert main(args) == 0
+    meta = json.loads((out / "model.safetensors.json").read_text())
+    assert meta["step"] == 2 and meta["config"]["actions"] == "curvature"
+    # Started from the tiny model's weights, not from fresh ones: the first
+    # loss differs from a run of the same seed without --init.
+    cold = tmp_path / "cold"
+    assert main(["train", "--out", str(cold), "--steps", "1", "--batch-size", "2", "--quiet", *_tiny_args(),
+                 "--set", 'actions="curvature"', "--set", "action_std=[1.0,0.2]"]) == 0
+    first = lambda d: (d / "losses.csv").read_text().splitlines()[1].split(",")[1]  # noqa: E731
+    assert first(out) != first(cold)
+    assert mdgsim.MDGPolicy.load(out / "model.safetensors").actions == "curvature"
+
+
 def test_train_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["train", "--out", str(tmp_path), "--steps", "1", "--set", "no_such_key=1"]) == 1
     assert "no_such_key" in capsys.readouterr().err
-    assert main(["train", "--out", str(tmp_path), "--steps", "1", "--data", "builtin:roundabout"]) == 1
-    assert "roundabout" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path), "--steps", "1", "--data", "builtin:volcano"]) == 1
+    assert "volcano" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path), "--steps", "1", "--data", str(tmp_path / "none.tfrecord")]) == 1
     assert "none.tfrecord" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "fresh"), "--resume"]) == 1
     assert "no checkpoint" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "fresh"), "--init", str(tmp_path / "none.safetensors")]) == 1
+    assert "no checkpoint" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "fresh"), "--init", "pretrained", "--resume"]) == 1
+    assert "exclude each other" in capsys.readouterr().err
+    # Another model size: the shipped weights do not fit it.
+    assert main(["train", "--out", str(tmp_path / "fresh"), "--steps", "1", "--quiet", "--init", "pretrained", *_tiny_args()]) == 1
+    assert "mdg_cpu_small.safetensors" in capsys.readouterr().err
 
 
 def test_a_raising_callback_stops_training_with_a_checkpoint(tmp_path: Path) -> None:

@@ -85,7 +85,10 @@ class EnvConfig:
             1 Hz with reuse and route guidance) or an
             :class:`mdgsim.MDGTraffic` (a model and its closed-loop settings).
         dynamics: ``"unicycle"`` (acceleration, yaw rate), ``"bicycle"``
-            (acceleration, steering angle) or ``"delta"`` (dx, dy, dheading);
+            (acceleration, steering angle), ``"curvature"`` (acceleration,
+            curvature: the yaw rate is speed x curvature, so an agent at
+            rest cannot turn; the curvature is bounded by the agent's
+            length) or ``"delta"`` (dx, dy, dheading);
             the simulator's ``"state"`` model has unbounded actions, which an
             env cannot normalise.
         horizon: steps per episode; ``None`` runs to the end of the log.

@@ -153,8 +153,11 @@ class MdgsimParallelEnv(EpisodeCopies, FrameRendering, ParallelEnv):
     zero, +1 the dynamics model's upper bound, -1 its lower bound (piecewise
     linear). Unicycle (default, d = 2): acceleration in [-10, 6] m/s^2 and
     yaw rate in [-3, 3] rad/s; bicycle: acceleration in [-10, 6] m/s^2 and
-    steering angle in [-0.7, 0.7] rad; delta: dx, dy in [-6, 6] m and
-    dheading in [-1, 1] rad per step
+    steering angle in [-0.7, 0.7] rad; curvature: acceleration in
+    [-10, 6] m/s^2 and curvature in [-2, 2] 1/m (each agent's curvature
+    clipped to 1 / max(0.5 m, 1.1 x its length), its yaw rate, speed x
+    curvature, to 3 rad/s: nothing turns in place); delta: dx, dy in
+    [-6, 6] m and dheading in [-1, 1] rad per step
     (``action_physical_bounds()`` gives the exact bounds). Finite values
     outside the box are clipped to it; NaN, infinite, wrongly shaped or
     non-floating actions raise :class:`ActionError` naming the agent.

@@ -116,6 +116,13 @@ class MDGPolicy:
         """Predicted simulator steps T (0.1 s each)."""
         return int(self.config["horizon"])
 
+    @property
+    def actions(self) -> str:
+        """The model's action space and dynamics: ``"unicycle"``
+        (acceleration, yaw rate) or ``"curvature"`` (acceleration,
+        curvature); checkpoints from before the setting are unicycle."""
+        return str(self.config.get("actions", "unicycle"))
+
     def sample(
         self,
         scene_or_env: Any,
@@ -158,7 +165,7 @@ class MDGPolicy:
                 ``[targets, T, 4]`` float32 ``(x, y, heading, speed)`` of the
                 target agents after each step; it returns the moved states
                 ``[targets, T, >= 2]`` (x and y are read back and tracked
-                with the unicycle model). Targets: the keys of ``goals``,
+                with the model's dynamics). Targets: the keys of ``goals``,
                 else ``targets``.
             targets: track ids guided by ``objective`` (without ``goals``).
             keep_apart: guidance also holds each guided agent back along
@@ -228,7 +235,8 @@ class MDGPolicy:
     def act(self, env: Any) -> Any:
         """Actions for the env's own agents from this model, in the env's
         action space: a dict for ``env.agents`` of a parallel env, an array
-        for ``Ego-v0``. The env's dynamics must be ``unicycle``. One actor
+        for ``Ego-v0``. The env's dynamics must be the model's own
+        (``unicycle`` or ``curvature``, its config's ``actions``). One actor
         per env keeps its plan between calls and replans every 10 steps
         (1 Hz; :meth:`actor` for other settings)."""
         key = getattr(env, "unwrapped", env)

@@ -64,7 +64,9 @@ def run_render(args: argparse.Namespace) -> int:
     if args.background == "mdg":
         from ..policy import MDGPolicy, MDGTraffic
 
-        traffic = MDGTraffic(MDGPolicy.load(checkpoint(args.checkpoint)), replan_every=args.replan_every)._core
+        traffic = MDGTraffic(
+            MDGPolicy.load(checkpoint(args.checkpoint)), replan_every=args.replan_every, route_from=args.route_from
+        )._core
     frames = _core.render_rollout(
         scenario,
         args.out,
@@ -109,6 +111,9 @@ def add_commands(sub: Any) -> None:
     ren.add_argument("--checkpoint", default="pretrained", help="the MDG checkpoint of --background mdg")
     ren.add_argument("--replan-every", type=bounded(1, 1000), default=10,
                      help="steps between MDG's plans with --background mdg (default 10: 1 Hz)")
+    ren.add_argument("--route-from", choices=NAMES["route_sources"], default="log",
+                     help="routes of --background mdg's route guidance: the logged paths (reads the future) "
+                     "or the lane graph toward each vehicle's own predicted endpoint (history only)")
     ren.add_argument("--view", choices=NAMES["render_views"], default="sdc", help="centre on the SDC or show everything")
     ren.add_argument("--radius", type=positive_float, default=50.0, help="metres from the SDC to the nearer border (view sdc)")
     ren.add_argument("--width", type=bounded(1, side), default=400)

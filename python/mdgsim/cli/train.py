@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from .. import _core
 from ..errors import ConfigError
-from .common import bounded, data, data_parent, positive_float, quiet_parent, writable_dir
+from .common import bounded, checkpoint, data, data_parent, positive_float, quiet_parent, writable_dir
 
 
 def overrides(pairs: list[str]) -> str | None:
@@ -27,15 +27,6 @@ def overrides(pairs: list[str]) -> str | None:
         except json.JSONDecodeError:
             raise ConfigError(f"--set {key}: {value!r} is not a JSON value") from None
     return json.dumps(out) if out else None
-
-
-def pretrained_file() -> Path:
-    """The shipped checkpoint's file (installed with the package)."""
-    from importlib import resources
-
-    from ..policy import PRETRAINED_FILE
-
-    return Path(str(resources.files("mdgsim").joinpath("weights", PRETRAINED_FILE)))
 
 
 def ema_decay(text: str) -> float:
@@ -60,9 +51,7 @@ def run_train(args: argparse.Namespace) -> int:
     if args.init is not None:
         if resume is not None:
             raise ConfigError("--init and --resume exclude each other: a resumed run keeps its own weights")
-        init = pretrained_file() if args.init == "pretrained" else Path(args.init)
-        if not init.is_file():
-            raise ConfigError(f"--init: no checkpoint at {init}")
+        init = checkpoint(args.init)
     source = data(args.data, args.first_seed, args.densities)
     command = "mdgsim " + " ".join(shlex.quote(a) for a in (args.argv or []))
     bar: Any = None

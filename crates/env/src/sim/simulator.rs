@@ -67,6 +67,10 @@ pub struct Simulator {
     pub(super) goal_xy: Vec<Option<[f32; 2]>>,
 }
 
+/// `(track index, action)` of every policy agent this step, and the
+/// dynamics the actions are for when the policy has its own.
+type PolicyActions = (Vec<(usize, Action)>, Option<DynamicsModel>);
+
 impl Simulator {
     /// A simulator of `scenario` (indexes built here; see [`Simulator::with_index`]).
     pub fn new(scenario: Arc<Scenario>, config: SimConfig) -> Result<Self> {
@@ -455,10 +459,7 @@ impl Simulator {
 
     /// The policy agents' actions of this step, with the dynamics they are
     /// for when the policy has its own.
-    fn policy_actions(
-        &mut self,
-        policy: Option<&mut dyn Policy>,
-    ) -> Result<(Vec<(usize, Action)>, Option<DynamicsModel>)> {
+    fn policy_actions(&mut self, policy: Option<&mut dyn Policy>) -> Result<PolicyActions> {
         let live = self.live_agents(Controller::Policy);
         if live.is_empty() {
             return Ok((Vec::new(), None));

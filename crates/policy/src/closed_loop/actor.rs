@@ -4,9 +4,16 @@
 //! keeps its plan between calls and replans on its controller's interval
 //! (and when the env was reset, switched scenario, or its running agents
 //! changed).
+//!
+//! The plan is in the model's own actions (unicycle or curvature); the
+//! actor rolls it out into planned states with the model's dynamics and,
+//! at every step, returns the env's dynamics' expert action from each
+//! agent's actual state toward its next planned state, so it drives an
+//! env of any bounded dynamics.
 
 use mdgsim_env::rl::MultiAgentEnv;
-use mdgsim_env::sim::{Plan, Policy};
+use mdgsim_env::scenario::TrackState;
+use mdgsim_env::sim::Policy;
 
 use crate::closed_loop::controller::MdgController;
 use crate::error::{Error, Result};
@@ -17,7 +24,9 @@ struct Current {
     scenario: String,
     t0: usize,
     agents: Vec<usize>,
-    plan: Plan,
+    /// The planned states `[steps][agents]`: the plan rolled out with the
+    /// model's dynamics from the states at `t0`.
+    planned: Vec<Vec<TrackState>>,
 }
 
 /// MDG acting for an env's controlled agents (see the module docs).
@@ -46,13 +55,6 @@ impl MdgActor {
     /// agents no longer running get the env's braking action.
     pub fn act(&mut self, env: &MultiAgentEnv) -> Result<Vec<f32>> {
         let sim = env.sim();
-        let own = self.controller.dynamics().map_or("unicycle", |d| d.name());
-        let env_dynamics = env.config().sim.dynamics.name();
-        if own != env_dynamics {
-            return Err(Error::Config(format!(
-                "MDG plans {own} actions, but the env's dynamics is `{env_dynamics}`: make the env with dynamics=\"{own}\""
-            )));
-        }
         if env.episode_over() {
             return Err(Error::Env(mdgsim_env::Error::State(
                 "the episode is over: reset the env before acting".into(),
@@ -71,7 +73,7 @@ impl MdgActor {
         let stale = self.current.as_ref().is_none_or(|c| {
             c.scenario != *id
                 || t < c.t0
-                || t - c.t0 >= interval.min(c.plan.actions.len())
+                || t - c.t0 >= interval.min(c.planned.len())
                 || c.agents != live
         });
         if stale {
@@ -80,21 +82,37 @@ impl MdgActor {
                 self.controller.reset();
             }
             let plan = self.controller.plan(&sim.view(&live)).map_err(Error::Env)?;
+            let own = self.controller.dynamics().cloned().unwrap_or_default();
+            let mut states: Vec<TrackState> = live.iter().map(|&i| sim.states()[i]).collect();
+            let planned = plan
+                .actions
+                .iter()
+                .map(|step| {
+                    for (s, a) in states.iter_mut().zip(step) {
+                        *s = own.step(s, a);
+                    }
+                    states.clone()
+                })
+                .collect();
             self.current = Some(Current {
                 scenario: id.clone(),
                 t0: t,
                 agents: live.clone(),
-                plan,
+                planned,
             });
         }
         let c = self.current.as_ref().expect("set above");
-        let step = &c.plan.actions[t - c.t0];
+        let next = &c.planned[t - c.t0];
         let scale = env.action_scale();
-        let brake = scale.brake(&env.config().sim.dynamics);
+        let dynamics = &env.config().sim.dynamics;
+        let brake = scale.brake(dynamics);
         let mut out = Vec::with_capacity(env.agents().len() * scale.dim());
         for &i in env.agents() {
             match c.agents.iter().position(|&a| a == i) {
-                Some(k) => out.extend(scale.to_normalised(&step[k])),
+                Some(k) => {
+                    let a = dynamics.expert_action(&sim.states()[i], &next[k]);
+                    out.extend(scale.to_normalised(&a));
+                }
                 None => out.extend_from_slice(&brake),
             }
         }

@@ -115,6 +115,8 @@ pub struct GuidanceRow {
     pub steps: usize,
     /// Whether goal guidance was on.
     pub guided: bool,
+    /// Whether guidance also kept the targets' boxes apart.
+    pub keep_apart: bool,
     /// Collision rate (0..1), mean over seeds.
     pub collision_rate: f64,
     /// Its standard deviation over seeds.
@@ -330,6 +332,14 @@ pub fn guidance_table(
                 method: m.name(),
                 steps: m.steps(),
                 guided: matches!(m, GuidanceMethod::Mdg { guided: true, .. }),
+                keep_apart: matches!(
+                    m,
+                    GuidanceMethod::Mdg {
+                        guided: true,
+                        keep_apart: true,
+                        ..
+                    }
+                ),
                 collision_rate: cr.0,
                 collision_rate_std: cr.1,
                 goal_reach_rate: gr.0,
