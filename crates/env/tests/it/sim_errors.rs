@@ -192,7 +192,7 @@ fn every_name_parses_back_to_its_value_and_unknown_names_list_the_accepted_ones(
     }
     let err = "rocket".parse::<DynamicsModel>().unwrap_err().to_string();
     assert!(
-        err.contains("\"unicycle\", \"bicycle\", \"delta\", \"state\""),
+        err.contains("\"unicycle\", \"bicycle\", \"curvature\", \"delta\", \"state\""),
         "{err}"
     );
     let err = "everyone".parse::<Selector>().unwrap_err().to_string();

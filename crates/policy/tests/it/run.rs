@@ -378,11 +378,18 @@ fn built_in_training_data_cycles_densities_over_the_seeds() {
         densities: vec![0.5, 2.0],
         ..BuiltinScenes::default()
     };
-    // Scenes 0-2 (seed 0) at 0.5, scenes 3-5 (seed 1) at 2.0, then 0.5 again.
-    let d: Vec<f32> = (0..9).map(|k| src.density(k)).collect();
-    assert_eq!(d, vec![0.5, 0.5, 0.5, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5]);
-    let busy = src.scenario(3).unwrap();
-    let calm = BuiltinScenes::default().scenario(3).unwrap();
+    // One scene per family at each seed: seed 0 at 0.5, seed 1 at 2.0,
+    // then 0.5 again.
+    let f = src.families.len();
+    let d: Vec<f32> = (0..3 * f as u64).map(|k| src.density(k)).collect();
+    let want: Vec<f32> = [0.5, 2.0, 0.5]
+        .iter()
+        .flat_map(|&x| std::iter::repeat_n(x, f))
+        .collect();
+    assert_eq!(d, want);
+    let k = f as u64; // seed 1 of the first family
+    let busy = src.scenario(k).unwrap();
+    let calm = BuiltinScenes::default().scenario(k).unwrap();
     assert_eq!(busy.scenario_id, calm.scenario_id, "same family and seed");
     assert!(busy.tracks.len() > calm.tracks.len(), "density 2 is busier");
     let bad = BuiltinScenes {
