@@ -42,6 +42,8 @@ def ema_decay(text: str) -> float:
 
 def run_train(args: argparse.Namespace) -> int:
     out = writable_dir(args.out, "--out")
+    if args.init is not None and args.resume is not None:
+        raise ConfigError("--init and --resume exclude each other: a resumed run keeps its own weights")
     resume = None
     if args.resume is not None:
         resume = Path(args.resume) if args.resume != "last" else out / "model.safetensors"
@@ -49,8 +51,6 @@ def run_train(args: argparse.Namespace) -> int:
             raise ConfigError(f"--resume: no checkpoint at {resume}")
     init = None
     if args.init is not None:
-        if resume is not None:
-            raise ConfigError("--init and --resume exclude each other: a resumed run keeps its own weights")
         init = checkpoint(args.init)
     source = data(args.data, args.first_seed, args.densities)
     command = "mdgsim " + " ".join(shlex.quote(a) for a in (args.argv or []))
