@@ -83,27 +83,8 @@ impl Step {
 /// The shortest chain of lanes (by length, Dijkstra) from lane `start` to
 /// lane `target`, both included; `None` when `target` is unreachable.
 fn lane_chain(index: &LaneIndex, start: usize, target: usize) -> Option<Vec<usize>> {
-    let n = index.lanes.len();
-    let mut dist = vec![f32::INFINITY; n];
-    let mut prev = vec![usize::MAX; n];
-    let mut heap = BinaryHeap::new();
-    dist[start] = 0.0;
-    heap.push(std::cmp::Reverse((ordered(0.0), start)));
-    while let Some(std::cmp::Reverse((d, u))) = heap.pop() {
-        let d = f32::from_bits(d);
-        if u == target || d > dist[u] {
-            continue;
-        }
-        for &v in &index.lanes[u].exits {
-            let nd = d + index.lanes[u].path.length();
-            if nd < dist[v] {
-                dist[v] = nd;
-                prev[v] = u;
-                heap.push(std::cmp::Reverse((ordered(nd), v)));
-            }
-        }
-    }
-    if start != target && prev[target] == usize::MAX {
+    let (dist, prev) = lane_distances(index, start, f32::INFINITY);
+    if !dist[target].is_finite() {
         return None;
     }
     let mut chain = vec![target];
@@ -112,6 +93,33 @@ fn lane_chain(index: &LaneIndex, start: usize, target: usize) -> Option<Vec<usiz
     }
     chain.reverse();
     Some(chain)
+}
+
+/// Dijkstra from lane `start` over the lane graph: per lane, the length of
+/// lane from the start of `start` to its own start (infinite when not
+/// reached within `max_m`) and its predecessor on that shortest path.
+fn lane_distances(index: &LaneIndex, start: usize, max_m: f32) -> (Vec<f32>, Vec<usize>) {
+    let n = index.lanes.len();
+    let mut dist = vec![f32::INFINITY; n];
+    let mut prev = vec![usize::MAX; n];
+    let mut heap = BinaryHeap::new();
+    dist[start] = 0.0;
+    heap.push(std::cmp::Reverse((ordered(0.0), start)));
+    while let Some(std::cmp::Reverse((d, u))) = heap.pop() {
+        let d = f32::from_bits(d);
+        if d > dist[u] {
+            continue;
+        }
+        for &v in &index.lanes[u].exits {
+            let nd = d + index.lanes[u].path.length();
+            if nd < dist[v] && nd <= max_m {
+                dist[v] = nd;
+                prev[v] = u;
+                heap.push(std::cmp::Reverse((ordered(nd), v)));
+            }
+        }
+    }
+    (dist, prev)
 }
 
 fn build(
@@ -327,24 +335,55 @@ impl Route {
         Some(route)
     }
 
-    /// Routes from a pose to a goal pose (a predicted endpoint and heading)
-    /// along the shortest lane-graph path, the goal matched to the lane
-    /// that runs with its heading ([`LaneIndex::nearest_lane`]); `None` when
-    /// either end matches no lane or the goal's lane is unreachable. Reads
-    /// nothing but the two poses and the map.
+    /// Routes from a pose toward a goal (a predicted endpoint) along the
+    /// lane graph: from the lane the pose matches, over the lanes reachable
+    /// within `reach_m` of lane length, to the one whose centreline passes
+    /// nearest the goal (shortest path first on ties), then on along the
+    /// straightest exits for [`EXTENSION_M`], so that a plan that runs
+    /// farther than the goal still has lanes under it. `None` when the pose
+    /// matches no lane. Reads nothing but the pose, the goal and the map.
     pub fn toward(
         index: &LaneIndex,
-        x: f32,
-        y: f32,
-        heading: f32,
+        pose: [f32; 3],
         goal: [f32; 2],
-        goal_heading: f32,
+        reach_m: f32,
     ) -> Option<Route> {
+        let [x, y, heading] = pose;
         let (start, _) = index.nearest_lane(x, y, heading)?;
-        let (target, _) = index.nearest_lane(goal[0], goal[1], goal_heading)?;
-        let chain = lane_chain(index, start, target)?;
+        let (dist, prev) = lane_distances(index, start, reach_m);
+        let mut best: Option<(f32, f32, usize)> = None;
+        for (lane, &d) in dist.iter().enumerate() {
+            if !d.is_finite() || index.lanes[lane].path.points().len() < 2 {
+                continue;
+            }
+            let path = &index.lanes[lane].path;
+            let p = path.at(path.project(goal[0], goal[1], None).s, false);
+            let miss = (p.x - goal[0]).hypot(p.y - goal[1]);
+            if best.is_none_or(|b| miss < b.0 - 1e-3 || (miss - b.0).abs() <= 1e-3 && d < b.1) {
+                best = Some((miss, d, lane));
+            }
+        }
+        let (_, _, target) = best?;
+        let mut chain = vec![target];
+        while *chain.last().expect("non-empty") != start {
+            chain.push(prev[*chain.last().expect("non-empty")]);
+        }
+        chain.reverse();
+        let mut extension = 0.0;
+        let mut lane = target;
+        while extension < EXTENSION_M {
+            let Some(e) = index.straightest_exit(lane) else {
+                break;
+            };
+            if chain.contains(&e) {
+                break;
+            }
+            chain.push(e);
+            extension += index.lanes[e].path.length();
+            lane = e;
+        }
         let steps: Vec<Step> = chain.into_iter().map(Step::Follow).collect();
-        let mut route = build(index, [x, y], &steps, Some(goal))?;
+        let mut route = build(index, [x, y], &steps, None)?;
         route.source = RouteSource::Goal;
         Some(route)
     }

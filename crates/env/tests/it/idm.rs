@@ -245,3 +245,33 @@ fn lane_context_agrees_with_the_separate_queries() {
         assert!(hits > 100, "{fam:?}: {hits} matches");
     }
 }
+
+/// `Route::toward` follows the lane graph to the reachable lane nearest a
+/// goal and on past it: from the southern approach of the built-in
+/// intersection, a goal in the western exit is reached through the left
+/// turn, one in the northern exit straight through; the route then runs
+/// past the goal, and a pose off every lane gets none.
+#[test]
+fn routes_toward_a_goal_follow_the_lane_graph_and_run_on() {
+    use mdgsim_env::lanes::{LaneIndex, Route};
+    let s = mdgsim_env::builtin::generate(mdgsim_env::builtin::Family::Intersection, 0);
+    let index = LaneIndex::new(&s.map);
+    let lane_of = |id: i64| index.lane_by_id(id).unwrap();
+    // Arm 0 (south): the left-turn lane 110 at x = 1.85 heading north.
+    let pose = [1.85, -60.0, std::f32::consts::FRAC_PI_2];
+    let west = Route::toward(&index, pose, [-60.0, 1.85], 200.0).unwrap();
+    let lanes: Vec<usize> = west.spans.iter().map(|sp| sp.lane).collect();
+    assert!(
+        lanes.contains(&lane_of(220)),
+        "through the left turn: {lanes:?}"
+    );
+    assert!(
+        west.path.length() > 60.0 + 16.0 + 60.0,
+        "and on past the goal"
+    );
+    let pose = [5.55, -60.0, std::f32::consts::FRAC_PI_2];
+    let north = Route::toward(&index, pose, [1.85, 60.0], 200.0).unwrap();
+    let lanes: Vec<usize> = north.spans.iter().map(|sp| sp.lane).collect();
+    assert!(lanes.contains(&lane_of(200)), "straight through: {lanes:?}");
+    assert!(Route::toward(&index, [400.0, 400.0, 0.0], [0.0, 0.0], 200.0).is_none());
+}

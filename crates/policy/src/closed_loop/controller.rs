@@ -31,6 +31,7 @@ use std::sync::Arc;
 use candle_core::Device;
 use mdgsim_env::dynamics::DynamicsModel;
 use mdgsim_env::error::Error as EnvError;
+use mdgsim_env::geometry::Path;
 use mdgsim_env::lanes::Route;
 use mdgsim_env::scenario::Scenario;
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView};
@@ -93,9 +94,10 @@ pub enum RouteFrom {
     /// lanes: knows where the agent turns, so it reads the logged future.
     #[default]
     Log,
-    /// At every replan, from the agent's current pose along the shortest
-    /// lane path to the endpoint of the model's own predictor's most likely
-    /// mode (scene of the current step only): valid for sim agents.
+    /// At every replan, from the agent's current pose along the lane graph
+    /// toward the endpoint of the model's own predictor's most likely mode,
+    /// or held in place when that endpoint is within 2 m (scene of the
+    /// current step only): valid for sim agents.
     LaneGraph,
 }
 
@@ -401,7 +403,7 @@ impl MdgController {
                         RouteFrom::LaneGraph => lane_routes
                             .iter()
                             .find(|(q, _)| *q == row)
-                            .map(|(_, route)| (&route.path, 0)),
+                            .map(|(_, path)| (path, 0)),
                     };
                     if let Some(route) = route {
                         guided.push(row);
@@ -483,9 +485,16 @@ impl MdgController {
     }
 }
 
-/// The lane-graph routes of the driven rows: from each row's current pose
-/// along the shortest lane path to the endpoint (and heading) of its most
-/// likely predicted mode; rows whose ends match no lane get none. Reads the
+/// Below this speed (m/s) an agent whose pose matches no lane is taken for
+/// parked and held where it is by lane-graph routes.
+pub const PARKED_SPEED_MPS: f32 = 1.0;
+
+/// The lane-graph routes of the driven rows, from each row's most likely
+/// predicted mode: an endpoint within route guidance's waiting distance
+/// holds the agent where it is (a route shorter than that distance); any
+/// other is reached along the lane graph from the row's current pose
+/// ([`Route::toward`]); a row whose pose matches no lane is held if it is
+/// slower than [`PARKED_SPEED_MPS`] and gets no route otherwise. Reads the
 /// scene tensors of the current step and the map only.
 fn lane_graph_routes(
     model: &Mdg,
@@ -493,7 +502,7 @@ fn lane_graph_routes(
     scenes: &[crate::data::scene::SceneTensors],
     groups: &[Vec<usize>],
     view: &SceneView<'_>,
-) -> crate::Result<Vec<(usize, Route)>> {
+) -> crate::Result<Vec<(usize, Path)>> {
     let n = model.config.agents;
     let (traj, logits) = model.predict(p)?;
     let ta = traj.dim(2)?;
@@ -506,12 +515,25 @@ fn lane_graph_routes(
                 continue;
             }
             let row = b * n + r;
-            let [x, y, h, _] = scenes[b].agent_state[r];
+            let [x, y, h, v] = scenes[b].agent_state[r];
             let e = &ends[row][best[row] as usize];
             let (sin, cos) = h.sin_cos();
             let goal = [x + e[0] * cos - e[1] * sin, y + e[0] * sin + e[1] * cos];
-            if let Some(route) = Route::toward(&view.map.lanes, x, y, h, goal, h + e[2]) {
-                out.push((row, route));
+            let reach = (goal[0] - x).hypot(goal[1] - y);
+            let stay = || Path::new([[x, y], [x + 0.1 * cos, y + 0.1 * sin]]);
+            let path = if reach < guidance::WAITING_ROUTE_M {
+                // Stays: a route shorter than the waiting distance.
+                stay()
+            } else {
+                match Route::toward(&view.map.lanes, [x, y, h], goal, 1.5 * reach + 30.0) {
+                    Some(route) => Some(route.path),
+                    // Off every lane and (nearly) at rest: a parked car.
+                    None if v.abs() < PARKED_SPEED_MPS => stay(),
+                    None => None,
+                }
+            };
+            if let Some(path) = path {
+                out.push((row, path));
             }
         }
     }

@@ -201,7 +201,7 @@ pub enum SceneSource {
 }
 
 impl SceneSource {
-    /// Built-in scenes of the named `families` (all three when empty) from
+    /// Built-in scenes of the named `families` (all of them when empty) from
     /// `first_seed`, cycling `densities` over the seeds (1 when empty).
     pub fn builtin(families: &[String], first_seed: u64, densities: Vec<f32>) -> Result<Self> {
         let families = if families.is_empty() {
