@@ -41,7 +41,10 @@ def test_goal_guidance_moves_targets_toward_their_goals(policy: mdgsim.MDGPolicy
         free, ids = policy.sample(scene, schedule="agents", steps=5, seed=seed)
         goals = _end_goals(scene, ids, policy.horizon, range(1, 5))
         assert goals
-        guided, ids2 = policy.sample(scene, schedule="agents", steps=5, seed=seed, goals=goals, guidance_alpha=0.8)
+        # Goal reaching alone (keeping boxes apart holds some targets short
+        # of their goals behind the generated traffic ahead).
+        guided, ids2 = policy.sample(scene, schedule="agents", steps=5, seed=seed, goals=goals, guidance_alpha=0.8,
+                                     keep_apart=False)
         assert list(ids2) == list(ids)
         for tid, g in goals.items():
             r = list(ids).index(tid)

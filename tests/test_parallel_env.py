@@ -230,8 +230,8 @@ def test_bad_config_is_a_config_error(kwargs, match):
 
 
 def test_builtin_set_rejects_unknown_families():
-    with pytest.raises(ConfigError, match="roundabout"):
-        mdgsim.Builtin(families=("roundabout",))
+    with pytest.raises(ConfigError, match="volcano"):
+        mdgsim.Builtin(families=("volcano",))
 
 
 def test_missing_scenario_path():
@@ -241,7 +241,7 @@ def test_missing_scenario_path():
     with pytest.raises(ScenarioFileNotFoundError):
         mdgsim.parallel_env(scenarios="/nonexistent/*.tfrecord")
     with pytest.raises(ScenarioFileNotFoundError, match="built-in families"):
-        mdgsim.parallel_env(scenarios="roundabout")
+        mdgsim.parallel_env(scenarios="volcano")
 
 
 def test_selector_matching_nothing_is_named():

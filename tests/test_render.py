@@ -93,6 +93,6 @@ def test_cli_render_builtin_and_bad_input(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mdgsim", "render", "/nonexistent.tfrecord", "--out", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 1 and "nonexistent" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "mdgsim", "render", "builtin:roundabout", "--out", str(out)],
+    r = subprocess.run([sys.executable, "-m", "mdgsim", "render", "builtin:volcano", "--out", str(out)],
                        capture_output=True, text=True)
-    assert r.returncode == 1 and "roundabout" in r.stderr
+    assert r.returncode == 1 and "volcano" in r.stderr
