@@ -227,7 +227,25 @@ impl Policy for SplitPolicy {
             }
         };
         let a = part(&mut self.planner, &mine)?;
-        let b = part(&mut self.background, &rest)?;
+        let mut b = part(&mut self.background, &rest)?;
+        // One plan, one dynamics (the planner's): a background of another
+        // action space has its plan tracked into the planner's actions.
+        let target = self.planner.dynamics().cloned().unwrap_or_default();
+        let own = self.background.dynamics().cloned().unwrap_or_default();
+        if let Some(plan) = b.as_mut()
+            && own != target
+        {
+            for (j, &agent) in rest.iter().enumerate() {
+                let (mut s, mut s_own) = (view.states[agent], view.states[agent]);
+                for step in plan.actions.iter_mut() {
+                    let next = own.step(&s_own, &step[j]);
+                    let tracked = target.expert_action(&s, &next);
+                    s = target.step(&s, &tracked);
+                    s_own = next;
+                    step[j] = tracked;
+                }
+            }
+        }
         let steps = [&a, &b]
             .iter()
             .filter_map(|p| p.as_ref().map(|p| p.actions.len()))
@@ -253,6 +271,10 @@ impl Policy for SplitPolicy {
         }
         self.scratch = (mine, rest);
         Ok(Plan { actions })
+    }
+
+    fn dynamics(&self) -> Option<&mdgsim_env::dynamics::DynamicsModel> {
+        self.planner.dynamics()
     }
 
     fn replan_interval(&self) -> usize {

@@ -130,3 +130,58 @@ fn an_empty_set_or_no_planner_is_an_error() {
     .unwrap_err();
     assert!(e.to_string().contains("at least one planner"), "{e}");
 }
+
+/// An MDG planner and an MDG background of different models share one
+/// simulation through the planner's dynamics: a unicycle planner (the
+/// first round's checkpoint) with the curvature background has the
+/// background's plan tracked into unicycle actions, and a background
+/// vehicle standing still stays on its heading.
+#[test]
+fn mdg_planner_and_background_of_different_action_spaces_share_a_simulation() {
+    let v2 =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../training/mdg-v2/model.ema.safetensors");
+    let unicycle = Arc::new(checkpoint::load_model(&v2).unwrap().0);
+    let curvature = pretrained();
+    assert_eq!(
+        curvature.config.actions,
+        mdgsim_policy::ActionSpace::Curvature
+    );
+    let planner = Planner::Mdg {
+        name: "v2".into(),
+        model: unicycle,
+        options: ControllerOptions::default(),
+    };
+    let background = Background::Mdg {
+        model: curvature.clone(),
+        options: ControllerOptions::default(),
+    };
+    let s = Arc::new(generate(Family::Intersection, 5000));
+    let sdc = s.sdc_track_index.unwrap();
+    let mut policy =
+        mdgsim_policy::bench::planner::episode_policy(&planner, &background, &[sdc], 0)
+            .unwrap()
+            .unwrap();
+    assert_eq!(policy.dynamics().map(|d| d.name()), Some("unicycle"));
+    let config = SimConfig {
+        controlled: vec![Selector::Sdc],
+        controller: Controller::Policy,
+        background: mdgsim_env::sim::BackgroundMode::Policy,
+        horizon: Some(30),
+        ..Default::default()
+    };
+    let mut sim = Simulator::new(s.clone(), config).unwrap();
+    let start = sim.states().to_vec();
+    while !sim.done() {
+        sim.step(&[], &[], Some(policy.as_mut())).unwrap();
+    }
+    // Vehicles at rest at the start that the background holds (queued at
+    // the red light) keep their heading; none spins on the spot.
+    for (i, st) in sim.states().iter().enumerate() {
+        let s0 = start[i];
+        let still = st.valid && s0.valid && (st.x - s0.x).hypot(st.y - s0.y) < 0.05;
+        if still && i != sdc {
+            let dh = mdgsim_env::geometry::wrap_angle(st.heading - s0.heading).abs();
+            assert!(dh < 0.05, "agent {i} turned {dh} rad on the spot");
+        }
+    }
+}
