@@ -84,15 +84,45 @@ impl Step {
 /// lane `target`, both included; `None` when `target` is unreachable.
 fn lane_chain(index: &LaneIndex, start: usize, target: usize) -> Option<Vec<usize>> {
     let (dist, prev) = lane_distances(index, start, f32::INFINITY);
-    if !dist[target].is_finite() {
-        return None;
-    }
+    dist[target]
+        .is_finite()
+        .then(|| chain_from(&prev, start, target))
+}
+
+/// The lanes from `start` to a reached `target` along Dijkstra's
+/// predecessors `prev` ([`lane_distances`]), both included.
+fn chain_from(prev: &[usize], start: usize, target: usize) -> Vec<usize> {
     let mut chain = vec![target];
     while *chain.last().expect("non-empty") != start {
         chain.push(prev[*chain.last().expect("non-empty")]);
     }
     chain.reverse();
-    Some(chain)
+    chain
+}
+
+/// The lanes that continue the chain `lanes` (non-empty) along the
+/// straightest exits for [`EXTENSION_M`] of lane length, stopping before a
+/// lane already on the chain or where no exit leads on.
+fn straightest_extension<'a>(
+    index: &'a LaneIndex,
+    lanes: &[usize],
+) -> impl Iterator<Item = usize> + 'a {
+    let mut visited = lanes.to_vec();
+    let mut lane = *lanes.last().expect("non-empty");
+    let mut extension = 0.0;
+    std::iter::from_fn(move || {
+        if extension >= EXTENSION_M {
+            return None;
+        }
+        let e = index.straightest_exit(lane)?;
+        if visited.contains(&e) {
+            return None;
+        }
+        visited.push(e);
+        extension += index.lanes[e].path.length();
+        lane = e;
+        Some(e)
+    })
 }
 
 /// Dijkstra from lane `start` over the lane graph: per lane, the length of
@@ -282,21 +312,8 @@ impl Route {
         let moving = crate::dynamics::signed_speed(last) > 1.0
             || travelled > 5.0 && track.states.last().is_some_and(|s| s.valid);
         let mut route = if moving {
-            let mut extension = 0.0;
-            let mut lane = steps.last().expect("non-empty").lane();
-            let mut visited: Vec<usize> = steps.iter().map(|s| s.lane()).collect();
-            while extension < EXTENSION_M {
-                let Some(e) = index.straightest_exit(lane) else {
-                    break;
-                };
-                if visited.contains(&e) {
-                    break;
-                }
-                visited.push(e);
-                steps.push(Step::Follow(e));
-                extension += index.lanes[e].path.length();
-                lane = e;
-            }
+            let visited: Vec<usize> = steps.iter().map(|s| s.lane()).collect();
+            steps.extend(straightest_extension(index, &visited).map(Step::Follow));
             build(index, [first.x, first.y], &steps, None)?
         } else {
             build(index, [first.x, first.y], &steps, Some([last.x, last.y]))?
@@ -364,24 +381,9 @@ impl Route {
             }
         }
         let (_, _, target) = best?;
-        let mut chain = vec![target];
-        while *chain.last().expect("non-empty") != start {
-            chain.push(prev[*chain.last().expect("non-empty")]);
-        }
-        chain.reverse();
-        let mut extension = 0.0;
-        let mut lane = target;
-        while extension < EXTENSION_M {
-            let Some(e) = index.straightest_exit(lane) else {
-                break;
-            };
-            if chain.contains(&e) {
-                break;
-            }
-            chain.push(e);
-            extension += index.lanes[e].path.length();
-            lane = e;
-        }
+        let mut chain = chain_from(&prev, start, target);
+        let extension: Vec<usize> = straightest_extension(index, &chain).collect();
+        chain.extend(extension);
         let steps: Vec<Step> = chain.into_iter().map(Step::Follow).collect();
         let mut route = build(index, [x, y], &steps, None)?;
         route.source = RouteSource::Goal;
