@@ -141,6 +141,11 @@ pub struct SimConfig {
     /// Keep every step's metrics (what [`super::Simulator::metrics_history`]
     /// and [`super::Simulator::summary`] read); without, only the last step's.
     pub keep_metrics_history: bool,
+    /// Agents the log shows only after the current step join the scene when
+    /// they appear (the default). Off, the scene is the agents valid at the
+    /// current step, as a sim agent knows it (the Sim Agents challenge's
+    /// protocol): the others never appear, whatever their controller.
+    pub later_agents: bool,
 }
 
 impl SimConfig {
@@ -180,6 +185,7 @@ impl Default for SimConfig {
             comfort: ComfortBounds::default(),
             metrics: MetricSet::Full,
             keep_metrics_history: true,
+            later_agents: true,
         }
     }
 }

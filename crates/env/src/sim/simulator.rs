@@ -39,6 +39,9 @@ pub struct Simulator {
     pub(super) history: Vec<Vec<TrackState>>,
     pub(super) idm: Vec<Option<IdmAgent>>,
     pub(super) spawned: Vec<bool>,
+    /// Agents kept out of the scene (not valid at the start, without
+    /// [`SimConfig::later_agents`]).
+    pub(super) absent: Vec<bool>,
     pub(super) grid: PointGrid,
     pub(super) metrics: StepMetrics,
     pub(super) types: Vec<ObjectType>,
@@ -115,6 +118,7 @@ impl Simulator {
             history: Vec::new(),
             idm: vec![None; n],
             spawned: vec![false; n],
+            absent: vec![false; n],
             grid: PointGrid::new(AGENT_GRID_CELL_M),
             metrics: StepMetrics::default(),
             types,
@@ -157,6 +161,7 @@ impl Simulator {
         for i in 0..s.tracks.len() {
             self.idm[i] = None;
             self.spawned[i] = self.states[i].valid;
+            self.absent[i] = !self.config.later_agents && !self.states[i].valid;
             self.reference[i] = None;
             if self.states[i].valid {
                 self.start_agent(i, self.start)?;
@@ -390,6 +395,7 @@ impl Simulator {
         for (i, out) in next.iter_mut().enumerate() {
             let cur = &self.states[i];
             *out = match self.controllers[i] {
+                _ if self.absent[i] => TrackState::default(),
                 Controller::Log => self.log_state(i, t1),
                 // IDM agents exist while their log does (Waymax's convention:
                 // occlusions and id switches do not leave phantoms behind);
@@ -438,7 +444,7 @@ impl Simulator {
                 Controller::Idm => !self.states[i].valid,
                 _ => !self.spawned[i],
             };
-            if appears && in_log {
+            if appears && in_log && !self.absent[i] {
                 let logged = self.log_state(i, t1);
                 if logged.valid {
                     self.states[i] = logged;

@@ -9,6 +9,7 @@ mod batch;
 mod builtin;
 mod fixtures;
 mod idm;
+mod later_agents;
 mod metrics;
 mod mutation;
 mod nuplan;

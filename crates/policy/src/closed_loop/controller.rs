@@ -24,6 +24,12 @@
 //! - Route guidance (`route_guidance`, on by default): each driven agent's
 //!   plan is guided onto its route's centreline, the model keeping its
 //!   speed (the off-road rates with and without it: docs/mdg.md).
+//! - Keeping apart (`keep_apart`, on by default): guidance holds each
+//!   guided agent back where its box would overlap a neighbour's in its
+//!   scene; then, over the whole scene (every group, guided or not), each
+//!   driven plan is held back behind the other agents' plans and
+//!   predictions, braking in time, and a plan that still runs into
+//!   another agent brakes from the start.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -36,6 +42,7 @@ use mdgsim_env::lanes::Route;
 use mdgsim_env::scenario::Scenario;
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView};
 
+use crate::closed_loop::scene_apart::{DrivenPlan, keep_plans_apart};
 use crate::config::MdgConfig;
 use crate::data::scene::SceneBuilder;
 use crate::model::mdg::Mdg;
@@ -80,8 +87,10 @@ pub struct ControllerOptions {
     pub route_from: RouteFrom,
     /// Route guidance also holds each driven agent back along its route
     /// where its box would overlap a neighbour's
-    /// ([`crate::sampling::separation`]); checkpoints' options written
-    /// before this setting leave it off.
+    /// ([`crate::sampling::separation`]), and every driven plan is then
+    /// held back behind the other agents across the scene's groups (see
+    /// the module docs); checkpoints' options written before this setting
+    /// leave it off.
     #[serde(default)]
     pub keep_apart: bool,
 }
@@ -428,9 +437,22 @@ impl MdgController {
             .remove(0)
             .flatten_all()?
             .to_vec1::<f32>()?;
-        // The driven agents' actions, each held `chunk` steps.
-        let t = ta * c.chunk;
-        let mut actions = vec![vec![[0.0f32; 4]; view.agents.len()]; t];
+        // The driven agents' plans (physical actions), in group order.
+        let row_norm = |row: usize| -> Vec<[f32; 2]> {
+            (0..ta)
+                .map(|j| {
+                    let e = (row * ta + j) * 2;
+                    [sample[e], sample[e + 1]]
+                })
+                .collect()
+        };
+        let row_actions = |row: usize| -> Vec<[f32; 2]> {
+            row_norm(row)
+                .into_iter()
+                .map(|a| c.physical_action(a))
+                .collect()
+        };
+        let mut plans: Vec<DrivenPlan> = Vec::new();
         for (b, (scene, group)) in scenes.iter().zip(&groups).enumerate() {
             for (r, &i) in group.iter().enumerate() {
                 let Some(col) = view.agents.iter().position(|&a| a == i) else {
@@ -439,44 +461,52 @@ impl MdgController {
                 if scene.agents.get(r).copied().flatten() != Some(i) {
                     continue; // not valid now: it keeps the zero action
                 }
-                let row = b * n + r;
-                let norm: Vec<[f32; 2]> = (0..ta)
-                    .map(|j| {
-                        let e = (row * ta + j) * 2;
-                        [sample[e], sample[e + 1]]
-                    })
-                    .collect();
-                let phys: Vec<[f32; 2]> = norm.iter().map(|&a| c.physical_action(a)).collect();
-                for (j, a) in phys.iter().enumerate() {
-                    for q in 0..c.chunk {
-                        actions[j * c.chunk + q][col] = [a[0], a[1], 0.0, 0.0];
-                    }
-                }
-                let st = scene.agent_state[r];
-                let positions: Vec<[f32; 2]> =
-                    guidance::rollout(&model_dynamics, st, scene.agent_length[r], &phys, c.chunk)
-                        .into_iter()
-                        .map(|s| [s[0], s[1]])
-                        .collect();
-                if let Some(prev) = self.last.get(&i) {
-                    let off = view.t - prev.t0;
-                    for (j, p) in positions.iter().enumerate() {
-                        if let Some(q) = prev.positions.get(j + off) {
-                            self.stats.consistency_sum +=
-                                f64::from((p[0] - q[0]).hypot(p[1] - q[1]));
-                            self.stats.consistency_count += 1;
-                        }
-                    }
-                }
-                self.last.insert(
-                    i,
-                    LastPlan {
-                        t0: view.t,
-                        actions: norm,
-                        positions,
-                    },
-                );
+                plans.push(DrivenPlan {
+                    track: i,
+                    col,
+                    start: scene.agent_state[r],
+                    length: scene.agent_length[r],
+                    width: scene.agent_width[r],
+                    normalised: row_norm(b * n + r),
+                    actions: row_actions(b * n + r),
+                });
             }
+        }
+        if self.options.keep_apart {
+            keep_plans_apart(c, &model_dynamics, &mut plans, &scenes, &row_actions);
+        }
+        // The driven agents' actions, each held `chunk` steps.
+        let t = ta * c.chunk;
+        let mut actions = vec![vec![[0.0f32; 4]; view.agents.len()]; t];
+        for plan in plans {
+            let (i, col, phys, norm) = (plan.track, plan.col, plan.actions, plan.normalised);
+            for (j, a) in phys.iter().enumerate() {
+                for q in 0..c.chunk {
+                    actions[j * c.chunk + q][col] = [a[0], a[1], 0.0, 0.0];
+                }
+            }
+            let positions: Vec<[f32; 2]> =
+                guidance::rollout(&model_dynamics, plan.start, plan.length, &phys, c.chunk)
+                    .into_iter()
+                    .map(|s| [s[0], s[1]])
+                    .collect();
+            if let Some(prev) = self.last.get(&i) {
+                let off = view.t - prev.t0;
+                for (j, p) in positions.iter().enumerate() {
+                    if let Some(q) = prev.positions.get(j + off) {
+                        self.stats.consistency_sum += f64::from((p[0] - q[0]).hypot(p[1] - q[1]));
+                        self.stats.consistency_count += 1;
+                    }
+                }
+            }
+            self.last.insert(
+                i,
+                LastPlan {
+                    t0: view.t,
+                    actions: norm,
+                    positions,
+                },
+            );
         }
         self.stats.replans += 1;
         self.stats.scenes += scenes.len();
@@ -513,6 +543,9 @@ fn lane_graph_routes(
         for (r, &i) in group.iter().enumerate() {
             if scenes[b].agents.get(r).copied().flatten() != Some(i) {
                 continue;
+            }
+            if scenes[b].agent_type[r] != 0 {
+                continue; // lanes are for vehicles
             }
             let row = b * n + r;
             let [x, y, h, v] = scenes[b].agent_state[r];

@@ -5,7 +5,12 @@
 //! at that step):
 //!
 //! - **collision**: the share of agent-steps in collision (the simulator's
-//!   box-overlap metric);
+//!   box-overlap metric), with any agent, also one the driven vehicle did
+//!   not hit (a log-replayed car that drives into it, a new track that
+//!   appears where it stands);
+//! - **at-fault collision**: the share of agent-steps in a collision the
+//!   driven vehicle is at fault for, by nuPlan's rules (it moves and hits
+//!   the other in front or closes on it faster from the side);
 //! - **off-road**: the share of agent-steps off the road (the simulator's
 //!   road-edge metric, where it applies), over the vehicles on the road at
 //!   the start (parked cars beyond the mapped edges are not scored, as in
@@ -94,6 +99,9 @@ pub struct ClosedLoopRow {
     pub method: String,
     /// Share of driven agent-steps in collision (0..1).
     pub collision_rate: f64,
+    /// Share of driven agent-steps in a collision they are at fault for
+    /// (nuPlan's rules, 0..1).
+    pub at_fault_collision_rate: f64,
     /// Share of driven agent-steps off-road (0..1), where the metric applies.
     pub offroad_rate: f64,
     /// Mean distance to the log over driven agent-steps (m).
@@ -134,6 +142,7 @@ pub fn closed_loop_table(
     struct Sums {
         steps: usize,
         collided: usize,
+        at_fault: usize,
         offroad: usize,
         offroad_valid: usize,
         displacement: f64,
@@ -188,6 +197,7 @@ pub fn closed_loop_table(
                     }
                     sum.steps += 1;
                     sum.collided += usize::from(m.collision[i]);
+                    sum.at_fault += usize::from(m.at_fault_with[i].is_some());
                     if m.offroad_valid[i] && on_road[i] {
                         sum.offroad_valid += 1;
                         sum.offroad += usize::from(m.offroad[i]);
@@ -217,6 +227,7 @@ pub fn closed_loop_table(
         .map(|(d, s)| ClosedLoopRow {
             method: d.name(),
             collision_rate: ratio(s.collided, s.steps),
+            at_fault_collision_rate: ratio(s.at_fault, s.steps),
             offroad_rate: ratio(s.offroad, s.offroad_valid),
             log_displacement_m: if s.displacement_n == 0 {
                 0.0

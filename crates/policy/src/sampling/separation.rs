@@ -8,10 +8,15 @@
 //! at their current estimate, guided rows already processed at their kept
 //! states (the first guided rows have the right of way), the rest at their
 //! moved states. Pairs that already overlap at the start are left alone
-//! (holding back cannot part them), and neighbours behind do not hold an
+//! (holding back cannot part them; pairs within the clearance margin are
+//! kept apart without it), and neighbours behind do not hold an
 //! agent back. An agent advances from where it was held while its box
-//! stays clear, so it never passes through another.
+//! stays clear, so it never passes through another; it then slows early
+//! enough to stay behind every held position braking at no more than
+//! [`BRAKE_MPS2`] (a car held at a standing queue starts braking where it
+//! can still stop, not at the queue's tail).
 
+use mdgsim_env::dynamics::DT;
 use mdgsim_env::geometry::boxes_overlap;
 
 use crate::sampling::guidance::Rollouts;
@@ -20,6 +25,13 @@ use crate::sampling::guidance::Rollouts;
 pub const MARGIN_M: f32 = 0.4;
 /// Resolution of the search for a clear position along the path (m).
 const STEP_M: f32 = 0.25;
+/// The hardest braking a held agent is planned with (m/s^2): under the
+/// simulator's 10 m/s^2 bound, so that tracking the plan with actions held
+/// `chunk` steps still stops in time.
+pub const BRAKE_MPS2: f32 = 6.0;
+/// The hardest acceleration of a held agent catching up with its plan
+/// once the way is clear (m/s^2).
+pub const CATCH_UP_MPS2: f32 = 3.0;
 
 /// Box width of a row (m): carried by the rollouts, at least 0.3.
 fn width(rollouts: &Rollouts<'_>, row: usize) -> f32 {
@@ -45,6 +57,10 @@ fn point_at(pts: &[[f32; 2]], cum: &[f32], s: f32, fallback: f32) -> ([f32; 2], 
     ([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])], h)
 }
 
+/// A neighbour of a guided agent: its row, its trajectory and the guided
+/// agent's box (length, width) checked against it.
+type Neighbour<'a> = (usize, &'a [[f32; 4]], (f32, f32));
+
 /// Holds each guided row (`rows[k]`, states `states[k]`, `[T][x, y,
 /// heading, speed]`, after every simulator step) back along its path where
 /// its box would overlap a neighbour's (see the module docs). Headings and
@@ -62,9 +78,15 @@ pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollo
             length(rollouts, row) + MARGIN_M,
             width(rollouts, row) + MARGIN_M,
         );
-        // Neighbours: (row, trajectory) in the same scene.
         let scene = row / n;
-        let mut others: Vec<(usize, &[[f32; 4]])> = Vec::new();
+        // Neighbours: (row, trajectory, this agent's box against it).
+        let mut others: Vec<Neighbour<'_>> = Vec::new();
+        // Where this agent can be: its path's bounding box.
+        let (mut lo, mut hi) = ([start[0], start[1]], [start[0], start[1]]);
+        for st in &states[k] {
+            lo = [lo[0].min(st[0]), lo[1].min(st[1])];
+            hi = [hi[0].max(st[0]), hi[1].max(st[1])];
+        }
         for o in scene * n..((scene + 1) * n).min(rollouts.all.len()) {
             if o == row || rollouts.all[o].is_empty() {
                 continue;
@@ -78,13 +100,25 @@ pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollo
             }
             let os = rollouts.starts[o];
             let (ol, ow) = (length(rollouts, o), width(rollouts, o));
-            let overlapping_now = boxes_overlap(
-                [start[0], start[1], start[2], me.0, me.1],
-                [os[0], os[1], os[2], ol, ow],
-            );
-            if !overlapping_now {
-                others.push((o, traj));
+            // Never near the path: it cannot hold the agent back.
+            let reach = 0.5 * (me.0.hypot(me.1) + ol.hypot(ow));
+            let near = traj[..t_len].iter().any(|q| {
+                q[0] >= lo[0] - reach
+                    && q[0] <= hi[0] + reach
+                    && q[1] >= lo[1] - reach
+                    && q[1] <= hi[1] + reach
+            });
+            if !near {
+                continue;
             }
+            let start_box = |l: f32, w: f32| [start[0], start[1], start[2], l, w];
+            let mine = (length(rollouts, row), width(rollouts, row));
+            if boxes_overlap(start_box(mine.0, mine.1), [os[0], os[1], os[2], ol, ow]) {
+                continue;
+            }
+            // Within the margin already: kept apart without it.
+            let tight = boxes_overlap(start_box(me.0, me.1), [os[0], os[1], os[2], ol, ow]);
+            others.push((o, traj, if tight { mine } else { me }));
         }
         if others.is_empty() {
             continue;
@@ -98,7 +132,7 @@ pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollo
         }
         // Clear of every neighbour ahead (one behind is not a reason to stop).
         let clear = |t: usize, p: [f32; 2], h: f32| {
-            others.iter().all(|(o, traj)| {
+            others.iter().all(|(o, traj, me)| {
                 let q = traj[t];
                 let ahead = (q[0] - p[0]) * h.cos() + (q[1] - p[1]) * h.sin() > 0.0;
                 !ahead
@@ -108,14 +142,14 @@ pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollo
                     )
             })
         };
-        let mut held = 0.0f32;
+        let mut held = vec![0.0f32; t_len];
+        let mut s_prev = 0.0f32;
         let mut heading = start[2];
-        let mut out = states[k].clone();
         for t in 0..t_len {
-            let want = cum[t + 1].max(held);
+            let want = cum[t + 1].max(s_prev);
             // Advance from where it was held toward `want` while the box
             // stays clear: it may not pass through a neighbour.
-            let mut s = held;
+            let mut s = s_prev;
             while s < want {
                 let next = (s + STEP_M).min(want);
                 let (p, h) = point_at(&pts, &cum, next, heading);
@@ -124,14 +158,76 @@ pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollo
                 }
                 s = next;
             }
+            heading = point_at(&pts, &cum, s, heading).1;
+            held[t] = s;
+            s_prev = s;
+        }
+        if held.iter().zip(&cum[1..]).all(|(h, c)| h >= c) {
+            continue; // never held
+        }
+        if start[3] >= 0.0 {
+            held = braking_in_time(&held, start[3]);
+        }
+        let mut heading = start[2];
+        let mut out = states[k].clone();
+        for (st, &s) in out.iter_mut().zip(&held) {
             let (p, h) = point_at(&pts, &cum, s, heading);
             heading = h;
-            held = s;
-            out[t][0] = p[0];
-            out[t][1] = p[1];
+            st[0] = p[0];
+            st[1] = p[1];
         }
         states[k] = out;
     }
+}
+
+/// The largest arc lengths `s[t] <= held[t]` (m along the path after each
+/// step, `held` non-decreasing) that an agent moving forward at `v0` (m/s)
+/// keeps to while braking at no more than [`BRAKE_MPS2`] and speeding up at
+/// no more than [`CATCH_UP_MPS2`]: at each step the
+/// fastest speed from which braking stays behind every later held
+/// position (where even the hardest braking cannot, it brakes that hard).
+fn braking_in_time(held: &[f32], v0: f32) -> Vec<f32> {
+    let dv = BRAKE_MPS2 * DT;
+    // Braking from `(s, v)` after step `t` stays behind `held` to the end.
+    let stays_behind = |t: usize, mut s: f32, mut v: f32| {
+        for &h in &held[t + 1..] {
+            v = (v - dv).max(0.0);
+            s += v * DT;
+            if s > h + 1e-4 {
+                return false;
+            }
+            if v == 0.0 {
+                return true; // `held` does not decrease
+            }
+        }
+        true
+    };
+    let mut out = Vec::with_capacity(held.len());
+    let (mut s, mut v) = (0.0f32, v0.max(0.0));
+    for (t, &h) in held.iter().enumerate() {
+        let v_lo = (v - dv).max(0.0);
+        let v_hi = ((h - s) / DT).min(v + CATCH_UP_MPS2 * DT).max(v_lo);
+        let mut next = v_lo;
+        if stays_behind(t, s + v_hi * DT, v_hi) {
+            next = v_hi;
+        } else {
+            // The fastest speed that still stops in time (monotone in v).
+            let (mut a, mut b) = (v_lo, v_hi);
+            for _ in 0..12 {
+                let m = 0.5 * (a + b);
+                if stays_behind(t, s + m * DT, m) {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            next = next.max(a);
+        }
+        v = next;
+        s += v * DT;
+        out.push(s);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -176,6 +272,47 @@ mod tests {
         let mut states = vec![all[0].clone()];
         keep_apart(&[0], &mut states, &ctx);
         assert!(states[0][79][0] > 70.0, "it goes on after the crossing");
+    }
+
+    /// A car at 15 m/s whose path runs into a car standing 30 m ahead:
+    /// held, it starts braking early enough never to brake harder than
+    /// [`BRAKE_MPS2`], and stops short of the standing car.
+    #[test]
+    fn a_held_agent_brakes_in_time_not_at_the_last_moment() {
+        let fast: Vec<[f32; 4]> = (1..=80).map(|k| [1.5 * k as f32, 0.0, 0.0, 15.0]).collect();
+        let standing = vec![[30.0, 0.0, 0.0, 0.0]; 80];
+        let all = vec![fast.clone(), standing];
+        let starts = [[0.0, 0.0, 0.0, 15.0], [30.0, 0.0, 0.0, 0.0]];
+        let ctx = Rollouts {
+            all: &all,
+            starts: &starts,
+            lengths: &[4.5, 4.5],
+            widths: &[2.0, 2.0],
+            rows_per_scene: 2,
+        };
+        let mut states = vec![fast];
+        keep_apart(&[0], &mut states, &ctx);
+        let xs: Vec<f32> = std::iter::once(0.0)
+            .chain(states[0].iter().map(|s| s[0]))
+            .collect();
+        let v: Vec<f32> = xs.windows(2).map(|w| (w[1] - w[0]) / DT).collect();
+        let mut prev = 15.0f32;
+        for (t, &vt) in v.iter().enumerate() {
+            assert!(vt >= -1e-3, "never backwards at step {t}");
+            assert!(
+                prev - vt <= BRAKE_MPS2 * DT + 1e-2,
+                "braked {} m/s in one step at {t}",
+                prev - vt
+            );
+            prev = vt;
+        }
+        // 15 m/s needs 18.75 m at 6 m/s^2: it was braking well before the
+        // queue and stands clear of it at the end.
+        let first_brake = v.iter().position(|&vt| vt < 14.9).expect("it brakes");
+        assert!(first_brake <= 8, "braking starts at step {first_brake}");
+        let end = xs[80];
+        assert!(end < 30.0 - 4.5 && end > 20.0, "stands at {end}");
+        assert!(v[79].abs() < 1e-3, "at rest at the end");
     }
 
     #[test]

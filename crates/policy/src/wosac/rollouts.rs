@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use mdgsim_env::rng::mix;
 use mdgsim_env::scenario::{ObjectType, Scenario, TrackState};
-use mdgsim_env::sim::{BackgroundMode, Controller, SimConfig, Simulator};
+use mdgsim_env::sim::{BackgroundMode, Controller, Selector, SimConfig, Simulator};
 use mdgsim_env::wosac::proto::{JointScene, ScenarioRollouts, SimulatedTrajectory};
 use mdgsim_env::wosac::scene::{CURRENT, HISTORY_STEPS};
 use mdgsim_env::wosac::{LogScene, MetricsConfig, SIM_STEPS, SimAgentMetrics, scenario_metrics};
@@ -116,8 +116,9 @@ fn constant_velocity_scene(scene: &LogScene) -> JointScene {
     }
 }
 
-/// One closed-loop rollout in the simulator: IDM or MDG for vehicles,
-/// constant velocity for everyone else.
+/// One closed-loop rollout in the simulator: MDG for every sim agent, or
+/// IDM for vehicles and constant velocity for everyone else; objects not
+/// valid at the current step are left out.
 fn simulated_scene(job: &WosacJob, policy: &SimAgentPolicy, seed: u64) -> Result<JointScene> {
     let s = &job.scenario;
     let context = |e: mdgsim_env::Error| {
@@ -128,21 +129,27 @@ fn simulated_scene(job: &WosacJob, policy: &SimAgentPolicy, seed: u64) -> Result
             policy.name()
         ))
     };
-    let overrides = job
-        .scene
-        .agents
-        .iter()
-        .filter(|a| {
-            s.tracks
-                .iter()
-                .any(|t| t.id == a.id && t.object_type != ObjectType::Vehicle)
-        })
-        .map(|a| (a.id, Controller::ConstantVelocity))
-        .collect();
-    let (background, mut policy_box): (BackgroundMode, Option<MdgController>) = match policy {
-        SimAgentPolicy::Idm => (BackgroundMode::Idm, None),
+    // IDM drives vehicles; every other sim agent keeps its velocity.
+    let idm_overrides = || {
+        job.scene
+            .agents
+            .iter()
+            .filter(|a| {
+                s.tracks
+                    .iter()
+                    .any(|t| t.id == a.id && t.object_type != ObjectType::Vehicle)
+            })
+            .map(|a| (a.id, Controller::ConstantVelocity))
+            .collect()
+    };
+    let (background, overrides, policy_agents, mut policy_box) = match policy {
+        SimAgentPolicy::Idm => (BackgroundMode::Idm, idm_overrides(), Vec::new(), None),
+        // MDG drives every sim agent: pedestrians and cyclists too, so that
+        // they keep clear of the cars as the cars keep clear of them.
         SimAgentPolicy::Mdg { model, options, .. } => (
             BackgroundMode::Policy,
+            Vec::new(),
+            vec![Selector::AllValid],
             Some(MdgController::new(
                 model.clone(),
                 ControllerOptions {
@@ -157,8 +164,13 @@ fn simulated_scene(job: &WosacJob, policy: &SimAgentPolicy, seed: u64) -> Result
         controlled: Vec::new(),
         background,
         overrides,
+        policy_agents,
         horizon: Some(SIM_STEPS),
         keep_metrics_history: false,
+        // Objects the log shows only later do not exist for a sim agent
+        // (it knows the scene up to the current step): nothing reacts to
+        // the logged future.
+        later_agents: false,
         ..Default::default()
     };
     let mut sim = Simulator::new(s.clone(), config).map_err(context)?;

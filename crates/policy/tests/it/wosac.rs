@@ -186,3 +186,101 @@ fn bad_settings_are_clear_errors() {
         .to_string();
     assert!(e.contains("unknown sim-agent policy \"walk\""), "{e}");
 }
+
+/// A car the log shows only after the current step, standing across the
+/// SDC's lane just ahead of it: a sim agent cannot know of it, so the
+/// simulated rollouts (IDM's and MDG's) are the same with it and without.
+#[test]
+fn objects_that_appear_after_the_current_step_do_not_exist_for_sim_agents() {
+    let job = builtin_job(0, Family::Highway, 5);
+    let s = &job.scenario;
+    let now = s.current_time_index;
+    let sdc = s.sdc_track_index.expect("a built-in scene has an SDC");
+    let here = s.tracks[sdc].states[now];
+    let mut late = s.tracks[sdc].clone();
+    late.id = 987_654;
+    let (sin, cos) = here.heading.sin_cos();
+    for (k, st) in late.states.iter_mut().enumerate() {
+        *st = mdgsim_env::scenario::TrackState {
+            x: here.x + 12.0 * cos,
+            y: here.y + 12.0 * sin,
+            heading: here.heading + std::f32::consts::FRAC_PI_2,
+            vx: 0.0,
+            vy: 0.0,
+            valid: k > now + 5,
+            ..here
+        };
+    }
+    let mut with_late = (**s).clone();
+    with_late.tracks.push(late);
+    let scene = Arc::new(LogScene::from_scenario(&with_late).unwrap());
+    assert_eq!(
+        scene.agents.len(),
+        job.scene.agents.len(),
+        "not a sim agent"
+    );
+    let other = WosacJob {
+        index: job.index,
+        scenario: Arc::new(with_late),
+        scene,
+    };
+    let o = WosacOptions {
+        rollouts: 1,
+        seed: 3,
+    };
+    for policy in [
+        SimAgentPolicy::Idm,
+        SimAgentPolicy::from_name("mdg", Some(pretrained())).unwrap(),
+    ] {
+        let a = scenario_rollouts(&job, &policy, &o).unwrap();
+        let b = scenario_rollouts(&other, &policy, &o).unwrap();
+        assert_eq!(
+            a.joint_scenes,
+            b.joint_scenes,
+            "{} saw the late car",
+            policy.name()
+        );
+    }
+}
+
+/// MDG drives every sim agent, pedestrians and cyclists too (under IDM
+/// they keep their velocity): their rollouts are not constant velocity's.
+#[test]
+fn mdg_drives_the_pedestrians_and_cyclists_too() {
+    let job = builtin_job(0, Family::Arterial, 3);
+    let walkers: Vec<usize> = job
+        .scene
+        .agents
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| a.object_type != 1)
+        .map(|(k, _)| k)
+        .collect();
+    assert!(!walkers.is_empty(), "the arterial family has crossings");
+    let o = WosacOptions {
+        rollouts: 1,
+        seed: 0,
+    };
+    let cv = scenario_rollouts(&job, &SimAgentPolicy::ConstantVelocity, &o).unwrap();
+    let idm = scenario_rollouts(&job, &SimAgentPolicy::Idm, &o).unwrap();
+    let mdg = scenario_rollouts(
+        &job,
+        &SimAgentPolicy::from_name("mdg", Some(pretrained())).unwrap(),
+        &o,
+    )
+    .unwrap();
+    for &k in &walkers {
+        let (c, i, m) = (
+            &cv.joint_scenes[0].simulated_trajectories[k],
+            &idm.joint_scenes[0].simulated_trajectories[k],
+            &mdg.joint_scenes[0].simulated_trajectories[k],
+        );
+        // IDM's walkers keep their velocity (the simulator's f32 steps).
+        let dx = (c.center_x[79] - i.center_x[79]).abs() + (c.center_y[79] - i.center_y[79]).abs();
+        assert!(
+            dx < 0.05,
+            "IDM's walker {k} is not at constant velocity: {dx}"
+        );
+        assert_ne!(c.center_x, m.center_x, "MDG's walker {k} kept its velocity");
+    }
+}
