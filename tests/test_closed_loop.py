@@ -275,6 +275,7 @@ def test_eval_guidance_and_closed_loop_commands(tmp_path: Path) -> None:
     ]
     assert all(r["agent_steps"] > 0 for r in rows)
     assert rows[-1]["collision_rate"] <= 0.05
+    assert all(0.0 <= r["at_fault_collision_rate"] <= r["collision_rate"] for r in rows)
     assert main(["eval-guidance", "pretrained", "--scenes", "1", "--alpha", "2", "--quiet"]) == 1
 
 

@@ -329,7 +329,10 @@ class MDGTraffic:
             predicted endpoint: reads only the history, as a sim agent
             must; with ``known_log=False`` nothing reads the log).
         keep_apart: route guidance also holds each driven agent back along
-            its route where its box would overlap a neighbour's.
+            its route where its box would overlap a neighbour's, and every
+            driven plan is then held back behind the other agents across
+            the whole scene, braking in time (a plan that still runs into
+            another agent brakes from the start).
     """
 
     def __init__(

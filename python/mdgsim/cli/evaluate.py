@@ -127,13 +127,15 @@ def run_closedloop(args: argparse.Namespace) -> int:
         )
     finally:
         close()
-    print("| method | collision (%) | off-road (%) | log displacement (m) | plan consistency (m) | agent-steps/s | vehicles / scene |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| method | collision (%) | at fault (%) | off-road (%) | log displacement (m) | plan consistency (m) "
+          "| agent-steps/s | vehicles / scene |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         pc = r["plan_consistency_m"]
         pc_text = "-" if pc is None or pc != pc else f"{pc:.3f}"
         print(
-            f"| {r['method']} | {100 * r['collision_rate']:.2f} | {100 * r['offroad_rate']:.2f} "
+            f"| {r['method']} | {100 * r['collision_rate']:.2f} | {100 * r['at_fault_collision_rate']:.2f} "
+            f"| {100 * r['offroad_rate']:.2f} "
             f"| {r['log_displacement_m']:.2f} | {pc_text} | {r['agent_steps_per_s']:.0f} | {r['agents_per_scene']:.1f} |"
         )
     _finish(args, rows)
