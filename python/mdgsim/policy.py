@@ -332,7 +332,7 @@ class MDGTraffic:
             its route where its box would overlap a neighbour's, and every
             driven plan is then held back behind the other agents across
             the whole scene, braking in time (a plan that still runs into
-            another agent brakes from the start).
+            another agent within 2 s brakes from the start).
     """
 
     def __init__(

@@ -29,7 +29,7 @@
 //!   scene; then, over the whole scene (every group, guided or not), each
 //!   driven plan is held back behind the other agents' plans and
 //!   predictions, braking in time, and a plan that still runs into
-//!   another agent brakes from the start.
+//!   another agent within 2 s brakes from the start.
 
 use std::collections::HashMap;
 use std::sync::Arc;

@@ -148,12 +148,16 @@ pub(crate) fn keep_plans_apart(
                         widths[o],
                     ],
                 )
-                && all[k].iter().zip(&all[o]).any(|(a, b)| {
-                    let near = (b[0] - a[0]).hypot(b[1] - a[1]) <= radius(k) + radius(o);
-                    let ahead = (b[0] - a[0]) * a[2].cos() + (b[1] - a[1]) * a[2].sin() > 0.0;
-                    near && ahead
-                        && boxes_overlap(me(*a), [b[0], b[1], b[2], lengths[o], widths[o]])
-                })
+                && all[k]
+                    .iter()
+                    .zip(&all[o])
+                    .take(EMERGENCY_STEPS)
+                    .any(|(a, b)| {
+                        let near = (b[0] - a[0]).hypot(b[1] - a[1]) <= radius(k) + radius(o);
+                        let ahead = (b[0] - a[0]) * a[2].cos() + (b[1] - a[1]) * a[2].sin() > 0.0;
+                        near && ahead
+                            && boxes_overlap(me(*a), [b[0], b[1], b[2], lengths[o], widths[o]])
+                    })
         });
         if !conflict || p.start[3] < 0.0 {
             continue;
@@ -171,6 +175,10 @@ pub(crate) fn keep_plans_apart(
 /// The braking of a plan that still runs into another agent after it was
 /// held back (m/s^2).
 pub const EMERGENCY_BRAKE_MPS2: f32 = 8.0;
+
+/// How far ahead such a collision makes a plan brake (steps, 2 s): one
+/// further out is left to the next replans, which see it again.
+pub const EMERGENCY_STEPS: usize = 20;
 
 #[cfg(test)]
 mod tests {
