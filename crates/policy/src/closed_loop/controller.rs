@@ -39,7 +39,7 @@ use mdgsim_env::dynamics::DynamicsModel;
 use mdgsim_env::error::Error as EnvError;
 use mdgsim_env::geometry::Path;
 use mdgsim_env::lanes::Route;
-use mdgsim_env::scenario::Scenario;
+use mdgsim_env::scenario::{ObjectType, Scenario};
 use mdgsim_env::sim::{Controller, Plan, Policy, SceneView};
 
 use crate::closed_loop::scene_apart::{DrivenPlan, keep_plans_apart};
@@ -461,14 +461,17 @@ impl MdgController {
                 if scene.agents.get(r).copied().flatten() != Some(i) {
                     continue; // not valid now: it keeps the zero action
                 }
+                let (start, length) = (scene.agent_state[r], scene.agent_length[r]);
+                let actions = row_actions(b * n + r);
                 plans.push(DrivenPlan {
                     track: i,
                     col,
-                    start: scene.agent_state[r],
-                    length: scene.agent_length[r],
+                    start,
+                    length,
                     width: scene.agent_width[r],
                     normalised: row_norm(b * n + r),
-                    actions: row_actions(b * n + r),
+                    states: guidance::rollout(&model_dynamics, start, length, &actions, c.chunk),
+                    actions,
                 });
             }
         }
@@ -485,11 +488,7 @@ impl MdgController {
                     actions[j * c.chunk + q][col] = [a[0], a[1], 0.0, 0.0];
                 }
             }
-            let positions: Vec<[f32; 2]> =
-                guidance::rollout(&model_dynamics, plan.start, plan.length, &phys, c.chunk)
-                    .into_iter()
-                    .map(|s| [s[0], s[1]])
-                    .collect();
+            let positions: Vec<[f32; 2]> = plan.states.iter().map(|s| [s[0], s[1]]).collect();
             if let Some(prev) = self.last.get(&i) {
                 let off = view.t - prev.t0;
                 for (j, p) in positions.iter().enumerate() {
@@ -544,7 +543,7 @@ fn lane_graph_routes(
             if scenes[b].agents.get(r).copied().flatten() != Some(i) {
                 continue;
             }
-            if scenes[b].agent_type[r] != 0 {
+            if view.scenario.tracks[i].object_type != ObjectType::Vehicle {
                 continue; // lanes are for vehicles
             }
             let row = b * n + r;

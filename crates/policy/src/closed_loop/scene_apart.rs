@@ -30,6 +30,9 @@ pub(crate) struct DrivenPlan {
     pub(crate) normalised: Vec<[f32; 2]>,
     /// The same, physical, each held `chunk` steps.
     pub(crate) actions: Vec<[f32; 2]>,
+    /// What they drive: the states after every simulator step, `[T][x, y,
+    /// heading, speed]`, under the model's dynamics.
+    pub(crate) states: Vec<[f32; 4]>,
 }
 
 /// Keeps the driven agents' plans apart across the whole scene, after
@@ -39,9 +42,11 @@ pub(crate) struct DrivenPlan {
 /// rolled out, held back along its path where its box would overlap
 /// another agent's at the same step ([`keep_apart`]) and tracked back into
 /// actions where it was held; twice, so that each agent also sees where
-/// the others were held and what their tracked actions drive. The others are the other driven plans and
-/// every other agent of the scenes at its sampled row (its prediction, or
-/// its known future): only the current step and the samples are read.
+/// the others were held and what their tracked actions drive. The others
+/// are the other driven plans and every other agent of the scenes at its
+/// sampled row (its prediction, or its known future): only the current
+/// step and the samples are read. A changed plan's `states` are its new
+/// actions' rollout.
 pub(crate) fn keep_plans_apart(
     c: &MdgConfig,
     dynamics: &DynamicsModel,
@@ -58,9 +63,7 @@ pub(crate) fn keep_plans_apart(
     let mut lengths = Vec::new();
     let mut widths = Vec::new();
     for p in plans.iter() {
-        all.push(guidance::rollout(
-            dynamics, p.start, p.length, &p.actions, chunk,
-        ));
+        all.push(p.states.clone());
         starts.push(p.start);
         lengths.push(p.length);
         widths.push(p.width);
@@ -106,7 +109,8 @@ pub(crate) fn keep_plans_apart(
             }
             p.actions = guidance::actions_tracking(dynamics, p.start, p.length, &states[k], chunk);
             p.normalised = p.actions.iter().map(|&a| c.normalised_action(a)).collect();
-            all[k] = guidance::rollout(dynamics, p.start, p.length, &p.actions, chunk);
+            p.states = guidance::rollout(dynamics, p.start, p.length, &p.actions, chunk);
+            all[k].clone_from(&p.states);
         }
     }
     // What holding and tracking could not part: the plan brakes from the
@@ -169,6 +173,7 @@ pub(crate) fn keep_plans_apart(
             v = (v - brake * DT * chunk as f32).max(0.0);
         }
         p.normalised = p.actions.iter().map(|&a| c.normalised_action(a)).collect();
+        p.states = guidance::rollout(dynamics, p.start, p.length, &p.actions, chunk);
     }
 }
 
@@ -186,7 +191,9 @@ mod tests {
 
     fn plan(track: usize, start: [f32; 4], accel: f32, c: &MdgConfig) -> DrivenPlan {
         let actions = vec![[accel, 0.0]; c.action_steps()];
+        let dynamics = c.actions.dynamics();
         DrivenPlan {
+            states: guidance::rollout(&dynamics, start, 4.5, &actions, c.chunk),
             track,
             col: track,
             start,

@@ -234,14 +234,12 @@ fn braking_in_time(held: &[f32], v0: f32) -> Vec<f32> {
 mod tests {
     use super::*;
 
-    /// A hand-built conflict: the guided agent drives east at 10 m/s through
-    /// a crossing where another agent stands for the whole horizon.
-    #[test]
-    fn a_guided_agent_stops_short_of_a_box_in_its_path() {
-        let guided: Vec<[f32; 4]> = (1..=80).map(|k| [k as f32, 0.0, 0.0, 10.0]).collect();
-        let blocker = vec![[40.0, 0.5, 1.57, 0.0]; 80];
-        let all = vec![guided.clone(), blocker];
-        let starts = [[0.0, 0.0, 0.0, 10.0], [40.0, 0.5, 1.57, 0.0]];
+    /// `mover` (starting at `start`) kept apart from one `other` agent
+    /// (starting where its trajectory does), both 4.5 x 2 m boxes: the
+    /// mover's held states.
+    fn held(mover: &[[f32; 4]], start: [f32; 4], other: &[[f32; 4]]) -> Vec<[f32; 4]> {
+        let all = vec![mover.to_vec(), other.to_vec()];
+        let starts = [start, other[0]];
         let ctx = Rollouts {
             all: &all,
             starts: &starts,
@@ -249,8 +247,18 @@ mod tests {
             widths: &[2.0, 2.0],
             rows_per_scene: 2,
         };
-        let mut states = vec![guided];
+        let mut states = vec![mover.to_vec()];
         keep_apart(&[0], &mut states, &ctx);
+        states.remove(0)
+    }
+
+    /// A hand-built conflict: the guided agent drives east at 10 m/s through
+    /// a crossing where another agent stands for the whole horizon.
+    #[test]
+    fn a_guided_agent_stops_short_of_a_box_in_its_path() {
+        let guided: Vec<[f32; 4]> = (1..=80).map(|k| [k as f32, 0.0, 0.0, 10.0]).collect();
+        let blocker = vec![[40.0, 0.5, 1.57, 0.0]; 80];
+        let states = [held(&guided, [0.0, 0.0, 0.0, 10.0], &blocker)];
         let xs: Vec<f32> = states[0].iter().map(|s| s[0]).collect();
         assert!(xs.windows(2).all(|w| w[1] >= w[0]), "never backwards");
         for s in &states[0] {
@@ -267,10 +275,7 @@ mod tests {
         let moving: Vec<[f32; 4]> = (0..80)
             .map(|k| [40.0, 0.5 + 0.5 * k as f32, 1.57, 5.0])
             .collect();
-        let all = vec![all[0].clone(), moving];
-        let ctx = Rollouts { all: &all, ..ctx };
-        let mut states = vec![all[0].clone()];
-        keep_apart(&[0], &mut states, &ctx);
+        let states = [held(&guided, [0.0, 0.0, 0.0, 10.0], &moving)];
         assert!(states[0][79][0] > 70.0, "it goes on after the crossing");
     }
 
@@ -281,17 +286,7 @@ mod tests {
     fn a_held_agent_brakes_in_time_not_at_the_last_moment() {
         let fast: Vec<[f32; 4]> = (1..=80).map(|k| [1.5 * k as f32, 0.0, 0.0, 15.0]).collect();
         let standing = vec![[30.0, 0.0, 0.0, 0.0]; 80];
-        let all = vec![fast.clone(), standing];
-        let starts = [[0.0, 0.0, 0.0, 15.0], [30.0, 0.0, 0.0, 0.0]];
-        let ctx = Rollouts {
-            all: &all,
-            starts: &starts,
-            lengths: &[4.5, 4.5],
-            widths: &[2.0, 2.0],
-            rows_per_scene: 2,
-        };
-        let mut states = vec![fast];
-        keep_apart(&[0], &mut states, &ctx);
+        let states = [held(&fast, [0.0, 0.0, 0.0, 15.0], &standing)];
         let xs: Vec<f32> = std::iter::once(0.0)
             .chain(states[0].iter().map(|s| s[0]))
             .collect();
@@ -327,17 +322,7 @@ mod tests {
             .map(|k| [k as f32 * 1.02 - 6.0, 0.0, 0.0, 10.2])
             .collect();
         for other in [beside, stuck, behind] {
-            let all = vec![guided.clone(), other.clone()];
-            let starts = [[0.0, 0.0, 0.0, 10.0], other[0]];
-            let ctx = Rollouts {
-                all: &all,
-                starts: &starts,
-                lengths: &[4.5, 4.5],
-                widths: &[2.0, 2.0],
-                rows_per_scene: 2,
-            };
-            let mut states = vec![guided.clone()];
-            keep_apart(&[0], &mut states, &ctx);
+            let states = [held(&guided, [0.0, 0.0, 0.0, 10.0], &other)];
             assert_eq!(states[0], guided);
         }
     }
