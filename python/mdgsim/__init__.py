@@ -53,6 +53,7 @@ from .errors import (
 from .bench import benchmark
 from .sim_agents import wosac
 from .config import Builtin, EnvConfig
+from .dataset import ScenarioDataset
 from .ego import EgoEnv
 from .infos import NOT_APPLICABLE
 from .loading import FAMILIES, FORMATS, embedded, load_scenario, load_scenarios, save_scenarios
@@ -104,6 +105,7 @@ __all__ = [
     "embedded",
     "load_scenario",
     "load_scenarios",
+    "ScenarioDataset",
     "parallel_env",
     "save_scenarios",
 ]

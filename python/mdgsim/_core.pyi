@@ -19,6 +19,7 @@ __all__ = [
     "MdgTraffic",
     "Scenario",
     "ScenarioReader",
+    "ScenarioDataset",
     "VecEnv",
     "__version__",
     "controlled_count",
@@ -90,6 +91,24 @@ class ScenarioReader:
     def __iter__(self) -> ScenarioReader: ...
     def __next__(self) -> Scenario: ...
 
+@final
+class ScenarioDataset:
+    """Scenarios of many shards decoded on demand (lazy index, bounded cache, prefetch thread)."""
+
+    def __new__(
+        cls,
+        paths: list[str],
+        format: str | None = None,
+        cache_dir: str | None = None,
+        cache_scenarios: int = 32,
+        prefetch: int = 2,
+    ) -> ScenarioDataset: ...
+    def __len__(self) -> int: ...
+    def get(self, index: int) -> Scenario: ...
+    def locate(self, index: int) -> tuple[str, int]: ...
+    def cached(self) -> int: ...
+    def files(self) -> list[str]: ...
+
 def load_scenario(path: str | os.PathLike[str], format: str | None = None, index: int = 0) -> Scenario: ...
 def save_scenarios(path: str | os.PathLike[str], scenarios: list[Scenario], gzip: bool = False) -> int: ...
 def embedded(family: str, seed: int, density: float = 1.0) -> Scenario: ...
@@ -152,7 +171,7 @@ class VecEnv:
 
     def __new__(
         cls,
-        scenarios: list[Scenario],
+        scenarios: list[Scenario] | ScenarioDataset,
         config: dict[str, Any],
         num_envs: int,
         slots: int,

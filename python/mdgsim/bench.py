@@ -29,7 +29,8 @@ import numpy as np
 from . import _core
 from .loading import FAMILIES
 from .errors import ConfigError, MdgsimError
-from .loading import embedded, load_scenarios
+from .dataset import ScenarioDataset
+from .loading import embedded
 from .policy import MDGPolicy
 
 #: Planner names besides checkpoint files and Python planners.
@@ -116,9 +117,8 @@ def _scenario_specs(scenarios: Any, first_seed: int, scenes: int | None) -> list
         if not hits:
             raise ConfigError(f"no scenario file matches {text!r}")
         for path in hits:
-            # Listing decodes each record once (no record index yet); it
-            # stops as soon as `scenes` are listed.
-            for r, _ in enumerate(load_scenarios(path)):
+            # Counted from the shard's record index: no scenario is decoded.
+            for r in range(len(ScenarioDataset(path, prefetch=0))):
                 if scenes is not None and len(out) >= scenes:
                     break
                 out.append(("file", (path, r)))
@@ -143,15 +143,14 @@ def _load_all(specs: Sequence[tuple[str, Any]], builtin_as_spec: bool = False) -
         else:
             wanted.setdefault(key[0], {}).setdefault(key[1], []).append(k)
     for path, records in wanted.items():
-        last = max(records)
-        for r, scenario in enumerate(load_scenarios(path)):
-            for k in records.get(r, []):
-                out[k] = scenario
-            if r >= last:
-                break
-        missing = [r for r in records if out[records[r][0]] is None]
+        ds = ScenarioDataset(path, prefetch=0)
+        missing = [r for r in records if r >= len(ds)]
         if missing:
             raise ConfigError(f"{path}: no scenario {missing[0]} (the file changed since the set was listed)")
+        for r, ks in records.items():
+            scenario = ds[r]
+            for k in ks:
+                out[k] = scenario
     return out
 
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Union
 
 from ._core import Scenario
+from .dataset import ScenarioDataset
 from .errors import ConfigError
 from .infos import NOT_APPLICABLE
 from .loading import FAMILIES
@@ -56,7 +57,7 @@ class Builtin:
         return len(self.families) * len(self.seeds)
 
 
-ScenarioSource = Union[str, "os.PathLike[str]", Builtin, Sequence[Scenario], None]
+ScenarioSource = Union[str, "os.PathLike[str]", Builtin, ScenarioDataset, Sequence[Scenario], None]
 
 
 def _is_nan(value: Any) -> bool:
@@ -69,8 +70,9 @@ class EnvConfig:
 
     Args:
         scenarios: where episodes come from: a WOMD TFRecord or GPUDrive JSON
-            path or glob (every scenario of every matching file, loaded at
-            construction), a list of loaded :class:`Scenario` objects, a
+            path or glob (every scenario of every matching file, opened as a
+            :class:`ScenarioDataset`: decoded on demand through a cached
+            index), a :class:`ScenarioDataset`, a list of loaded :class:`Scenario` objects, a
             :class:`Builtin` set, or a built-in family name. ``None``: every
             built-in family with seeds 0..99.
         controlled: which agents the caller drives: one selector or several

@@ -23,6 +23,10 @@ from .scenario_pool import ScenarioPool
 #: Core envs (one per recently played scenario) kept per env; about 0.5 MB each.
 CORE_CACHE = 8
 
+#: Most scenarios of a file dataset whose controlled agents are counted (by
+#: decoding each) to size the agent slots when ``max_agents`` is not set.
+COUNT_LIMIT = 256
+
 #: Selectors whose matches a built-in scenario bounds without generating it.
 _BOUNDED = ("sdc", "tracks_to_predict", "objects_of_interest")
 
@@ -161,7 +165,8 @@ def agent_slots(config: EnvConfig, pool: ScenarioPool, core_config: dict[str, An
     bound of the selectors is used where it is known without generating
     (the SDC, up to 8 tracks to predict besides it, no objects of interest,
     listed ids); other selectors on built-ins generate and count every
-    scenario of the set once.
+    scenario of the set once. A file dataset of more than
+    :data:`COUNT_LIMIT` scenarios needs ``max_agents``.
     """
     if config.max_agents is not None:
         return config.max_agents
@@ -173,6 +178,11 @@ def agent_slots(config: EnvConfig, pool: ScenarioPool, core_config: dict[str, An
             bound = (1 + _core.BUILTIN_MAX_TRACKS_TO_PREDICT) if ttp else int("sdc" in names)
             bound += sum(len(p[1]) for p in pairs)
             return max(bound, 1)
+    if pool.dataset is not None and len(pool) > COUNT_LIMIT:
+        raise ConfigError(
+            f"the scenarios are a dataset of {len(pool)} scenarios: set max_agents (the agent slots); "
+            f"counting the controlled agents of more than {COUNT_LIMIT} scenarios would decode every one"
+        )
     return max(_core.controlled_count(pool[k], core_config) for k in range(len(pool)))
 
 

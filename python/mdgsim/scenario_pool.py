@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import glob
 import os
 import threading
 from collections import OrderedDict
@@ -10,8 +9,9 @@ from collections.abc import Sequence
 
 from ._core import Scenario
 from .config import Builtin, ScenarioSource
+from .dataset import ScenarioDataset
 from .errors import ConfigError, ScenarioFileNotFoundError
-from .loading import FAMILIES, embedded, load_scenarios
+from .loading import FAMILIES, embedded
 
 #: Generated built-in scenarios kept in memory per pool (about 150 kB each).
 BUILTIN_CACHE = 512
@@ -20,13 +20,15 @@ BUILTIN_CACHE = 512
 class ScenarioPool:
     """An indexable set of scenarios resolved from an :class:`EnvConfig` ``scenarios`` value.
 
-    Files are loaded when the pool is made (every scenario of every file a
-    path or glob matches, in sorted file order); built-in scenarios are
-    generated on first use and the most recent :data:`BUILTIN_CACHE` kept.
+    A path or glob is opened as a :class:`ScenarioDataset` (every scenario
+    of every matching file, in sorted file order, decoded on demand through
+    a lazy index and a bounded cache); built-in scenarios are generated on
+    first use and the most recent :data:`BUILTIN_CACHE` kept.
     """
 
     def __init__(self, source: ScenarioSource) -> None:
         self._builtin: Builtin | None = None
+        self._dataset: ScenarioDataset | None = None
         self._loaded: list[Scenario] = []
         self._cache: OrderedDict[int, Scenario] = OrderedDict()
         self._lock = threading.Lock()
@@ -34,6 +36,8 @@ class ScenarioPool:
             self._builtin = Builtin()
         elif isinstance(source, Builtin):
             self._builtin = source
+        elif isinstance(source, ScenarioDataset):
+            self._dataset = source
         elif isinstance(source, (str, os.PathLike)):
             path = os.fspath(source)
             if isinstance(path, bytes):
@@ -41,18 +45,12 @@ class ScenarioPool:
             if not os.path.exists(path) and path in FAMILIES:
                 self._builtin = Builtin(families=(path,))
             else:
-                files = sorted(glob.glob(path)) if glob.has_magic(path) else [path]
-                if not files or not all(os.path.exists(f) for f in files):
-                    missing = path if not files else next(f for f in files if not os.path.exists(f))
+                try:
+                    self._dataset = ScenarioDataset(path)
+                except ScenarioFileNotFoundError as e:
                     raise ScenarioFileNotFoundError(
-                        f"scenarios: no such file {missing!r}"
-                        + (f" (built-in families: {', '.join(FAMILIES)})" if not glob.has_magic(path) else ""),
-                        filename=missing,
-                    )
-                for f in files:
-                    self._loaded.extend(load_scenarios(f))
-                if not self._loaded:
-                    raise ConfigError(f"scenarios: {path!r} holds no scenario")
+                        f"{e} (built-in families: {', '.join(FAMILIES)})", filename=path
+                    ) from None
         elif isinstance(source, Sequence):
             items = list(source)
             bad = [i for i, s in enumerate(items) if not isinstance(s, Scenario)]
@@ -74,12 +72,26 @@ class ScenarioPool:
         """The built-in set the pool generates, or ``None`` for loaded scenarios."""
         return self._builtin
 
+    @property
+    def dataset(self) -> ScenarioDataset | None:
+        """The files the pool decodes on demand, or ``None``."""
+        return self._dataset
+
+    def core_source(self) -> object:
+        """What a batched core env draws from: the dataset's core (decoded
+        on demand) or every scenario (built-ins generated now)."""
+        if self._dataset is not None:
+            return self._dataset._core
+        return self.all()
+
     def __getstate__(self) -> dict[str, object]:
-        # Generated built-ins are not pickled: the copy regenerates them.
-        return {"builtin": self._builtin, "loaded": self._loaded}
+        # Generated built-ins are not pickled: the copy regenerates them; a
+        # dataset is reopened from its cached indexes.
+        return {"builtin": self._builtin, "dataset": self._dataset, "loaded": self._loaded}
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self._builtin = state["builtin"]  # type: ignore[assignment]
+        self._dataset = state.get("dataset")  # type: ignore[assignment]
         self._loaded = state["loaded"]  # type: ignore[assignment]
         self._cache = OrderedDict()
         self._lock = threading.Lock()
@@ -89,13 +101,19 @@ class ScenarioPool:
         return self
 
     def __len__(self) -> int:
-        return len(self._builtin) if self._builtin is not None else len(self._loaded)
+        if self._builtin is not None:
+            return len(self._builtin)
+        if self._dataset is not None:
+            return len(self._dataset)
+        return len(self._loaded)
 
     def __getitem__(self, k: int) -> Scenario:
         n = len(self)
         if isinstance(k, bool) or not isinstance(k, int) or not -n <= k < n:
             raise ConfigError(f"scenario index {k!r} out of range for {n} scenarios")
         k %= n
+        if self._dataset is not None:
+            return self._dataset[k]
         if self._builtin is None:
             return self._loaded[k]
         with self._lock:

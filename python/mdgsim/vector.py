@@ -87,9 +87,11 @@ class VectorEnv:
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
             raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
         self.config = EnvConfig.build(config, **kwargs)
-        scenarios = ScenarioPool(self.config.scenarios).all()
-        self.scenarios = scenarios
-        self._core = _core.VecEnv(scenarios, self.config.to_core(), num_envs, agents_per_env, seed, threads)
+        pool = ScenarioPool(self.config.scenarios)
+        # A dataset is decoded on demand (each scenario checked when a scene
+        # first draws it); other sources are all prepared and checked now.
+        self.scenarios = pool.dataset if pool.dataset is not None else pool.all()
+        self._core = _core.VecEnv(pool.core_source(), self.config.to_core(), num_envs, agents_per_env, seed, threads)
         self._seed = seed
         self.num_envs = num_envs
         self.agents_per_env = agents_per_env
@@ -137,11 +139,12 @@ class VectorEnv:
     def __setstate__(self, state: dict[str, Any]) -> None:
         snapshot = state.pop("_snapshot")
         self.__dict__.update(state)
-        self.scenarios = ScenarioPool(self.config.scenarios).all()
+        pool = ScenarioPool(self.config.scenarios)
+        self.scenarios = pool.dataset if pool.dataset is not None else pool.all()
         self._core = None
         if snapshot is not None:
             core = _core.VecEnv(
-                self.scenarios, self.config.to_core(), self.num_envs, self.agents_per_env, self._seed, self.threads
+                pool.core_source(), self.config.to_core(), self.num_envs, self.agents_per_env, self._seed, self.threads
             )
             core.restore(self._seed, snapshot)
             self._core = core

@@ -1,7 +1,9 @@
 //! Decoding throughput: TFRecord framing + CRC checks + proto decode +
 //! conversion to the scenario model, on the real WOMD fixture (or, when
 //! `../shared/data` is absent, on a synthetic file of similar size), and
-//! GPUDrive JSON parsing on its fixture.
+//! GPUDrive JSON parsing on its fixture; and opening a dataset of 10,000
+//! synthetic scenarios in 10 shards once their record indexes exist, then
+//! reading one scenario of it (`dataset`).
 //!
 //! `cargo bench -p mdgsim-env --bench decode`
 
@@ -9,9 +11,10 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use mdgsim_env::ScenarioDataset;
 use mdgsim_env::io::{
-    JsonFlavor, TfRecordReader, TfRecordWriter, decode_scenario, encode_scenario,
-    parse_json_scenario,
+    DatasetConfig, JsonFlavor, TfRecordReader, TfRecordWriter, decode_scenario, encode_scenario,
+    parse_json_scenario, write_scenarios,
 };
 
 #[path = "../tests/it/common/mod.rs"]
@@ -67,5 +70,41 @@ fn bench_json(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_womd, bench_json);
+fn bench_dataset(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    let scenes: Vec<_> = (0..8).map(|k| common::synthetic(k, 6, 91, true)).collect();
+    let paths: Vec<PathBuf> = (0..10)
+        .map(|s| {
+            let p = dir.path().join(format!("train.tfrecord-{s:05}-of-00010"));
+            write_scenarios(&p, (0..1000).map(|k| &scenes[(k + s) % 8]), false).unwrap();
+            p
+        })
+        .collect();
+    let config = DatasetConfig::default();
+    // The first open builds and caches the indexes.
+    assert_eq!(
+        ScenarioDataset::open(&paths, &config).unwrap().len(),
+        10_000
+    );
+    let mut group = c.benchmark_group("dataset");
+    group.bench_function("open_10000_scenarios_10_shards", |b| {
+        b.iter(|| black_box(ScenarioDataset::open(&paths, &config).unwrap().len()))
+    });
+    let uncached = DatasetConfig {
+        cache_scenarios: 1,
+        prefetch: 0,
+        ..Default::default()
+    };
+    let ds = ScenarioDataset::open(&paths, &uncached).unwrap();
+    let mut k = 0;
+    group.bench_function("read_one_scenario_uncached", |b| {
+        b.iter(|| {
+            k = (k + 4999) % 10_000;
+            black_box(ds.get(k).unwrap())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_womd, bench_json, bench_dataset);
 criterion_main!(benches);

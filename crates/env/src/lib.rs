@@ -35,5 +35,5 @@ pub mod spatial;
 pub mod wosac;
 
 pub use error::{CrcKind, Error, Result};
-pub use io::{Format, ScenarioReader, load_scenario};
+pub use io::{Format, ScenarioDataset, ScenarioReader, ScenarioSource, load_scenario};
 pub use scenario::Scenario;

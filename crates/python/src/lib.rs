@@ -41,6 +41,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add_class::<scenario::Scenario>()?;
     m.add_class::<loading::ScenarioReader>()?;
+    m.add_class::<loading::ScenarioDataset>()?;
     m.add_function(wrap_pyfunction!(loading::load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(loading::save_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(loading::embedded, m)?)?;

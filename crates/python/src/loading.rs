@@ -1,10 +1,10 @@
 //! Loading and saving scenario files from Python.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
-use mdgsim_env::io::write_scenarios;
-use mdgsim_env::{Format, ScenarioReader as CoreReader};
+use mdgsim_env::io::{DatasetConfig, IndexLocation, write_scenarios};
+use mdgsim_env::{Format, ScenarioDataset as CoreDataset, ScenarioReader as CoreReader};
 use pyo3::prelude::*;
 
 use crate::errors::{raise, to_py};
@@ -65,6 +65,71 @@ impl ScenarioReader {
             Some(Ok(s)) => Ok(Some(Scenario::new(s))),
             Some(Err(e)) => Err(to_py(e)),
         }
+    }
+}
+
+/// Scenarios of many shards decoded on demand (see
+/// `mdgsim_env::ScenarioDataset`): a lazy record index per shard, a bounded
+/// cache and a prefetch thread.
+#[pyclass(module = "mdgsim._core", frozen)]
+pub struct ScenarioDataset {
+    /// Shared with the batched envs that draw from it.
+    pub inner: Arc<CoreDataset>,
+}
+
+#[pymethods]
+impl ScenarioDataset {
+    #[new]
+    #[pyo3(signature = (paths, format=None, cache_dir=None, cache_scenarios=32, prefetch=2))]
+    fn new(
+        py: Python<'_>,
+        paths: Vec<PathBuf>,
+        format: Option<&str>,
+        cache_dir: Option<PathBuf>,
+        cache_scenarios: usize,
+        prefetch: usize,
+    ) -> PyResult<Self> {
+        let config = DatasetConfig {
+            format: parse_format(format)?,
+            index: IndexLocation { cache_dir },
+            cache_scenarios,
+            prefetch,
+        };
+        let inner = py
+            .detach(|| CoreDataset::open(&paths, &config))
+            .map_err(to_py)?;
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Scenario `index` (0 <= index < len), decoded now unless cached.
+    fn get(&self, py: Python<'_>, index: usize) -> PyResult<Scenario> {
+        py.detach(|| self.inner.get(index))
+            .map(|inner| Scenario { inner })
+            .map_err(to_py)
+    }
+
+    /// `(file, record)` of scenario `index`.
+    fn locate(&self, index: usize) -> PyResult<(PathBuf, usize)> {
+        self.inner
+            .locate(index)
+            .map(|(p, r)| (p.to_path_buf(), r))
+            .map_err(to_py)
+    }
+
+    /// Decoded scenarios held in the cache now.
+    fn cached(&self) -> usize {
+        self.inner.cached()
+    }
+
+    /// The shards, in order.
+    fn files(&self) -> Vec<PathBuf> {
+        self.inner.files().map(|p| p.to_path_buf()).collect()
     }
 }
 

@@ -2,6 +2,9 @@
 //! caller-owned buffers): the Rust side of `mdgsim.VectorEnv`. Every call
 //! that simulates or observes runs with the GIL released.
 
+use std::sync::Arc;
+
+use mdgsim_env::ScenarioSource;
 use mdgsim_env::rl::{SceneSnapshot, VecEnv as CoreVecEnv};
 use numpy::ndarray::Array1;
 use numpy::{
@@ -14,6 +17,7 @@ use pyo3::types::PyDict;
 use crate::arrays::{slice_mut, writable};
 use crate::config::{background_policy, env_config};
 use crate::errors::{raise, to_py};
+use crate::loading::ScenarioDataset;
 use crate::scenario::Scenario;
 
 /// Many scenes stepped together into caller-owned NumPy buffers (see
@@ -25,11 +29,12 @@ pub struct VecEnv {
 
 #[pymethods]
 impl VecEnv {
-    /// `num_envs` scenes drawn from `scenarios`, `slots` rows each.
+    /// `num_envs` scenes drawn from `scenarios` (a list of `Scenario` or a
+    /// `ScenarioDataset`), `slots` rows each.
     #[new]
     fn new(
         py: Python<'_>,
-        scenarios: Vec<PyRef<'_, Scenario>>,
+        scenarios: &Bound<'_, PyAny>,
         config: &Bound<'_, PyDict>,
         num_envs: usize,
         slots: usize,
@@ -38,10 +43,18 @@ impl VecEnv {
     ) -> PyResult<Self> {
         let background = background_policy(config)?;
         let config = env_config(config)?;
-        let list: Vec<_> = scenarios.iter().map(|s| s.inner.clone()).collect();
+        let source: Arc<dyn ScenarioSource> =
+            match scenarios.extract::<PyRef<'_, ScenarioDataset>>() {
+                Ok(ds) => ds.inner.clone(),
+                Err(_) => {
+                    let list: Vec<PyRef<'_, Scenario>> = scenarios.extract()?;
+                    Arc::new(list.iter().map(|s| s.inner.clone()).collect::<Vec<_>>())
+                }
+            };
         let inner = py
             .detach(|| {
-                let mut v = CoreVecEnv::new(list, config, num_envs, slots, seed, threads)?;
+                let mut v =
+                    CoreVecEnv::from_source(source, config, num_envs, slots, seed, threads)?;
                 if let Some(p) = background {
                     v.set_background(p)?;
                 }

@@ -4,6 +4,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::gpudrive::{JsonFlavor, parse_json_scenario, parse_json_scenario_sniffed};
+use super::record_index::{IndexLocation, RecordIndex, is_gzip};
 use super::tfrecord::TfRecordReader;
 use super::womd::decode_scenario;
 use crate::error::{Error, Result};
@@ -185,14 +186,24 @@ fn json_text(bytes: Vec<u8>, file: &str) -> Result<String> {
     })
 }
 
-/// Loads the scenario at `index` (0-based) of a file, skipping the records
-/// before it without decoding them.
+/// Loads the scenario at `index` (0-based) of a file. In an uncompressed
+/// TFRecord shard, a record past the first is read at its offset through
+/// the shard's record index ([`RecordIndex`], built from the record headers
+/// and cached beside the shard on first use); otherwise the records before
+/// it are skipped without decoding them.
 pub fn load_scenario(
     path: impl AsRef<Path>,
     format: Option<Format>,
     index: usize,
 ) -> Result<Scenario> {
     let path = path.as_ref();
+    let womd = match format {
+        Some(f) => f == Format::Womd,
+        None => Format::infer(path)? == Format::Womd,
+    };
+    if womd && index > 0 && !is_gzip(path)? {
+        return RecordIndex::open(path, &IndexLocation::default())?.decode(path, index);
+    }
     let mut reader = ScenarioReader::open(path, format)?;
     for skipped in 0..index {
         if !reader.skip_one()? {

@@ -72,6 +72,14 @@ impl<R: Read> TfRecordReader<R> {
         }
     }
 
+    /// The same reader, counting records from `record` (for a stream
+    /// opened at a record's byte offset), so that errors name the record's
+    /// index in its file.
+    pub fn counting_from(mut self, record: usize) -> Self {
+        self.record = record;
+        self
+    }
+
     /// Index of the next record to be read.
     pub fn position(&self) -> usize {
         self.record

@@ -16,6 +16,7 @@ pub mod config;
 pub mod map_chunks;
 pub mod multi_agent;
 pub mod observation;
+mod prepared;
 pub mod spec;
 pub mod vector;
 

@@ -17,13 +17,14 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use super::config::{EnvConfig, limits};
-use super::map_chunks::MapChunks;
 use super::multi_agent::MultiAgentEnv;
 use super::observation::ObsLayout;
+use super::prepared::{Prepared, PreparedScenes};
 use crate::error::{Error, Result};
+use crate::io::ScenarioSource;
 use crate::rng::mix;
 use crate::scenario::Scenario;
-use crate::sim::{MapIndex, Policy};
+use crate::sim::Policy;
 
 /// The flat outputs of one step, rows `[num_envs * slots]`.
 pub struct VecOutputs<'a> {
@@ -79,7 +80,7 @@ impl IdleEnvs {
 /// A batch of scenes with automatic resets.
 pub struct VecEnv {
     config: EnvConfig,
-    scenarios: Vec<(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>)>,
+    scenarios: PreparedScenes,
     envs: Vec<MultiAgentEnv>,
     idle: std::sync::Mutex<IdleEnvs>,
     /// Index into `scenarios` of each env's current episode.
@@ -96,12 +97,13 @@ pub struct VecEnv {
 
 /// An env of one prepared scenario, with its own copy of the background policy.
 fn new_env(
-    scenario: &(Arc<Scenario>, Arc<MapIndex>, Arc<MapChunks>),
+    scenarios: &PreparedScenes,
+    k: usize,
     config: &EnvConfig,
     background: Option<&dyn Policy>,
 ) -> Result<MultiAgentEnv> {
-    let (s, m, c) = scenario;
-    let mut env = MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), config.clone())?;
+    let (s, m, c): Prepared = scenarios.get(k, config)?;
+    let mut env = MultiAgentEnv::new(s, m, c, config.clone())?;
     if let Some(p) = background {
         env.set_background(p.clone_box())?;
     }
@@ -114,6 +116,22 @@ impl VecEnv {
     /// here (a scenario whose selectors match nothing is an error naming it).
     pub fn new(
         scenarios: Vec<Arc<Scenario>>,
+        config: EnvConfig,
+        num_envs: usize,
+        slots: usize,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Self> {
+        Self::from_source(Arc::new(scenarios), config, num_envs, slots, seed, threads)
+    }
+
+    /// [`VecEnv::new`] over any source. A source that decodes on demand
+    /// ([`crate::io::ScenarioDataset`]) is not read up front: each scenario
+    /// is decoded and checked when a scene first draws it (an error then
+    /// names it), the next draws are prefetched, and at most a few times
+    /// `num_envs` prepared scenarios are kept.
+    pub fn from_source(
+        scenarios: Arc<dyn ScenarioSource>,
         config: EnvConfig,
         num_envs: usize,
         slots: usize,
@@ -134,26 +152,7 @@ impl VecEnv {
         config.sim.metrics = crate::sim::MetricSet::Essential;
         config.sim.keep_metrics_history = false;
         config.sim.max_controlled = Some(config.sim.max_controlled.map_or(slots, |m| m.min(slots)));
-        let obs = config.obs.clone();
-        let scenarios: Vec<_> = pool.install(|| {
-            scenarios
-                .into_par_iter()
-                .map(|s| {
-                    let map = Arc::new(MapIndex::new(&s));
-                    let chunks = Arc::new(MapChunks::new(&s.map, &obs));
-                    (s, map, chunks)
-                })
-                .collect()
-        });
-        // Every scenario must make a valid env.
-        pool.install(|| {
-            scenarios
-                .par_iter()
-                .map(|(s, m, c)| {
-                    MultiAgentEnv::new(s.clone(), m.clone(), c.clone(), config.clone()).map(|_| ())
-                })
-                .collect::<Result<Vec<()>>>()
-        })?;
+        let scenarios = pool.install(|| PreparedScenes::new(scenarios, &config, 4 * num_envs))?;
         let layout = ObsLayout::new(&config.obs);
         let mut out = Self {
             envs: Vec::with_capacity(num_envs),
@@ -173,6 +172,7 @@ impl VecEnv {
             background: None,
         };
         out.current = (0..num_envs).map(|e| out.pick(e, 0)).collect();
+        out.prefetch_next();
         out.envs = out.make_envs(out.current.clone())?;
         Ok(out)
     }
@@ -180,6 +180,14 @@ impl VecEnv {
     fn pick(&self, env: usize, episode: u64) -> usize {
         let n = self.scenarios.len() as u64;
         (mix(self.seed ^ mix(env as u64 ^ mix(episode))) % n) as usize
+    }
+
+    /// Hints a lazy source at every scene's next episode's scenario.
+    fn prefetch_next(&self) {
+        let next: Vec<usize> = (0..self.episodes.len())
+            .map(|e| self.pick(e, self.episodes[e] + 1))
+            .collect();
+        self.scenarios.prefetch(&next);
     }
 
     fn make_envs(&self, picks: Vec<usize>) -> Result<Vec<MultiAgentEnv>> {
@@ -235,6 +243,7 @@ impl VecEnv {
             }
         }
         self.episodes.fill(0);
+        self.prefetch_next();
         let (slots, d) = (self.slots, self.layout.dim);
         let envs = &mut self.envs;
         self.pool.install(|| {
@@ -338,7 +347,7 @@ impl VecEnv {
                                 e.reset()?;
                                 e
                             }
-                            None => new_env(&scenarios[j], config, background)?,
+                            None => new_env(scenarios, j, config, background)?,
                         };
                         let old = std::mem::replace(env, fresh);
                         lock().put(*cur, old);
@@ -352,6 +361,9 @@ impl VecEnv {
         });
         let over: Vec<bool> = results.into_iter().collect::<Result<_>>()?;
         out.episode_done.copy_from_slice(&over);
+        if over.iter().any(|&o| o) {
+            self.prefetch_next();
+        }
         Ok(())
     }
 }
@@ -380,7 +392,7 @@ impl VecEnv {
         self.pool.install(|| {
             picks
                 .into_par_iter()
-                .map(|j| new_env(&self.scenarios[j], &self.config, p))
+                .map(|j| new_env(&self.scenarios, j, &self.config, p))
                 .collect()
         })
     }
@@ -427,7 +439,7 @@ impl VecEnv {
             snapshots
                 .par_iter()
                 .map(|s| {
-                    let mut env = new_env(&scenarios[s.scenario], config, background)?;
+                    let mut env = new_env(scenarios, s.scenario, config, background)?;
                     env.replay(&s.actions)?;
                     Ok(env)
                 })
@@ -451,7 +463,7 @@ impl VecEnv {
     pub fn try_clone(&self) -> Result<Self> {
         Ok(Self {
             config: self.config.clone(),
-            scenarios: self.scenarios.clone(),
+            scenarios: self.scenarios.share(),
             envs: self.envs.clone(),
             idle: std::sync::Mutex::new(IdleEnvs {
                 capacity: 2 * self.num_envs(),

@@ -7,6 +7,7 @@ mod common;
 mod bad_input;
 mod batch;
 mod builtin;
+mod dataset;
 mod fixtures;
 mod idm;
 mod later_agents;
