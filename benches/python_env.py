@@ -9,6 +9,11 @@
 - The PettingZoo API on the WOMD fixture (every valid agent, IDM background)
   when ../shared/data is present.
 
+SUMO (libsumo, IDM, one core, 64 vehicles on a three-lane highway;
+``benches/sumo_highway.py``) runs in the same process before and after, and
+each figure is also given as a ratio to it; without libsumo
+(``pip install '.[bench]'``) the ratios are left out.
+
 Terminations are switched off so that every agent stays live and each
 figure is steady-state stepping (resets excluded; truncation at the log's
 end restarts the episode). Observations use the default settings (D = 375).
@@ -22,9 +27,14 @@ import platform
 import time
 from pathlib import Path
 
+import sys
+
 import numpy as np
 
 import mdgsim
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sumo_highway import sumo_agent_steps_per_s  # noqa: E402
 
 STEADY = dict(terminate_on_collision=False, terminate_on_offroad=False, terminate_on_goal=False)
 WOMD = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "womd" / "motion_data_one_scenario.tfrecord"
@@ -77,25 +87,37 @@ def main() -> None:
     args = p.parse_args()
     seconds = 1.0 if args.quick else 5.0
     print(f"machine: {cpu()}, {os.cpu_count()} cores; mdgsim {mdgsim.__version__}")
+    try:
+        sumo_before = sumo_agent_steps_per_s(64, seconds)
+    except ImportError:
+        sumo_before = None
+        print("SUMO: libsumo not installed (pip install '.[bench]'): no ratios")
+    rows: list[tuple[str, float]] = []
 
     highway = mdgsim.embedded("highway", 1, density=6.0)
     env = mdgsim.parallel_env(scenarios=[highway], controlled="vehicles", max_agents=64, background="idm", **STEADY)
     rate, agents = pettingzoo(env, seconds)
-    print(f"PettingZoo API, built-in highway ({highway.num_tracks} tracks, {agents} controlled, IDM background): "
-          f"{rate:,.0f} agent-steps/s")
+    rows.append((f"PettingZoo API, built-in highway ({highway.num_tracks} tracks, {agents} controlled, IDM background)", rate))
 
     if WOMD.exists():
         env = mdgsim.parallel_env(scenarios=str(WOMD), controlled="all_valid", background="idm", **STEADY)
         rate, agents = pettingzoo(env, seconds)
-        print(f"PettingZoo API, WOMD fixture (83 tracks, {agents} controlled, IDM background): {rate:,.0f} agent-steps/s")
+        rows.append((f"PettingZoo API, WOMD fixture (83 tracks, {agents} controlled, IDM background)", rate))
 
     scenes = [mdgsim.embedded("highway", s, density=6.0) for s in range(8)]
     for threads in (1, 2):
         venv = mdgsim.VectorEnv(scenarios=scenes, controlled="vehicles", num_envs=16, agents_per_env=64,
                                 threads=threads, background="idm", **STEADY)
         rate = batched(venv, seconds)
-        print(f"batched API, 16 built-in highways x 64 agents, IDM background, {threads} thread(s): "
-              f"{rate:,.0f} agent-steps/s")
+        rows.append((f"batched API, 16 built-in highways x 64 agents, IDM background, {threads} thread(s)", rate))
+
+    sumo = None
+    if sumo_before is not None:
+        sumo = 0.5 * (sumo_before + sumo_agent_steps_per_s(64, seconds))
+        print(f"SUMO (libsumo, IDM, 1 core, 64 vehicles): {sumo:,.0f} agent-steps/s (mean of before and after)")
+    for what, rate in rows:
+        ratio = f"  {rate / sumo:.2f} x SUMO" if sumo else ""
+        print(f"{what}: {rate:,.0f} agent-steps/s{ratio}")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,9 @@ pub use gpudrive::{
     parse_json_scenario_sniffed,
 };
 pub use open::{Format, ScenarioReader, load_scenario};
-pub use record_index::{IndexLocation, RecordIndex, ShardKind, default_cache_dir, index_paths};
+pub use record_index::{
+    IndexLocation, RecordIndex, ShardKind, default_cache_dir, index_paths, is_gzip,
+};
 pub use source::ScenarioSource;
 pub use tfrecord::{TfRecordReader, TfRecordWriter, masked_crc32c};
 pub use womd::{

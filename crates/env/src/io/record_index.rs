@@ -223,6 +223,15 @@ impl RecordIndex {
     /// (`== offsets.len()` with [`RecordIndex::broken_at`] set): its error
     /// is returned.
     pub fn decode(&self, shard: &Path, record: usize) -> Result<Scenario> {
+        let mut buf = Vec::new();
+        let record = self.read_payload(shard, record, &mut buf)?;
+        decode_scenario(&buf, &shard.display().to_string(), record)
+    }
+
+    /// Reads the payload of record `record` of the uncompressed shard at
+    /// `shard` into `buf` (both CRCs checked) and returns the record's
+    /// index; errors as [`RecordIndex::decode`].
+    pub fn read_payload(&self, shard: &Path, record: usize, buf: &mut Vec<u8>) -> Result<usize> {
         // Past the broken record, that record's error is what a reader meets.
         let (offset, record) = match (self.offsets.get(record), self.broken_at) {
             (Some(&o), _) => (o, record),
@@ -239,16 +248,14 @@ impl RecordIndex {
         file.seek(SeekFrom::Start(offset))
             .map_err(|e| Error::io(shard, e))?;
         let name = shard.display().to_string();
-        let mut reader =
-            TfRecordReader::new(BufReader::new(file), name.clone()).counting_from(record);
-        let mut buf = Vec::new();
-        if !reader.read_record(&mut buf)? {
+        let mut reader = TfRecordReader::new(BufReader::new(file), name).counting_from(record);
+        if !reader.read_record(buf)? {
             return Err(changed(shard, record, "the shard ends before it"));
         }
         if self.lengths.get(record) != Some(&(buf.len() as u64)) {
             return Err(changed(shard, record, "its length differs from the index"));
         }
-        decode_scenario(&buf, &name, record)
+        Ok(record)
     }
 
     fn encode(&self) -> Vec<u8> {
@@ -349,7 +356,7 @@ pub fn index_paths(shard: &Path, location: &IndexLocation) -> Vec<PathBuf> {
 }
 
 /// Whether the file at `path` starts with the gzip magic bytes.
-pub(crate) fn is_gzip(path: &Path) -> Result<bool> {
+pub fn is_gzip(path: &Path) -> Result<bool> {
     let mut head = [0u8; 2];
     let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
     let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;

@@ -342,7 +342,28 @@ fn read_records(
     let mut next = wanted.map(|w| w.iter().copied().peekable());
     // Records seen (read or skipped) up to where the reading stopped.
     let seen;
-    if format == crate::io::Format::Womd {
+    let decode = |buf: &[u8], record: usize| -> Result<(Scenario, LogScene)> {
+        // The model's checks first: they name the record and field.
+        let model = crate::io::decode_scenario(buf, &file, record)?;
+        let proto = pb::Scenario::decode(buf).map_err(|e| Error::Format {
+            file: file.clone(),
+            detail: format!("record {record}: not a Scenario protobuf: {e}"),
+        })?;
+        let scene = LogScene::from_proto(&proto, &format!("{file} (record {record})"))?;
+        Ok((model, scene))
+    };
+    if let (crate::io::Format::Womd, Some(wanted)) = (format, wanted)
+        && !crate::io::is_gzip(path)?
+    {
+        // Each wanted record read at its offset through the shard's index.
+        let index = crate::io::RecordIndex::open(path, &Default::default())?;
+        let mut buf = Vec::new();
+        for &r in wanted.iter().take_while(|&&r| r < index.records()) {
+            let record = index.read_payload(path, r, &mut buf)?;
+            out.push(decode(&buf, record)?);
+        }
+        seen = index.records();
+    } else if format == crate::io::Format::Womd {
         let mut reader = crate::io::TfRecordReader::open(path)?;
         let mut buf = Vec::new();
         loop {
@@ -363,14 +384,7 @@ fn read_records(
             if !reader.read_record(&mut buf)? {
                 break;
             }
-            // The model's checks first: they name the record and field.
-            let model = crate::io::decode_scenario(&buf, &file, record)?;
-            let proto = pb::Scenario::decode(&buf[..]).map_err(|e| Error::Format {
-                file: file.clone(),
-                detail: format!("record {record}: not a Scenario protobuf: {e}"),
-            })?;
-            let scene = LogScene::from_proto(&proto, &format!("{file} (record {record})"))?;
-            out.push((model, scene));
+            out.push(decode(&buf, record)?);
         }
         seen = reader.position();
     } else if wanted.is_none_or(|w| w.first() == Some(&0)) {
