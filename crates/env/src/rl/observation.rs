@@ -92,7 +92,9 @@ impl TopK {
         self.bound_sqrt = f32::INFINITY;
     }
 
-    /// The largest kept squared distance once `k` are kept.
+    /// The largest kept squared distance once `k` are kept (an offer
+    /// beyond it is refused, so callers may skip it).
+    #[inline]
     fn bound(&self) -> f32 {
         if self.items.len() < self.k {
             f32::INFINITY
@@ -101,6 +103,7 @@ impl TopK {
         }
     }
 
+    #[inline]
     fn offer(&mut self, d2: f32, i: u32) {
         let key = (d2, i);
         let less = |a: &(f32, u32), b: &(f32, u32)| a.0 < b.0 || (a.0 == b.0 && a.1 < b.1);
@@ -277,12 +280,12 @@ impl ObsLayout {
         let mut reach = r.min(scratch.reach[i][0]);
         loop {
             top.reset(self.config.max_agents);
-            sim.agent_grid().for_each_in_box(
+            // The grid holds the current positions (rebuilt by the step's metrics).
+            sim.agent_grid().for_each_in_box_xy(
                 [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
-                |j| {
-                    let o = &states[j];
-                    let d2 = (o.x - me.x).powi(2) + (o.y - me.y).powi(2);
-                    if j != i && d2 <= reach * reach {
+                |j, x, y| {
+                    let d2 = (x - me.x).powi(2) + (y - me.y).powi(2);
+                    if j != i && d2 <= reach * reach && d2 <= top.bound() {
                         top.offer(d2, j as u32);
                     }
                 },

@@ -374,8 +374,9 @@ impl Simulator {
         let mut next = std::mem::take(&mut self.next);
         next.clear();
         next.extend_from_slice(&self.states);
-
-        self.rebuild_grid();
+        // The agent grid already holds `self.states`: the metrics of the
+        // last step (or of the reset) rebuilt it, and nothing moves agents
+        // in between.
         let (mut waiting, mut cleared_at) = (
             std::mem::take(&mut self.waiting),
             std::mem::take(&mut self.cleared_at),

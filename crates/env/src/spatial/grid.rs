@@ -26,6 +26,9 @@ pub struct PointGrid {
     starts: Vec<u32>,
     /// Item indices, cell after cell, in the order they were given within a cell.
     items: Vec<u32>,
+    /// The position of each of `items`, `[items]`, so that a query can
+    /// test distances without reading the caller's states.
+    items_xy: Vec<[f32; 2]>,
     /// The points of the last rebuild: `(item, x, y)`.
     points: Vec<(u32, f32, f32)>,
 }
@@ -89,6 +92,7 @@ impl PointGrid {
             self.starts[k] += self.starts[k - 1];
         }
         self.items.resize(self.points.len(), 0);
+        self.items_xy.resize(self.points.len(), [0.0; 2]);
         // Fill each cell from its end backwards, walking the points in
         // reverse, so that a cell keeps the points' order.
         for p in (0..self.points.len()).rev() {
@@ -96,18 +100,32 @@ impl PointGrid {
             let k = self.flat(self.key(x, y)) + 1;
             self.starts[k] -= 1;
             self.items[self.starts[k] as usize] = i;
+            self.items_xy[self.starts[k] as usize] = [x, y];
         }
         // starts[k + 1] now holds where cell k begins; shift back by one.
         self.starts.rotate_left(1);
         self.starts[ncell] = self.points.len() as u32;
     }
 
-    /// Calls `f(item)` for every item in the cells that the box
-    /// `[x0, y0, x1, y1]` touches (a superset of the items inside it), in a
-    /// deterministic order (column by column, rows upwards).
-    pub fn for_each_in_box(&self, b: [f32; 4], mut f: impl FnMut(usize)) {
-        if self.dims.0 == 0 {
+    /// [`PointGrid::for_each_in_box`] with each item's position:
+    /// `f(item, x, y)`, in the same order.
+    pub fn for_each_in_box_xy(&self, b: [f32; 4], mut f: impl FnMut(usize, f32, f32)) {
+        let Some((gx0, gx1, gy0, gy1)) = self.columns(b) else {
             return;
+        };
+        for gx in gx0..=gx1 {
+            let (a, z) = (self.flat((gx, gy0)), self.flat((gx, gy1)));
+            let range = self.starts[a] as usize..self.starts[z + 1] as usize;
+            for (&i, &[x, y]) in self.items[range.clone()].iter().zip(&self.items_xy[range]) {
+                f(i as usize, x, y);
+            }
+        }
+    }
+
+    /// The columns and rows of cells that box `b` touches, clamped to the grid.
+    fn columns(&self, b: [f32; 4]) -> Option<(i32, i32, i32, i32)> {
+        if self.dims.0 == 0 {
+            return None;
         }
         let (lo, hi) = (self.key(b[0], b[1]), self.key(b[2], b[3]));
         let (gx0, gx1) = (
@@ -118,9 +136,16 @@ impl PointGrid {
             lo.1.max(self.origin.1),
             hi.1.min(self.origin.1 + self.dims.1 - 1),
         );
-        if gx0 > gx1 || gy0 > gy1 {
+        (gx0 <= gx1 && gy0 <= gy1).then_some((gx0, gx1, gy0, gy1))
+    }
+
+    /// Calls `f(item)` for every item in the cells that the box
+    /// `[x0, y0, x1, y1]` touches (a superset of the items inside it), in a
+    /// deterministic order (column by column, rows upwards).
+    pub fn for_each_in_box(&self, b: [f32; 4], mut f: impl FnMut(usize)) {
+        let Some((gx0, gx1, gy0, gy1)) = self.columns(b) else {
             return;
-        }
+        };
         for gx in gx0..=gx1 {
             let (a, z) = (self.flat((gx, gy0)), self.flat((gx, gy1)));
             for &i in &self.items[self.starts[a] as usize..self.starts[z + 1] as usize] {
