@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use mdgsim_env::builtin::{Family, generate_with_density};
+use mdgsim_env::builtin::{Family, generate_with_density, tiled};
 use mdgsim_env::sim::{BackgroundMode, BatchSimulator, SimConfig, Simulator};
 use mdgsim_env::{Scenario, load_scenario};
 
@@ -89,7 +89,7 @@ fn bench_scaling(c: &mut Criterion) {
     let scenes = [0.5f32, 1.0, 2.0]
         .into_iter()
         .map(|d| generate_with_density(Family::Highway, 2, d))
-        .chain([0usize, 1, 3].map(|c| with_copies(&densest, c, true)));
+        .chain([0usize, 1, 3].map(|c| tiled(&densest, c, true, 150.0)));
     for (k, s) in scenes.enumerate() {
         let s = Arc::new(s);
         let config = SimConfig::reactive();
@@ -105,67 +105,14 @@ fn bench_scaling(c: &mut Criterion) {
     group.finish();
 }
 
-/// `s` with `copies` extra copies of its map, each shifted 150 m further
-/// north (new feature ids), so that map size grows; with `traffic`, the
-/// tracks are copied along (new track ids), so that agents grow too.
-fn with_copies(s: &Scenario, copies: usize, traffic: bool) -> Scenario {
-    let mut out = s.clone();
-    for k in 1..=copies {
-        let dy = 150.0 * k as f32;
-        let id = |i: i64| i + 100_000 * k as i64;
-        let shift =
-            |pts: &mut Vec<mdgsim_env::scenario::MapPoint>| pts.iter_mut().for_each(|p| p.y += dy);
-        for l in &s.map.lanes {
-            let mut l = l.clone();
-            l.id = id(l.id);
-            l.entry_lanes.iter_mut().for_each(|e| *e = id(*e));
-            l.exit_lanes.iter_mut().for_each(|e| *e = id(*e));
-            for n in l.left_neighbors.iter_mut().chain(&mut l.right_neighbors) {
-                n.feature_id = id(n.feature_id);
-                n.boundaries
-                    .iter_mut()
-                    .for_each(|b| b.boundary_feature_id = id(b.boundary_feature_id));
-            }
-            for b in l.left_boundaries.iter_mut().chain(&mut l.right_boundaries) {
-                b.boundary_feature_id = id(b.boundary_feature_id);
-            }
-            shift(&mut l.polyline);
-            out.map.lanes.push(l);
-        }
-        for e in &s.map.road_edges {
-            let mut e = e.clone();
-            e.id = id(e.id);
-            shift(&mut e.polyline);
-            out.map.road_edges.push(e);
-        }
-        for r in &s.map.road_lines {
-            let mut r = r.clone();
-            r.id = id(r.id);
-            shift(&mut r.polyline);
-            out.map.road_lines.push(r);
-        }
-        if traffic {
-            for t in &s.tracks {
-                let mut t = t.clone();
-                t.id = id(t.id);
-                t.states
-                    .iter_mut()
-                    .filter(|st| st.valid)
-                    .for_each(|st| st.y += dy);
-                out.tracks.push(t);
-            }
-        }
-    }
-    out
-}
-
 /// A built-in highway with about 128 or more tracks: two copies of a dense
 /// highway side by side (one highway saturates at about 85 vehicles).
 fn big_highway() -> Arc<Scenario> {
-    Arc::new(with_copies(
+    Arc::new(tiled(
         &generate_with_density(Family::Highway, 1, 4.0),
         1,
         true,
+        150.0,
     ))
 }
 
@@ -174,7 +121,7 @@ fn bench_map_scaling(c: &mut Criterion) {
     group.sample_size(10);
     let base = generate_with_density(Family::Highway, 2, 2.0);
     for copies in [1usize, 3, 7, 15, 21] {
-        let s = Arc::new(with_copies(&base, copies, false));
+        let s = Arc::new(tiled(&base, copies, false, 150.0));
         let config = SimConfig::reactive();
         group.throughput(Throughput::Elements(agent_steps(&s, &config)));
         let mut sim = Simulator::new(s.clone(), config).unwrap();

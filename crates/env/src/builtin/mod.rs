@@ -14,7 +14,10 @@ mod map_builder;
 pub mod recorder;
 mod roundabout;
 mod shapes;
+mod tiling;
 mod tjunction;
+
+pub use tiling::tiled;
 
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
