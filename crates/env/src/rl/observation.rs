@@ -295,7 +295,8 @@ impl ObsLayout {
             }
             reach = (2.0 * reach).min(r);
         }
-        scratch.reach[i][0] = (top.bound_sqrt + REACH_MARGIN_M).clamp(AGENT_SEARCH_START_M, r);
+        scratch.reach[i][0] =
+            (top.bound_sqrt + REACH_MARGIN_M).clamp(AGENT_SEARCH_START_M.min(r), r);
         let types = &sim.scenario().tracks;
         for (k, &(_, j)) in top.items.iter().enumerate() {
             let o: &TrackState = &states[j as usize];
@@ -351,7 +352,7 @@ impl ObsLayout {
             }
             reach = (2.0 * reach).min(r);
         }
-        scratch.reach[i][1] = (top.bound_sqrt + REACH_MARGIN_M).clamp(MAP_SEARCH_START_M, r);
+        scratch.reach[i][1] = (top.bound_sqrt + REACH_MARGIN_M).clamp(MAP_SEARCH_START_M.min(r), r);
         let signals = sim.map_index().signals.get(sim.t());
         let pts = chunks.points_per_chunk();
         for (k, &(_, c)) in top.items.iter().enumerate() {

@@ -109,6 +109,38 @@ fn observations_stay_in_bounds_and_are_ego_centric() {
 }
 
 #[test]
+fn search_radii_below_the_first_search_box_observe_within_them() {
+    // Radii smaller than where the nearest-agent and map-piece searches
+    // start (20 and 12 m) once panicked on the search's clamp.
+    let s = Arc::new(generate(Family::Intersection, 2));
+    let mut c = config(BackgroundMode::Idm);
+    c.obs.agent_radius_m = 5.0;
+    c.obs.map_radius_m = 3.0;
+    let mut e = env(&s, c);
+    let a = e.layout().agents;
+    let n = e.agents().len();
+    for _ in 0..20 {
+        let o = observe(&mut e);
+        let me = e.sim().states()[e.agents()[0]];
+        if o[a] == 1.0 {
+            assert!(
+                o[a + 1].hypot(o[a + 2]) <= 5.0 + 1e-3,
+                "observed beyond the radius"
+            );
+        }
+        let others = e.sim().states().iter().enumerate().filter(|(j, st)| {
+            *j != e.agents()[0] && st.valid && (st.x - me.x).hypot(st.y - me.y) <= 5.0
+        });
+        assert_eq!(
+            o[a] == 1.0,
+            others.count() > 0,
+            "the nearest agent within 5 m"
+        );
+        e.step(&vec![0.0; n * 2]).unwrap();
+    }
+}
+
+#[test]
 fn rejected_steps_change_nothing_and_finished_agents_are_ignored() {
     let s = Arc::new(generate(Family::Intersection, 2));
     let mut e = env(&s, config(BackgroundMode::Log));
