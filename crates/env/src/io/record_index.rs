@@ -117,8 +117,13 @@ impl RecordIndex {
         }
         let index = Self::build(shard, size, mtime_ns)?;
         // Best effort: a dataset on a read-only disk with no writable
-        // cache directory is indexed again at each open.
+        // cache directory is indexed again at each open. A directory whose
+        // mode grants no one write access is left alone even where the
+        // process could write (as root can).
         for p in &candidates {
+            if p.parent().is_some_and(read_only_dir) {
+                continue;
+            }
             if index.write_file(p).is_ok() {
                 break;
             }
@@ -353,6 +358,11 @@ pub fn index_paths(shard: &Path, location: &IndexLocation) -> Vec<PathBuf> {
             vec![beside, default_cache_dir().join("index").join(key)]
         }
     }
+}
+
+/// Whether `dir` exists and its mode grants no one write access.
+fn read_only_dir(dir: &Path) -> bool {
+    std::fs::metadata(dir).is_ok_and(|m| m.permissions().readonly())
 }
 
 /// Whether the file at `path` starts with the gzip magic bytes.
