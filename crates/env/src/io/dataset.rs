@@ -201,15 +201,29 @@ impl Shared {
         }
         cache.loading.insert(k);
         drop(cache);
+        // Cleared however decoding ends (a panic included), so that no
+        // waiter waits forever.
+        let loading = Loading { shared: self, k };
         let out = self.decode(k);
-        let mut cache = self.cache();
-        cache.loading.remove(&k);
         if let Ok(s) = &out {
-            cache.insert(k, s.clone());
+            self.cache().insert(k, s.clone());
         }
-        drop(cache);
-        self.ready.notify_all();
+        drop(loading);
         Some(out)
+    }
+}
+
+/// Marks scenario `k` as being decoded; dropping it clears the mark and
+/// wakes the threads waiting for `k`.
+struct Loading<'a> {
+    shared: &'a Shared,
+    k: usize,
+}
+
+impl Drop for Loading<'_> {
+    fn drop(&mut self) {
+        self.shared.cache().loading.remove(&self.k);
+        self.shared.ready.notify_all();
     }
 }
 

@@ -84,6 +84,37 @@ fn the_same_scenarios_in_the_same_order_as_eager_loading() {
     }
 }
 
+#[test]
+fn threads_reading_at_once_get_the_same_scenarios() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.tfrecord");
+    let b = dir.path().join("b.tfrecord.gz");
+    write_scenarios(&a, &scenes(6, 0), false).unwrap();
+    write_scenarios(&b, &scenes(5, 30), true).unwrap();
+    let paths = vec![a, b];
+    let want = eager(&paths);
+    let config = DatasetConfig {
+        cache_scenarios: 3,
+        prefetch: 2,
+        ..in_dir(dir.path())
+    };
+    let ds = ScenarioDataset::open(&paths, &config).unwrap();
+    std::thread::scope(|s| {
+        for t in 0..4usize {
+            let (ds, want) = (&ds, &want);
+            s.spawn(move || {
+                for round in 0..3 {
+                    for j in 0..want.len() {
+                        let k = (j * (2 * t + 1) + round) % want.len();
+                        assert_eq!(*ds.get(k).unwrap(), want[k], "thread {t}, scenario {k}");
+                    }
+                }
+            });
+        }
+    });
+    assert!(ds.cached() <= 3);
+}
+
 /// The byte offset of record `k` in an uncompressed TFRecord file.
 fn offset_of(path: &Path, k: usize) -> usize {
     let bytes = std::fs::read(path).unwrap();
