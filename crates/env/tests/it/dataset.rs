@@ -241,23 +241,22 @@ fn an_index_that_no_longer_matches_its_shard_is_rebuilt() {
     );
 }
 
+#[cfg(unix)]
 #[test]
 fn a_read_only_data_directory_gets_no_index_file() {
+    use std::os::unix::fs::PermissionsExt;
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     std::fs::create_dir(&data).unwrap();
     let path = data.join("shard.tfrecord");
     write_scenarios(&path, &scenes(2, 0), false).unwrap();
-    let mut mode = std::fs::metadata(&data).unwrap().permissions();
-    mode.set_readonly(true);
-    std::fs::set_permissions(&data, mode.clone()).unwrap();
+    std::fs::set_permissions(&data, std::fs::Permissions::from_mode(0o555)).unwrap();
     // No cache dir given: beside the shard is skipped (the index goes to
     // the user cache directory, or nowhere).
     let location = IndexLocation::default();
     let beside = index_paths(&path, &location)[0].clone();
     let opened = RecordIndex::open(&path, &location).map(|i| i.records());
-    mode.set_readonly(false);
-    std::fs::set_permissions(&data, mode).unwrap();
+    std::fs::set_permissions(&data, std::fs::Permissions::from_mode(0o755)).unwrap();
     assert_eq!(opened.unwrap(), 2);
     assert!(
         !beside.exists(),
