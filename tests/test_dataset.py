@@ -154,3 +154,18 @@ def test_bad_dataset_arguments_are_config_errors(tmp_path: Path) -> None:
     junk.write_bytes(b"not a tfrecord file")
     with pytest.raises(mdgsim.MdgsimError, match="junk.tfrecord"):
         mdgsim.ScenarioDataset(junk)
+
+
+def test_a_large_dataset_needs_max_agents_unless_the_selectors_bound_it(tmp_path: Path) -> None:
+    path = tmp_path / "shard.tfrecord"
+    mdgsim.save_scenarios(path, [mdgsim.embedded("t_junction", k) for k in range(2)])
+    big = mdgsim.ScenarioDataset([path] * 150)  # 300 scenarios
+    with pytest.raises(ConfigError, match="set max_agents"):
+        mdgsim.parallel_env(scenarios=big, controlled="all_valid")
+    env = mdgsim.parallel_env(scenarios=big, controlled="all_valid", max_agents=12)
+    env.reset(seed=0)
+    assert len(env.possible_agents) == 12 and env.agents
+    # A small dataset is counted (each scenario decoded once).
+    small = mdgsim.parallel_env(scenarios=mdgsim.ScenarioDataset(path), controlled="all_valid")
+    valid_now = max(int(s.valid()[:, s.current_time_index].sum()) for s in mdgsim.load_scenarios(path))
+    assert len(small.possible_agents) == valid_now
