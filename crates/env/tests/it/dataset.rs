@@ -34,13 +34,18 @@ fn in_dir(dir: &Path) -> DatasetConfig {
     }
 }
 
+/// A plain shard of `plain` scenarios and a gzip one of `gzip`, in `dir`.
+fn two_shards(dir: &Path, plain: usize, gzip: usize) -> (PathBuf, PathBuf) {
+    let (a, b) = (dir.join("a.tfrecord"), dir.join("b.tfrecord.gz"));
+    write_scenarios(&a, &scenes(plain, 0), false).unwrap();
+    write_scenarios(&b, &scenes(gzip, 100), true).unwrap();
+    (a, b)
+}
+
 #[test]
 fn the_same_scenarios_in_the_same_order_as_eager_loading() {
     let dir = tempfile::tempdir().unwrap();
-    let a = dir.path().join("a.tfrecord");
-    let b = dir.path().join("b.tfrecord.gz");
-    write_scenarios(&a, &scenes(5, 0), false).unwrap();
-    write_scenarios(&b, &scenes(4, 100), true).unwrap();
+    let (a, b) = two_shards(dir.path(), 5, 4);
     let paths = vec![a.clone(), b.clone(), a.clone()];
     let want = eager(&paths);
     // `load_scenario` reads a plain shard's records at their indexed offsets.
@@ -87,10 +92,7 @@ fn the_same_scenarios_in_the_same_order_as_eager_loading() {
 #[test]
 fn threads_reading_at_once_get_the_same_scenarios() {
     let dir = tempfile::tempdir().unwrap();
-    let a = dir.path().join("a.tfrecord");
-    let b = dir.path().join("b.tfrecord.gz");
-    write_scenarios(&a, &scenes(6, 0), false).unwrap();
-    write_scenarios(&b, &scenes(5, 30), true).unwrap();
+    let (a, b) = two_shards(dir.path(), 6, 5);
     let paths = vec![a, b];
     let want = eager(&paths);
     let config = DatasetConfig {
@@ -126,6 +128,22 @@ fn offset_of(path: &Path, k: usize) -> usize {
     at
 }
 
+/// Reading scenario `k` of `ds` fails with a CRC mismatch of `which`
+/// (`"payload CRC"` or `"length CRC"`) naming `file` and the record.
+fn assert_corrupt(ds: &ScenarioDataset, k: usize, file: &str, which: &str) {
+    match ds.get(k) {
+        Err(e @ Error::CorruptRecord { .. }) => {
+            let msg = e.to_string();
+            let record = format!("record {k}");
+            assert!(
+                msg.contains(file) && msg.contains(&record) && msg.contains(which),
+                "{msg}"
+            );
+        }
+        other => panic!("expected a {which} mismatch at record {k}, got {other:?}"),
+    }
+}
+
 #[test]
 fn a_corrupt_record_is_reported_with_its_file_and_record_when_reached() {
     let dir = tempfile::tempdir().unwrap();
@@ -144,30 +162,12 @@ fn a_corrupt_record_is_reported_with_its_file_and_record_when_reached() {
         assert_eq!(*ds.get(k).unwrap(), want[k]);
     }
     let file = path.display().to_string();
-    match ds.get(2) {
-        Err(e @ Error::CorruptRecord { .. }) => {
-            let msg = e.to_string();
-            assert!(
-                msg.contains(&file) && msg.contains("record 2") && msg.contains("payload CRC"),
-                "{msg}"
-            );
-        }
-        other => panic!("expected a corrupt payload, got {other:?}"),
-    }
-    match ds.get(4) {
-        Err(e @ Error::CorruptRecord { .. }) => {
-            let msg = e.to_string();
-            assert!(
-                msg.contains(&file) && msg.contains("record 4") && msg.contains("length CRC"),
-                "{msg}"
-            );
-        }
-        other => panic!("expected a corrupt length, got {other:?}"),
-    }
-    // A truncated shard: the last record is cut short.
+    assert_corrupt(&ds, 2, &file, "payload CRC");
+    assert_corrupt(&ds, 4, &file, "length CRC");
+    // A truncated shard: the same bytes cut short inside record 3.
     let cut = dir.path().join("cut.tfrecord");
-    let good = std::fs::read(dir.path().join("shard.tfrecord")).unwrap();
-    std::fs::write(&cut, &good[..offset_of(&path, 3) + 30]).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&cut, &bytes[..offset_of(&path, 3) + 30]).unwrap();
     let ds = ScenarioDataset::open(std::slice::from_ref(&cut), &in_dir(dir.path())).unwrap();
     assert_eq!(ds.len(), 4);
     assert!(ds.get(1).is_ok());
