@@ -77,12 +77,14 @@ class ScenarioPool:
         """The files the pool decodes on demand, or ``None``."""
         return self._dataset
 
-    def core_source(self) -> object:
-        """What a batched core env draws from: the dataset's core (decoded
-        on demand) or every scenario (built-ins generated now)."""
+    def batch_source(self) -> tuple[ScenarioDataset | list[Scenario], object]:
+        """What a batched env draws from: ``(scenarios, core)``, the dataset
+        and its core (decoded on demand), or every scenario twice over
+        (built-ins generated now, once)."""
         if self._dataset is not None:
-            return self._dataset._core
-        return self.all()
+            return self._dataset, self._dataset._core
+        scenarios = self.all()
+        return scenarios, scenarios
 
     def __getstate__(self) -> dict[str, object]:
         # Generated built-ins are not pickled: the copy regenerates them; a

@@ -87,11 +87,10 @@ class VectorEnv:
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
             raise ConfigError(f"seed must be an int in [0, 2**64), got {seed!r}")
         self.config = EnvConfig.build(config, **kwargs)
-        pool = ScenarioPool(self.config.scenarios)
         # A dataset is decoded on demand (each scenario checked when a scene
         # first draws it); other sources are all prepared and checked now.
-        self.scenarios = pool.dataset if pool.dataset is not None else pool.all()
-        self._core = _core.VecEnv(pool.core_source(), self.config.to_core(), num_envs, agents_per_env, seed, threads)
+        self.scenarios, source = ScenarioPool(self.config.scenarios).batch_source()
+        self._core = _core.VecEnv(source, self.config.to_core(), num_envs, agents_per_env, seed, threads)
         self._seed = seed
         self.num_envs = num_envs
         self.agents_per_env = agents_per_env
@@ -139,12 +138,11 @@ class VectorEnv:
     def __setstate__(self, state: dict[str, Any]) -> None:
         snapshot = state.pop("_snapshot")
         self.__dict__.update(state)
-        pool = ScenarioPool(self.config.scenarios)
-        self.scenarios = pool.dataset if pool.dataset is not None else pool.all()
+        self.scenarios, source = ScenarioPool(self.config.scenarios).batch_source()
         self._core = None
         if snapshot is not None:
             core = _core.VecEnv(
-                pool.core_source(), self.config.to_core(), self.num_envs, self.agents_per_env, self._seed, self.threads
+                source, self.config.to_core(), self.num_envs, self.agents_per_env, self._seed, self.threads
             )
             core.restore(self._seed, snapshot)
             self._core = core

@@ -380,8 +380,12 @@ impl ScenarioSource for ScenarioDataset {
         ScenarioDataset::len(self)
     }
 
+    /// Scenario `index`, without [`ScenarioDataset::get`]'s read-ahead: a
+    /// consumer of a source says what comes next with
+    /// [`ScenarioSource::prefetch`] (a batch draws scenarios at random).
     fn get(&self, index: usize) -> Result<Arc<Scenario>> {
-        ScenarioDataset::get(self, index)
+        self.check(index)?;
+        self.shared.fetch(index, true).expect("fetch waits")
     }
 
     fn prefetch(&self, indices: &[usize]) {

@@ -11,17 +11,16 @@
 //! the file rewritten.
 
 use std::fs::File;
-use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::io::{BufReader, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::time::UNIX_EPOCH;
 
-use super::tfrecord::{TfRecordReader, masked_crc32c};
+use super::tfrecord::{GZIP_MAGIC, TfRecordReader, masked_crc32c, read_full};
 use super::womd::decode_scenario;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 
 const MAGIC: &[u8; 8] = b"MDGSIDX1";
-const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
 /// The smallest TFRecord record (an empty payload): 8 + 4 + 4 bytes.
 const MIN_RECORD: u64 = 16;
 const HEADER: usize = 8 + 8 + 8 + 1 + 8 + 8;
@@ -134,12 +133,6 @@ impl RecordIndex {
     /// Indexes `shard` by reading its record headers (and, for gzip, the
     /// decompressed stream); payloads are not read from an uncompressed shard.
     pub fn build(shard: &Path, size: u64, mtime_ns: i64) -> Result<Self> {
-        let file = File::open(shard).map_err(|e| Error::io(shard, e))?;
-        let mut r = BufReader::with_capacity(1 << 12, file);
-        let mut head = [0u8; 2];
-        let n = read_up_to(&mut r, &mut head).map_err(|e| Error::io(shard, e))?;
-        r.seek(SeekFrom::Start(0))
-            .map_err(|e| Error::io(shard, e))?;
         let mut index = Self {
             kind: ShardKind::TfRecord,
             offsets: Vec::new(),
@@ -148,11 +141,12 @@ impl RecordIndex {
             size,
             mtime_ns,
         };
-        if n == 2 && head == GZIP_MAGIC {
+        if is_gzip(shard)? {
             index.kind = ShardKind::GzipTfRecord;
             index.build_gzip(shard)?;
         } else {
-            index.build_plain(shard, r)?;
+            let file = File::open(shard).map_err(|e| Error::io(shard, e))?;
+            index.build_plain(shard, BufReader::with_capacity(1 << 12, file))?;
         }
         Ok(index)
     }
@@ -161,7 +155,7 @@ impl RecordIndex {
         let mut offset = 0u64;
         loop {
             let mut header = [0u8; 12];
-            let n = read_up_to(&mut r, &mut header).map_err(|e| Error::io(shard, e))?;
+            let n = read_full(&mut r, &mut header).map_err(|e| Error::io(shard, e))?;
             if n == 0 {
                 return Ok(());
             }
@@ -369,7 +363,7 @@ fn read_only_dir(dir: &Path) -> bool {
 pub fn is_gzip(path: &Path) -> Result<bool> {
     let mut head = [0u8; 2];
     let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
-    let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
+    let n = read_full(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
     Ok(n == 2 && head == GZIP_MAGIC)
 }
 
@@ -381,17 +375,4 @@ pub(crate) fn changed(shard: &Path, record: usize, what: &str) -> Error {
             "record {record}: {what}: the shard changed since it was indexed; open it again"
         ),
     }
-}
-
-fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut n = 0;
-    while n < buf.len() {
-        match r.read(&mut buf[n..]) {
-            Ok(0) => break,
-            Ok(k) => n += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(n)
 }

@@ -11,7 +11,8 @@ use std::path::Path;
 use crate::error::{CrcKind, Error, Result};
 
 const MASK_DELTA: u32 = 0xa282_ead8;
-const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+/// The first two bytes of a gzip stream.
+pub(crate) const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
 
 /// The masked CRC-32C that TFRecord stores.
 pub fn masked_crc32c(bytes: &[u8]) -> u32 {
@@ -48,7 +49,7 @@ impl TfRecordReader<Box<dyn Read + Send>> {
 }
 
 /// Reads until `buf` is full or the stream ends; returns the bytes read.
-fn read_full(r: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
+pub(crate) fn read_full(r: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
     let mut n = 0;
     while n < buf.len() {
         match r.read(&mut buf[n..]) {
