@@ -5,16 +5,22 @@
 //! The paper preset takes seconds per scene here, so the whole run takes
 //! several minutes; `-- cpu_small` runs the small preset only.
 //!
+//! The `mdg_replan` group splits one closed-loop replan of the shipped
+//! checkpoint at its batch shape for 64 driven vehicles (4 scenes of 32
+//! rows) into the encoder's pass and one denoising step.
+//!
 //! `cargo bench -p mdgsim-policy --bench inference`
 
 mod common;
 
 use std::hint::black_box;
+use std::path::Path;
 
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use criterion::{Criterion, Throughput, criterion_group};
 use mdgsim_policy::data::sources::BuiltinScenes;
+use mdgsim_policy::model::checkpoint;
 use mdgsim_policy::train::trainer::Trainer;
 use mdgsim_policy::{Mdg, MdgConfig, Schedule};
 
@@ -54,6 +60,41 @@ fn bench_inference(c: &mut Criterion) {
     group.finish();
 }
 
+/// One replan's model work for 64 driven vehicles: 4 scenes of the shipped
+/// checkpoint's 32 rows (the closed-loop controller's groups of 16 driven
+/// rows and 16 context rows) of dense built-in scenes.
+fn bench_replan(c: &mut Criterion) {
+    let dev = Device::Cpu;
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../python/mdgsim/weights/mdg_cpu_small.safetensors");
+    let model = checkpoint::load_model(&file).unwrap().0;
+    let config = model.config.clone();
+    let builtin = BuiltinScenes {
+        densities: vec![4.0],
+        ..Default::default()
+    };
+    let scenes = builtin.batch(0, 4, &config).unwrap();
+    let prepared = model.prepare(&scenes, &dev).unwrap();
+    let (n, ta, k) = (config.agents, config.action_steps(), config.levels as u8);
+    let schedule = Schedule::one_step(n, ta, k);
+    let ctx = model.context(&prepared).unwrap();
+    let rows = prepared.scenes() * n;
+    let z = candle_core::Tensor::zeros((rows, ta, 2), DType::F32, &dev).unwrap();
+    let levels = vec![k; rows * ta];
+    let mut group = c.benchmark_group("mdg_replan");
+    group.sample_size(10);
+    group.bench_function("encoder/4_scenes", |b| {
+        b.iter(|| black_box(model.context(&prepared).unwrap()))
+    });
+    group.bench_function("denoise_step/4_scenes", |b| {
+        b.iter(|| black_box(model.denoise(&z, &levels, &ctx, prepared.scenes()).unwrap()))
+    });
+    group.bench_function("one_step_sample/4_scenes", |b| {
+        b.iter(|| black_box(model.sample(&prepared, &schedule, 0).unwrap()))
+    });
+    group.finish();
+}
+
 fn bench_training(c: &mut Criterion) {
     let dev = Device::Cpu;
     let config = MdgConfig::cpu_small();
@@ -71,7 +112,7 @@ fn bench_training(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_inference, bench_training);
+criterion_group!(benches, bench_inference, bench_replan, bench_training);
 
 /// Runs in the extension's environment ([`common::run_in_extension_env`]).
 fn main() {

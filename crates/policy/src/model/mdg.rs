@@ -219,7 +219,9 @@ impl Mdg {
             .collect()
     }
 
-    pub(crate) fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
+    /// The encoder's pass over a prepared batch: what every denoising
+    /// step of a sample reads (agent and map tokens, relations, masks).
+    pub fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
         let (tokens, rel) = self.encoder.forward(&p.batch)?;
         DenoiserContext::new(
             &tokens,

@@ -411,8 +411,10 @@ impl Mdg {
         Ok(z.reshape((b, n, ta, 2))?)
     }
 
-    /// The denoiser's clean estimate of `z` `[B * N, T_a, 2]` under `levels`.
-    fn denoise(
+    /// The denoiser's clean estimate of `z` `[B * N, T_a, 2]` (normalised
+    /// actions) under `levels` `[B * N * T_a]`, reading `ctx` of a batch of
+    /// `b` scenes: one denoising step.
+    pub fn denoise(
         &self,
         z: &Tensor,
         levels: &[u8],
