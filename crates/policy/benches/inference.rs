@@ -77,17 +77,17 @@ fn bench_replan(c: &mut Criterion) {
     let prepared = model.prepare(&scenes, &dev).unwrap();
     let (n, ta, k) = (config.agents, config.action_steps(), config.levels as u8);
     let schedule = Schedule::one_step(n, ta, k);
-    let ctx = model.context(&prepared).unwrap();
+    let ctx = model.contexts(&prepared).unwrap();
     let rows = prepared.scenes() * n;
     let z = candle_core::Tensor::zeros((rows, ta, 2), DType::F32, &dev).unwrap();
     let levels = vec![k; rows * ta];
     let mut group = c.benchmark_group("mdg_replan");
     group.sample_size(10);
     group.bench_function("encoder/4_scenes", |b| {
-        b.iter(|| black_box(model.context(&prepared).unwrap()))
+        b.iter(|| black_box(model.contexts(&prepared).unwrap()))
     });
     group.bench_function("denoise_step/4_scenes", |b| {
-        b.iter(|| black_box(model.denoise(&z, &levels, &ctx, prepared.scenes()).unwrap()))
+        b.iter(|| black_box(model.denoise(&z, &levels, &ctx).unwrap()))
     });
     group.bench_function("one_step_sample/4_scenes", |b| {
         b.iter(|| black_box(model.sample(&prepared, &schedule, 0).unwrap()))

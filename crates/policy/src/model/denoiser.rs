@@ -105,6 +105,13 @@ impl DenoiserContext {
     }
 }
 
+impl DenoiserContext {
+    /// Scenes `B` this context covers.
+    pub fn scenes(&self) -> Result<usize> {
+        Ok(self.agent_tokens.dim(0)?)
+    }
+}
+
 /// The denoiser.
 #[derive(Clone, Debug)]
 pub struct Denoiser {

@@ -140,6 +140,25 @@ impl SceneBatch {
     }
 }
 
+impl SceneBatch {
+    /// Scene `i` of the batch on its own (a batch of one).
+    pub fn scene(&self, i: usize) -> Result<Self> {
+        let one = |t: &Tensor| -> Result<Tensor> { Ok(t.narrow(0, i, 1)?) };
+        Ok(Self {
+            history: one(&self.history)?,
+            agent_type: one(&self.agent_type)?,
+            polylines: one(&self.polylines)?,
+            polyline_type: one(&self.polyline_type)?,
+            polyline_signal: one(&self.polyline_signal)?,
+            route: self.route.as_ref().map(one).transpose()?,
+            signal_state: self.signal_state.as_ref().map(one).transpose()?,
+            relations: one(&self.relations)?,
+            attend: one(&self.attend)?,
+            valid: vec![self.valid[i].clone()],
+        })
+    }
+}
+
 /// One query-centric layer: pre-norm relative self-attention and feed-forward.
 #[derive(Clone, Debug)]
 struct EncoderLayer {

@@ -233,6 +233,30 @@ impl Mdg {
         )
     }
 
+    /// [`Mdg::context`] of each scene of `p` on its own, the scenes spread
+    /// over rayon's threads: `[B]` contexts of one scene each, what
+    /// sampling reads. Every value equals the batch's own (a scene's
+    /// products, norms and softmaxes do not depend on the other scenes).
+    pub fn contexts(&self, p: &Prepared) -> Result<Vec<DenoiserContext>> {
+        use rayon::prelude::*;
+        let n = self.config.agents;
+        (0..p.scenes)
+            .into_par_iter()
+            .map(|i| {
+                let batch = p.batch.scene(i)?;
+                let (tokens, rel) = self.encoder.forward(&batch)?;
+                DenoiserContext::new(
+                    &tokens,
+                    &rel,
+                    &batch.attend,
+                    &p.state.narrow(0, i * n, n)?,
+                    &p.lengths.narrow(0, i * n, n)?,
+                    &self.config,
+                )
+            })
+            .collect()
+    }
+
     /// The training loss of a prepared batch under noise levels `levels`
     /// (`[B * N * T_a]`, e.g. from [`crate::training_masks`]) and noise `eps`
     /// `[B * N, T_a, 2]`.

@@ -261,7 +261,7 @@ impl Mdg {
     /// them to the next mask. Returns normalised actions `[B, N, T_a, 2]`,
     /// deterministic for `seed`.
     pub fn sample(&self, p: &Prepared, schedule: &Schedule, seed: u64) -> Result<Tensor> {
-        let ctx = self.context(p)?;
+        let ctx = self.contexts(p)?;
         let opts = SampleOptions::with_seeds(schedule.clone(), vec![seed]);
         self.sample_in(p, &ctx, &opts, seed, None)
     }
@@ -303,7 +303,7 @@ impl Mdg {
         if let Some(g) = guidance.as_deref() {
             g.validate(rows)?;
         }
-        let ctx = self.context(p)?;
+        let ctx = self.contexts(p)?;
         opts.seeds
             .iter()
             .map(|&s| self.sample_in(p, &ctx, opts, s, guidance.as_deref_mut()))
@@ -313,7 +313,7 @@ impl Mdg {
     fn sample_in(
         &self,
         p: &Prepared,
-        ctx: &DenoiserContext,
+        ctx: &[DenoiserContext],
         opts: &SampleOptions,
         seed: u64,
         mut guidance: Option<&mut Guidance<'_>>,
@@ -390,7 +390,7 @@ impl Mdg {
             } else {
                 held(&levels[k])
             };
-            let mut x_hat = self.denoise(&z, &input, ctx, b)?;
+            let mut x_hat = self.denoise(&z, &input, ctx)?;
             if let Some(known) = &opts.known {
                 x_hat = put_rows(&x_hat, &known.rows, &known.actions, ta)?;
             }
@@ -412,25 +412,45 @@ impl Mdg {
     }
 
     /// The denoiser's clean estimate of `z` `[B * N, T_a, 2]` (normalised
-    /// actions) under `levels` `[B * N * T_a]`, reading `ctx` of a batch of
-    /// `b` scenes: one denoising step.
-    pub fn denoise(
-        &self,
-        z: &Tensor,
-        levels: &[u8],
-        ctx: &DenoiserContext,
-        b: usize,
-    ) -> Result<Tensor> {
+    /// actions) under `levels` `[B * N * T_a]`: one denoising step. `ctx`
+    /// covers the `B` scenes in order, each context one or more scenes
+    /// ([`Mdg::context`] of the batch or [`Mdg::contexts`], one per scene);
+    /// the contexts' rows are denoised on rayon's threads, each with the
+    /// values it would have in one batch.
+    pub fn denoise(&self, z: &Tensor, levels: &[u8], ctx: &[DenoiserContext]) -> Result<Tensor> {
+        use rayon::prelude::*;
         let (n, ta) = (self.config.agents, self.config.action_steps());
-        let lv = Tensor::from_vec(
-            levels.iter().map(|&l| u32::from(l)).collect::<Vec<_>>(),
-            (b, n, ta),
-            z.device(),
-        )?;
-        let x_hat = self
-            .denoiser
-            .forward(&z.reshape((b, n, ta, 2))?, &lv, ctx)?;
-        Ok(x_hat.reshape((b * n, ta, 2))?)
+        let mut parts = Vec::with_capacity(ctx.len());
+        let mut row = 0;
+        for c in ctx {
+            let b = c.scenes()?;
+            parts.push((c, row, b));
+            row += b * n;
+        }
+        let (rows, ..) = z.dims3()?;
+        if rows != row || levels.len() != rows * ta {
+            return Err(Error::Shape {
+                what: "denoiser input".into(),
+                expected: format!("{row} rows of {ta} steps (the contexts' scenes)"),
+                got: format!("{rows} rows, {} levels", levels.len()),
+            });
+        }
+        let out: Vec<Tensor> = parts
+            .into_par_iter()
+            .map(|(c, row, b)| -> Result<Tensor> {
+                let lv = Tensor::from_vec(
+                    levels[row * ta..(row + b * n) * ta]
+                        .iter()
+                        .map(|&l| u32::from(l))
+                        .collect::<Vec<_>>(),
+                    (b, n, ta),
+                    z.device(),
+                )?;
+                let zi = z.narrow(0, row, b * n)?.reshape((b, n, ta, 2))?;
+                Ok(self.denoiser.forward(&zi, &lv, c)?.reshape((b * n, ta, 2))?)
+            })
+            .collect::<Result<_>>()?;
+        Ok(Tensor::cat(&out, 0)?)
     }
 
     /// `x_hat` `[B * N, T_a, 2]` with the guided rows replaced by `J` of

@@ -122,3 +122,51 @@ fn dropout_changes_training_outputs_and_not_eval_outputs() {
     let y = plain.sample(&p, &s, 3).unwrap();
     assert_eq!(common::max_abs_diff(&x, &y), 0.0);
 }
+
+/// The values of `t` as bits (for bitwise comparisons).
+fn bits(t: &Tensor) -> Vec<u32> {
+    t.flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap()
+        .into_iter()
+        .map(f32::to_bits)
+        .collect()
+}
+
+#[test]
+fn scenes_encoded_and_denoised_on_their_own_equal_the_batch_bit_for_bit() {
+    // The shipped preset's sizes, where the products are large enough for
+    // the matrix kernels to block them.
+    let c = mdgsim_policy::MdgConfig::cpu_small();
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let m = Mdg::new(&c, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    let scenes = [
+        scene(&c, Family::Intersection, 3),
+        scene(&c, Family::Highway, 1),
+        scene(&c, Family::TJunction, 2),
+        scene(&c, Family::Roundabout, 4),
+    ];
+    let p = m.prepare(&scenes, &dev).unwrap();
+    let whole = m.context(&p).unwrap();
+    let each = m.contexts(&p).unwrap();
+    assert_eq!(each.len(), 4);
+    let tokens: Vec<Tensor> = each.iter().map(|x| x.agent_tokens.clone()).collect();
+    assert_eq!(
+        bits(&Tensor::cat(&tokens, 0).unwrap()),
+        bits(&whole.agent_tokens)
+    );
+    let (rows, ta) = (4 * c.agents, c.action_steps());
+    let mut rng = Rng::new(5, 0);
+    let z: Vec<f32> = (0..rows * ta * 2).map(|_| rng.normal()).collect();
+    let z = Tensor::from_vec(z, (rows, ta, 2), &dev).unwrap();
+    let levels: Vec<u8> = (0..rows * ta)
+        .map(|_| (rng.unit() * (c.levels as f32 + 1.0)).min(c.levels as f32) as u8)
+        .collect();
+    let batched = m.denoise(&z, &levels, std::slice::from_ref(&whole)).unwrap();
+    let alone = m.denoise(&z, &levels, &each).unwrap();
+    assert_eq!(bits(&alone), bits(&batched));
+    // Contexts that cover other rows than the input's are refused.
+    assert!(m.denoise(&z, &levels, &each[..3]).is_err());
+}
