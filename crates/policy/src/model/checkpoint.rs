@@ -162,15 +162,31 @@ pub fn load_model(file: &Path) -> Result<(crate::Mdg, Metadata)> {
 /// A model of `meta`'s config with the safetensors `bytes` loaded (a
 /// checkpoint held in memory, e.g. an unpickled policy); `file` names the
 /// source in errors. The config must be valid and the checksum match.
+///
+/// The model is for inference: its weights are constants, not variables,
+/// so that no operation of a forward pass records a backward graph (which
+/// would keep every intermediate tensor alive until the outputs are
+/// dropped); the values are the same. Training loads a checkpoint into its
+/// own variables ([`load`]).
 pub fn model_from_buffer(bytes: &[u8], meta: &Metadata, file: &Path) -> Result<crate::Mdg> {
     meta.config
         .validate()
         .map_err(|e| err(file, format!("the config it holds is not valid: {e}")))?;
     let vars = VarMap::new();
-    let model = crate::Mdg::new(
+    crate::Mdg::new(
         &meta.config,
         candle_nn::VarBuilder::from_varmap(&vars, candle_core::DType::F32, &Device::Cpu),
     )?;
     load_buffer(&vars, bytes, Some(meta), file)?;
-    Ok(model)
+    let constants: HashMap<String, Tensor> = vars
+        .data()
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .iter()
+        .map(|(name, var)| (name.clone(), var.as_tensor().detach()))
+        .collect();
+    crate::Mdg::new(
+        &meta.config,
+        candle_nn::VarBuilder::from_tensors(constants, candle_core::DType::F32, &Device::Cpu),
+    )
 }

@@ -17,7 +17,9 @@
 //! threads. Inputs are f32 (made contiguous first); the backward passes are
 //! themselves kernels without gradients (no second derivatives).
 
-use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Shape, Tensor};
+use candle_core::{
+    CpuStorage, CustomOp1, CustomOp2, CustomOp3, InplaceOp1, InplaceOp2, Layout, Shape, Tensor,
+};
 use rayon::prelude::*;
 
 use crate::error::Result;
@@ -372,6 +374,53 @@ pub fn gelu_erf(x: &Tensor) -> Result<Tensor> {
     Ok(x.contiguous()?.apply_op1(Gelu)?)
 }
 
+/// The values of `x` as a mutable slice, for the in-place kernels.
+fn slice_mut<'a>(s: &'a mut CpuStorage, l: &Layout, op: &str) -> candle_core::Result<&'a mut [f32]> {
+    let CpuStorage::F32(v) = s else {
+        candle_core::bail!("{op}: f32 input expected")
+    };
+    let Some((a, b)) = l.contiguous_offsets() else {
+        candle_core::bail!("{op}: contiguous input expected")
+    };
+    Ok(&mut v[a..b])
+}
+
+/// Whether a kernel may overwrite `x` with its result: no gradient flows
+/// through it (inference) and it is contiguous. The callers pass only
+/// tensors they just made (a product's fresh result), whose storage no
+/// other tensor shares.
+fn in_place(x: &Tensor) -> bool {
+    !x.track_op() && x.is_contiguous()
+}
+
+struct GeluInPlace;
+
+impl InplaceOp1 for GeluInPlace {
+    fn name(&self) -> &'static str {
+        "mdg-gelu-erf-in-place"
+    }
+
+    fn cpu_fwd(&self, s: &mut CpuStorage, l: &Layout) -> candle_core::Result<()> {
+        let x = slice_mut(s, l, self.name())?;
+        x.par_chunks_mut(ELEMENTWISE_ROW * TASK_ROWS).for_each(|x| {
+            for v in x {
+                *v = 0.5 * *v * (1.0 + erf(*v * FRAC_1_SQRT_2));
+            }
+        });
+        Ok(())
+    }
+}
+
+/// [`gelu_erf`] of a tensor the caller just made and hands over: in
+/// inference its buffer is overwritten (no new buffer; the same values).
+pub fn gelu_erf_owned(x: Tensor) -> Result<Tensor> {
+    if !in_place(&x) {
+        return gelu_erf(&x);
+    }
+    x.inplace_op1(&GeluInPlace)?;
+    Ok(x)
+}
+
 struct AddBias;
 
 impl CustomOp2 for AddBias {
@@ -432,6 +481,48 @@ impl CustomOp1 for RowSum {
 /// `x` `[..., D]` plus `bias` `[D]` on every row.
 pub fn add_bias(x: &Tensor, bias: &Tensor) -> Result<Tensor> {
     Ok(x.contiguous()?.apply_op2(bias, AddBias)?)
+}
+
+struct AddBiasInPlace;
+
+impl InplaceOp2 for AddBiasInPlace {
+    fn name(&self) -> &'static str {
+        "mdg-add-bias-in-place"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &mut CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<()> {
+        let op = self.name();
+        let d = last_dim(l1, op)?;
+        let b = slice(s2, l2, op)?;
+        if b.len() != d {
+            candle_core::bail!("{op}: a bias of {d} values expected, got {}", b.len());
+        }
+        let x = slice_mut(s1, l1, op)?;
+        x.par_chunks_mut(d * TASK_ROWS).for_each(|x| {
+            for row in x.chunks_mut(d) {
+                for (o, b) in row.iter_mut().zip(b) {
+                    *o += b;
+                }
+            }
+        });
+        Ok(())
+    }
+}
+
+/// [`add_bias`] to a tensor the caller just made and hands over: in
+/// inference the bias is added in its buffer (no new buffer; the same values).
+pub fn add_bias_owned(x: Tensor, bias: &Tensor) -> Result<Tensor> {
+    if !in_place(&x) || bias.track_op() {
+        return add_bias(&x, bias);
+    }
+    x.inplace_op2(&bias.contiguous()?, &AddBiasInPlace)?;
+    Ok(x)
 }
 
 #[cfg(test)]

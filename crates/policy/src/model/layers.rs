@@ -24,7 +24,7 @@ use crate::model::kernels;
 
 /// `x` `[..., in]` through `layer` (weight `[out, in]`, bias `[out]`):
 /// one product over all leading dimensions folded into rows, and the bias
-/// added by [`kernels::add_bias`]. Returns `[..., out]`.
+/// added by [`kernels::add_bias_owned`]. Returns `[..., out]`.
 pub fn dense(layer: &Linear, x: &Tensor) -> Result<Tensor> {
     let dims = x.dims().to_vec();
     let (lead, k) = dims.split_at(dims.len().saturating_sub(1));
@@ -35,7 +35,7 @@ pub fn dense(layer: &Linear, x: &Tensor) -> Result<Tensor> {
         .reshape((rows, k.first().copied().unwrap_or(1)))?
         .matmul(&w.t()?)?;
     let y = match layer.bias() {
-        Some(b) => kernels::add_bias(&y, b)?,
+        Some(b) => kernels::add_bias_owned(y, b)?,
         None => y,
     };
     let mut shape = lead.to_vec();
@@ -148,7 +148,7 @@ impl Mlp {
 
     /// `[..., input]` to `[..., output]`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        dense(&self.b, &kernels::gelu_erf(&dense(&self.a, x)?)?)
+        dense(&self.b, &kernels::gelu_erf_owned(dense(&self.a, x)?)?)
     }
 }
 

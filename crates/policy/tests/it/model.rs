@@ -170,3 +170,27 @@ fn scenes_encoded_and_denoised_on_their_own_equal_the_batch_bit_for_bit() {
     // Contexts that cover other rows than the input's are refused.
     assert!(m.denoise(&z, &levels, &each[..3]).is_err());
 }
+
+#[test]
+fn a_loaded_model_samples_what_the_same_weights_as_variables_do_bit_for_bit() {
+    use mdgsim_policy::model::checkpoint;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../python/mdgsim/weights/mdg_cpu_small.safetensors");
+    // Constant weights: no backward graph, products' biases and GELUs in place.
+    let (constant, meta) = checkpoint::load_model(&file).unwrap();
+    let dev = Device::Cpu;
+    let vm = VarMap::new();
+    let variable = Mdg::new(&meta.config, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+    checkpoint::load(&vm, &file).unwrap();
+    let c = &meta.config;
+    let scenes = [
+        scene(c, Family::Intersection, 3),
+        scene(c, Family::Arterial, 2),
+    ];
+    let p = constant.prepare(&scenes, &dev).unwrap();
+    let s = Schedule::along_time(c.agents, c.action_steps(), c.levels as u8, 2).unwrap();
+    let a = constant.sample(&p, &s, 3).unwrap();
+    let b = variable.sample(&p, &s, 3).unwrap();
+    assert!(b.track_op() && !a.track_op());
+    assert_eq!(bits(&a), bits(&b));
+}
