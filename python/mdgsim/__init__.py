@@ -32,6 +32,13 @@ _os.environ.setdefault("MIMALLOC_PURGE_DELAY", "-1")
 _os.environ.setdefault("MIMALLOC_RESERVE_OS_MEMORY", "1GiB")
 
 from ._core import Scenario, __version__  # noqa: E402
+from ._core import available_threads as _available_threads  # noqa: E402
+
+# candle sizes every matrix product's threads from RAYON_NUM_THREADS and,
+# where it is unset, counts the physical cores by reading /proc/cpuinfo
+# again for each product (5 % of an MDG replan). Setting it to the size
+# rayon's pool takes anyway keeps the pool as it was and spares the reads.
+_os.environ.setdefault("RAYON_NUM_THREADS", str(_available_threads()))
 from .errors import (
     ActionError,
     ConfigError,

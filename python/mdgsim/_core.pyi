@@ -22,6 +22,7 @@ __all__ = [
     "ScenarioDataset",
     "VecEnv",
     "__version__",
+    "available_threads",
     "controlled_count",
     "embedded",
     "eval_closedloop",
@@ -377,3 +378,5 @@ def wosac_score_joint_scenes(scenario: Scenario, scenes: list[bytes], config: st
 def wosac_write_submission(
     path: str | os.PathLike[str], parts: list[bytes], method: str, closed_loop: bool
 ) -> None: ...
+
+def available_threads() -> int: ...

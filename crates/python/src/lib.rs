@@ -27,6 +27,7 @@ mod policy;
 mod render;
 mod runs;
 mod scenario;
+mod threads;
 mod traffic;
 mod vector;
 mod wosac;
@@ -52,6 +53,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(names::limits, m)?)?;
     m.add_function(wrap_pyfunction!(names::names, m)?)?;
     m.add_function(wrap_pyfunction!(config::check_selectors, m)?)?;
+    m.add_function(wrap_pyfunction!(threads::available_threads, m)?)?;
     m.add_class::<policy::MdgPolicy>()?;
     m.add_class::<traffic::MdgTraffic>()?;
     m.add_class::<actor::MdgActor>()?;

@@ -11,9 +11,18 @@ pub const EXTENSION_ENV: [(&str, &str); 3] = [
 /// [`EXTENSION_ENV`] is unset, runs this bench again with the defaults set
 /// (mimalloc reads them at load, candle at its first operation), so that
 /// it measures what users run. Set a variable to measure another setting.
+///
+/// `RAYON_NUM_THREADS` is set too, to the size rayon's pool takes by
+/// default, as the extension does: candle otherwise reads /proc/cpuinfo for
+/// every matrix product.
 pub fn run_in_extension_env(benches: fn()) {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .to_string();
+    let rayon = [("RAYON_NUM_THREADS", threads.as_str())];
     let missing: Vec<_> = EXTENSION_ENV
         .iter()
+        .chain(&rayon)
         .filter(|(k, _)| std::env::var_os(k).is_none())
         .collect();
     if !missing.is_empty() {

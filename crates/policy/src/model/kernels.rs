@@ -375,7 +375,11 @@ pub fn gelu_erf(x: &Tensor) -> Result<Tensor> {
 }
 
 /// The values of `x` as a mutable slice, for the in-place kernels.
-fn slice_mut<'a>(s: &'a mut CpuStorage, l: &Layout, op: &str) -> candle_core::Result<&'a mut [f32]> {
+fn slice_mut<'a>(
+    s: &'a mut CpuStorage,
+    l: &Layout,
+    op: &str,
+) -> candle_core::Result<&'a mut [f32]> {
     let CpuStorage::F32(v) = s else {
         candle_core::bail!("{op}: f32 input expected")
     };

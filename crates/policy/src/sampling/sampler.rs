@@ -447,7 +447,10 @@ impl Mdg {
                     z.device(),
                 )?;
                 let zi = z.narrow(0, row, b * n)?.reshape((b, n, ta, 2))?;
-                Ok(self.denoiser.forward(&zi, &lv, c)?.reshape((b * n, ta, 2))?)
+                Ok(self
+                    .denoiser
+                    .forward(&zi, &lv, c)?
+                    .reshape((b * n, ta, 2))?)
             })
             .collect::<Result<_>>()?;
         Ok(Tensor::cat(&out, 0)?)

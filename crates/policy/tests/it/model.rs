@@ -164,7 +164,9 @@ fn scenes_encoded_and_denoised_on_their_own_equal_the_batch_bit_for_bit() {
     let levels: Vec<u8> = (0..rows * ta)
         .map(|_| (rng.unit() * (c.levels as f32 + 1.0)).min(c.levels as f32) as u8)
         .collect();
-    let batched = m.denoise(&z, &levels, std::slice::from_ref(&whole)).unwrap();
+    let batched = m
+        .denoise(&z, &levels, std::slice::from_ref(&whole))
+        .unwrap();
     let alone = m.denoise(&z, &levels, &each).unwrap();
     assert_eq!(bits(&alone), bits(&batched));
     // Contexts that cover other rows than the input's are refused.
