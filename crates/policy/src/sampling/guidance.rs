@@ -162,16 +162,19 @@ impl Objective for RouteKeeping<'_> {
         states: &mut [Vec<[f32; 4]>],
         rollouts: &Rollouts<'_>,
     ) -> Result<()> {
+        use rayon::prelude::*;
         one_per_target("routes", self.routes.len(), rows)?;
         let n = rollouts.rows_per_scene.max(1);
-        for ((traj, &(path, hint)), &row) in states.iter_mut().zip(&self.routes).zip(rows) {
+        // Each target reads only the unguided rollouts: targets in parallel.
+        let targets = states.par_iter_mut().zip(&self.routes).zip(rows);
+        targets.for_each(|((traj, &(path, hint)), &row)| {
             if path.length() < WAITING_ROUTE_M {
                 // The log keeps it where it is: so does guidance.
                 let [x, y, ..] = rollouts.starts[row];
                 for st in traj.iter_mut() {
                     (st[0], st[1]) = (x, y);
                 }
-                continue;
+                return;
             }
             let mut seg = hint.min(path.points().len() - 2);
             let mut lat0 = None;
@@ -212,7 +215,7 @@ impl Objective for RouteKeeping<'_> {
                 st[0] = foot[0] - lateral * sin;
                 st[1] = foot[1] + lateral * cos;
             }
-        }
+        });
         Ok(())
     }
 }

@@ -16,6 +16,7 @@
 
 use candle_core::{Device, Tensor};
 use mdgsim_env::rng::Rng;
+use rayon::prelude::*;
 
 use crate::config::MdgConfig;
 use crate::data::scene::SceneTensors;
@@ -418,7 +419,6 @@ impl Mdg {
     /// the contexts' rows are denoised on rayon's threads, each with the
     /// values it would have in one batch.
     pub fn denoise(&self, z: &Tensor, levels: &[u8], ctx: &[DenoiserContext]) -> Result<Tensor> {
-        use rayon::prelude::*;
         let (n, ta) = (self.config.agents, self.config.action_steps());
         let mut parts = Vec::with_capacity(ctx.len());
         let mut row = 0;
@@ -479,6 +479,7 @@ impl Mdg {
             guidance::rollout(&model, starts[r], lengths[r], &phys, c.chunk)
         };
         let all: Vec<Vec<[f32; 4]>> = (0..p.present.len())
+            .into_par_iter()
             .map(|r| if p.present[r] { roll(r) } else { Vec::new() })
             .collect();
         let mut states: Vec<Vec<[f32; 4]>> = g.rows.iter().map(|&r| all[r].clone()).collect();
@@ -493,20 +494,25 @@ impl Mdg {
         if g.keep_apart {
             keep_apart(&g.rows, &mut states, &rollouts);
         }
-        let mut moved = Vec::with_capacity(g.rows.len() * ta * 2);
-        for (k, &r) in g.rows.iter().enumerate() {
-            if states[k].len() != ta * c.chunk || states[k].iter().flatten().any(|v| !v.is_finite())
-            {
-                return Err(Error::Config(format!(
-                    "the guidance objective must leave {} finite states per target",
-                    ta * c.chunk
-                )));
-            }
-            for a in guidance::actions_tracking(&model, starts[r], lengths[r], &states[k], c.chunk)
-            {
-                moved.extend(c.normalised_action(a));
-            }
+        if states
+            .iter()
+            .any(|s| s.len() != ta * c.chunk || s.iter().flatten().any(|v| !v.is_finite()))
+        {
+            return Err(Error::Config(format!(
+                "the guidance objective must leave {} finite states per target",
+                ta * c.chunk
+            )));
         }
+        let moved: Vec<f32> = g
+            .rows
+            .par_iter()
+            .zip(&states)
+            .flat_map_iter(|(&r, s)| {
+                guidance::actions_tracking(&model, starts[r], lengths[r], s, c.chunk)
+                    .into_iter()
+                    .flat_map(|a| c.normalised_action(a))
+            })
+            .collect();
         put_rows(x_hat, &g.rows, &moved, ta)
     }
 }
