@@ -254,6 +254,11 @@ impl SceneEncoder {
         })
     }
 
+    /// The memo of the relation encodings of static token pairs.
+    pub fn relation_memo(&self) -> &crate::model::relation_memo::RelationMemo {
+        self.relation.memo()
+    }
+
     /// Tokens of every agent, map piece, route piece and traffic light,
     /// `[B, N + N_m + R + N_s, D]`, and the relation encodings `[B, T, T, D]`
     /// (reused by the denoiser).
@@ -287,7 +292,14 @@ impl SceneEncoder {
             tokens.push(embed.forward(states)?);
         }
         let mut x = Tensor::cat(&tokens, 1)?;
-        let rel = self.relation.forward(&batch.relations)?;
+        // The pairs of two static tokens (map and route pieces, traffic
+        // lights: every token after the agents) keep their poses between
+        // replans: memoised with constant weights.
+        let t = x.dim(1)?;
+        let rel = self.relation.forward_memoised(&batch.relations, &|row| {
+            let (i, j) = ((row / t) % t, row % t);
+            i >= n && j >= n
+        })?;
         let split = Relations::new(&rel, self.heads)?;
         let bias = mask_bias(&batch.attend)?;
         for layer in &self.layers {

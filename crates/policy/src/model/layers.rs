@@ -21,6 +21,7 @@ use candle_nn::{Linear, VarBuilder, linear};
 
 use crate::error::{Error, Result};
 use crate::model::kernels;
+use crate::model::relation_memo::{PoseBits, RelationMemo};
 
 /// `x` `[..., in]` through `layer` (weight `[out, in]`, bias `[out]`):
 /// one product over all leading dimensions folded into rows, and the bias
@@ -185,11 +186,15 @@ impl MixerLayer {
 /// Fourier features of a relative pose, `[..., 3]` to `[..., D]`: for each
 /// of dx, dy (scaled by `1 / 50 m`) and dheading, `sin` and `cos` of
 /// `2 pi f x` at `bands` learned frequencies, with the raw value, then an MLP.
+/// [`FourierEmbedding::forward_memoised`] looks poses up in a
+/// [`RelationMemo`] shared by the embedding's clones.
 #[derive(Clone, Debug)]
 pub struct FourierEmbedding {
     freqs: Tensor,
     mlp: Mlp,
     bands: usize,
+    dim: usize,
+    memo: std::sync::Arc<RelationMemo>,
 }
 
 impl FourierEmbedding {
@@ -204,11 +209,65 @@ impl FourierEmbedding {
             },
         )?;
         let mlp = Mlp::new(3 * (2 * bands + 1), dim, dim, vb.pp("mlp"))?;
-        Ok(Self { freqs, mlp, bands })
+        Ok(Self {
+            freqs,
+            mlp,
+            bands,
+            dim,
+            memo: Default::default(),
+        })
     }
 
     /// `[..., 3]` (dx m, dy m, dheading rad) to `[..., D]`.
     pub fn forward(&self, rel: &Tensor) -> Result<Tensor> {
+        self.compute(rel)
+    }
+
+    /// [`FourierEmbedding::forward`], where the poses of the rows (of
+    /// `rel` flattened to `[n, 3]`) that `memoise` accepts are looked up
+    /// in the memo, and memoised once computed, when the weights are
+    /// constant (inference); the same values.
+    pub fn forward_memoised(
+        &self,
+        rel: &Tensor,
+        memoise: &dyn Fn(usize) -> bool,
+    ) -> Result<Tensor> {
+        if self.freqs.track_op() {
+            return self.compute(rel);
+        }
+        let dims = rel.dims().to_vec();
+        let d = self.dim;
+        let poses = rel.flatten_all()?.to_vec1::<f32>()?;
+        let keys: Vec<PoseBits> = poses
+            .chunks_exact(3)
+            .map(|p| [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()])
+            .collect();
+        let mut out = vec![0f32; keys.len() * d];
+        let missing = self.memo.fill(&keys, memoise, d, &mut out);
+        if !missing.rows.is_empty() {
+            let m = missing.rows.len();
+            let x: Vec<f32> = missing
+                .rows
+                .iter()
+                .flat_map(|&r| poses[3 * r..3 * r + 3].iter().copied())
+                .collect();
+            let computed = self
+                .compute(&Tensor::from_vec(x, (m, 3), rel.device())?)?
+                .flatten_all()?
+                .to_vec1::<f32>()?;
+            for &(row, k) in &missing.fills {
+                out[row * d..(row + 1) * d].copy_from_slice(&computed[k * d..(k + 1) * d]);
+            }
+            let new: Vec<PoseBits> = missing.rows.iter().map(|&r| keys[r]).collect();
+            self.memo.insert(&new, &missing.memoise, d, &computed);
+        }
+        let mut shape = dims;
+        *shape.last_mut().expect("rank >= 1") = d;
+        Ok(Tensor::from_vec(out, shape, rel.device())?)
+    }
+
+    /// The embedding computed for every pose of `rel` `[..., 3]`.
+    fn compute(&self, rel: &Tensor) -> Result<Tensor> {
         let dims = rel.dims().to_vec();
         let n: usize = dims[..dims.len() - 1].iter().product();
         let scale = Tensor::new(&[1.0f32 / 50.0, 1.0 / 50.0, 1.0], rel.device())?;
@@ -228,6 +287,11 @@ impl FourierEmbedding {
         let out = self.mlp.forward(&feats)?;
         *shape.last_mut().expect("rank >= 1") = out.dim(1)?;
         Ok(out.reshape(shape)?)
+    }
+
+    /// The memo of this embedding's poses (filled only with constant weights).
+    pub fn memo(&self) -> &RelationMemo {
+        &self.memo
     }
 }
 

@@ -133,6 +133,13 @@ impl Mdg {
         })
     }
 
+    /// The memo of relation encodings the encoder fills when the weights
+    /// are constant (a model loaded for inference); see
+    /// [`crate::model::relation_memo`].
+    pub fn relation_memo(&self) -> &crate::model::relation_memo::RelationMemo {
+        self.encoder.relation_memo()
+    }
+
     /// Dropout on (masks seeded by `(seed, step)`) or, with `None`, off
     /// (the default: sampling and evaluation never drop).
     pub fn set_training(&self, seeded: Option<(u64, u64)>) {

@@ -13,6 +13,7 @@ pub mod layers;
 pub mod masks;
 pub mod mdg;
 pub mod noise;
+pub mod relation_memo;
 
 pub use checkpoint::Metadata;
 pub use dynamics::DynamicsLayer;

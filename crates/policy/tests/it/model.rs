@@ -191,8 +191,32 @@ fn a_loaded_model_samples_what_the_same_weights_as_variables_do_bit_for_bit() {
     ];
     let p = constant.prepare(&scenes, &dev).unwrap();
     let s = Schedule::along_time(c.agents, c.action_steps(), c.levels as u8, 2).unwrap();
+    assert!(constant.relation_memo().is_empty());
     let a = constant.sample(&p, &s, 3).unwrap();
     let b = variable.sample(&p, &s, 3).unwrap();
     assert!(b.track_op() && !a.track_op());
     assert_eq!(bits(&a), bits(&b));
+    // The static pairs (map pieces, traffic lights) memoised, the agents' not.
+    let t = c.agents + c.polylines + c.signals;
+    let statics = (t - c.agents) * (t - c.agents);
+    let memoised = constant.relation_memo().len();
+    assert!(
+        memoised > 0 && memoised <= 2 * statics,
+        "{memoised} of {statics}"
+    );
+    assert!(variable.relation_memo().is_empty());
+    // Sampled again from the memo: the same bits.
+    let again = constant.sample(&p, &s, 3).unwrap();
+    assert_eq!(constant.relation_memo().len(), memoised);
+    assert_eq!(bits(&again), bits(&b));
+    // Another scene's poses join the memo; its samples are the variables' too.
+    let q = constant
+        .prepare(&[scene(c, Family::Roundabout, 5)], &dev)
+        .unwrap();
+    let (x, y) = (
+        constant.sample(&q, &s, 4).unwrap(),
+        variable.sample(&q, &s, 4).unwrap(),
+    );
+    assert!(constant.relation_memo().len() > memoised);
+    assert_eq!(bits(&x), bits(&y));
 }
