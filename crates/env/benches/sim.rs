@@ -6,7 +6,10 @@
 //! - (c) scaling: IDM on built-in highway scenes of growing density, then
 //!   several dense highways side by side (agents), and with growing maps
 //!   (extra copies of the map away from the traffic);
-//! - (d) the batched stepper on 1 and 2 threads (16 built-in scenes).
+//! - (d) the batched stepper on 1 and 2 threads (16 built-in scenes);
+//! - (e) observations alone: every vehicle of a scene observed once, with
+//!   the default settings, at a step of an IDM rollout (the RL envs'
+//!   largest cost).
 //!
 //! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
 //! `../shared/data` is absent), a dense built-in highway (71 tracks) and two
@@ -170,11 +173,50 @@ fn bench_batch(c: &mut Criterion) {
     group.finish();
 }
 
+fn bench_observe(c: &mut Criterion) {
+    use mdgsim_env::rl::observation::ObsScratch;
+    use mdgsim_env::rl::{MapChunks, ObsConfig, ObsLayout};
+    let mut group = c.benchmark_group("observe");
+    let obs = ObsConfig::default();
+    let layout = ObsLayout::new(&obs);
+    let (lo, hi) = layout.bounds();
+    let mut cases = vec![(
+        "highway_density_6".to_string(),
+        Arc::new(generate_with_density(Family::Highway, 1, 6.0)),
+    )];
+    if let Some(s) = womd() {
+        cases.push(("womd_fixture".to_string(), s));
+    }
+    for (name, s) in cases {
+        let chunks = MapChunks::new(&s.map, &obs);
+        let mut sim = Simulator::new(s.clone(), SimConfig::reactive()).unwrap();
+        for _ in 0..20 {
+            sim.step(&[], &[], None).unwrap();
+        }
+        let agents: Vec<usize> = (0..s.tracks.len())
+            .filter(|&i| sim.states()[i].valid)
+            .collect();
+        let mut scratch = ObsScratch::default();
+        let mut out = vec![0f32; layout.dim];
+        group.throughput(Throughput::Elements(agents.len() as u64));
+        group.bench_function(format!("{name}_{}_agents", agents.len()), |b| {
+            b.iter(|| {
+                for &i in &agents {
+                    layout.observe(&sim, &chunks, i, (&lo, &hi), &mut scratch, &mut out);
+                    black_box(&out);
+                }
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_modes,
     bench_scaling,
     bench_map_scaling,
-    bench_batch
+    bench_batch,
+    bench_observe
 );
 criterion_main!(benches);

@@ -1,7 +1,11 @@
 //! Map polylines (lanes, road lines, road edges, crosswalk outlines) cut
 //! into pieces of at most [`ObsConfig::chunk_length_m`], each resampled at
 //! [`ObsConfig::chunk_points`] evenly spaced points, with a grid over the
-//! pieces' centres for nearest-piece queries.
+//! pieces' centres for nearest-piece queries, and per cell of a second
+//! grid the pieces that can be an observation's nearest from anywhere in
+//! the cell ([`MapChunks::candidates`]).
+
+use std::sync::OnceLock;
 
 use super::config::ObsConfig;
 use crate::geometry::Path;
@@ -10,6 +14,14 @@ use crate::spatial::PointGrid;
 
 /// Cell size of the grid over piece points (m).
 const CHUNK_GRID_CELL_M: f32 = 10.0;
+
+/// Side of the cells of the candidate grid (m), at least.
+const CANDIDATE_CELL_M: f32 = 5.0;
+/// Cells of the candidate grid at most: a larger map gets larger cells.
+const MAX_CANDIDATE_CELLS: usize = 1 << 18;
+/// Slack added to the candidate radius (m), far above the rounding of
+/// the `f32` distances it bounds.
+const CANDIDATE_SLACK_M: f32 = 0.05;
 
 /// What a map piece belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,6 +51,27 @@ pub struct MapChunks {
     max_reach: f32,
     /// Per piece: centre x, y and the largest distance from it to a point (m).
     bounds: Vec<[f32; 3]>,
+    /// Candidate pieces per cell of a grid over the map.
+    candidates: CandidateGrid,
+}
+
+/// A grid over the map's extent (grown by the map radius) whose cells each
+/// hold, once first asked for, every piece that can be among the `count`
+/// nearest pieces within `radius` of some point of the cell, with a lower
+/// bound of its distance from the cell (nearest first).
+#[derive(Clone, Debug, Default)]
+struct CandidateGrid {
+    /// Lower-left corner (m).
+    origin: [f32; 2],
+    /// Cell side (m).
+    cell: f32,
+    /// Columns and rows.
+    dims: [usize; 2],
+    /// The observation's piece count and radius (m) the lists serve.
+    count: usize,
+    radius: f32,
+    /// `[rows * columns]`, row-major.
+    cells: Vec<OnceLock<Box<[(f32, u32)]>>>,
 }
 
 impl MapChunks {
@@ -92,6 +125,7 @@ impl MapChunks {
         let mut grid = PointGrid::new(CHUNK_GRID_CELL_M);
         grid.rebuild(centres.iter().enumerate().map(|(k, m)| (k, m[0], m[1])));
         out.grid = grid;
+        out.candidates = CandidateGrid::over(&out.points, config);
         out
     }
 
@@ -151,5 +185,122 @@ impl MapChunks {
         let r = self.max_reach;
         self.grid
             .for_each_in_box([b[0] - r, b[1] - r, b[2] + r, b[3] + r], f);
+    }
+
+    /// Squared distance from `(x, y)` to the nearest point of piece `c` (m^2).
+    #[inline]
+    pub fn distance2(&self, c: usize, x: f32, y: f32) -> f32 {
+        self.points(c)
+            .iter()
+            .map(|q| (q[0] - x).powi(2) + (q[1] - y).powi(2))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// The pieces among which the `count` nearest pieces within `radius` of
+    /// `(x, y)` are, whatever the point of its cell, each with a lower
+    /// bound of its distance from any point of the cell (m), nearest bound
+    /// first (ties by piece): once a bound passes the `count`-th distance
+    /// found, no later piece can enter. `count` and `radius` must be the
+    /// observation settings the pieces were cut with: `None` for others or
+    /// a point off the grid (the caller searches instead). A cell's list is
+    /// made when first asked for.
+    pub fn candidates(&self, x: f32, y: f32, count: usize, radius: f32) -> Option<&[(f32, u32)]> {
+        let g = &self.candidates;
+        if g.cells.is_empty() || count != g.count || radius != g.radius {
+            return None;
+        }
+        let (fx, fy) = ((x - g.origin[0]) / g.cell, (y - g.origin[1]) / g.cell);
+        // NaN and points off the grid fail these.
+        if !(fx >= 0.0 && fy >= 0.0 && fx < g.dims[0] as f32 && fy < g.dims[1] as f32) {
+            return None;
+        }
+        let (cx, cy) = (fx as usize, fy as usize);
+        if cx >= g.dims[0] || cy >= g.dims[1] {
+            return None;
+        }
+        let list = g.cells[cy * g.dims[0] + cx].get_or_init(|| self.cell_candidates(cx, cy));
+        Some(list)
+    }
+
+    /// Every piece whose distance from the centre `p` of cell `(cx, cy)`
+    /// is at most `min(d_K + h, r) + h`, with `d_K` the distance of the
+    /// `K`-th nearest piece within `r` of `p` (infinite with fewer) and `h`
+    /// the cell's half diagonal: a piece among the K nearest within `r` of
+    /// a point `q` of the cell lies within `min(d_K(q), r)` of `q`, and
+    /// `d_K(q) <= d_K + h`, `|p - q| <= h`. Each with `d(p) - h`, less a
+    /// slack for rounding, as its bound.
+    fn cell_candidates(&self, cx: usize, cy: usize) -> Box<[(f32, u32)]> {
+        let g = &self.candidates;
+        let h = g.cell * std::f32::consts::FRAC_1_SQRT_2;
+        let p = [
+            g.origin[0] + (cx as f32 + 0.5) * g.cell,
+            g.origin[1] + (cy as f32 + 0.5) * g.cell,
+        ];
+        let within = |reach: f32| -> Vec<(f32, u32)> {
+            let mut out = Vec::new();
+            let b = [p[0] - reach, p[1] - reach, p[0] + reach, p[1] + reach];
+            self.for_each_in_box(b, |c| {
+                let d2 = self.distance2(c, p[0], p[1]);
+                if d2 <= reach * reach {
+                    out.push((d2, c as u32));
+                }
+            });
+            out
+        };
+        // d_K: a small disc first, doubled until it holds K pieces or is the radius.
+        let mut reach = (4.0 * g.cell).min(g.radius);
+        let d_k = loop {
+            let mut near = within(reach);
+            if g.count > 0 && near.len() >= g.count {
+                near.select_nth_unstable_by(g.count - 1, |a, b| a.0.total_cmp(&b.0));
+                break near[g.count - 1].0.sqrt();
+            }
+            if reach >= g.radius {
+                break f32::INFINITY;
+            }
+            reach = (2.0 * reach).min(g.radius);
+        };
+        let reach = (d_k + h).min(g.radius) + h + CANDIDATE_SLACK_M;
+        let mut list: Vec<(f32, u32)> = within(reach)
+            .into_iter()
+            .map(|(d2, c)| (d2.sqrt() - h - CANDIDATE_SLACK_M, c))
+            .collect();
+        list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        list.into_boxed_slice()
+    }
+}
+
+impl CandidateGrid {
+    /// A grid over the extent of `points` grown by the map radius, its
+    /// cells empty until asked for; no grid without points or pieces to observe.
+    fn over(points: &[[f32; 2]], config: &ObsConfig) -> Self {
+        let r = config.map_radius_m;
+        if points.is_empty() || config.map_chunks == 0 || !r.is_finite() {
+            return Self::default();
+        }
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for q in points {
+            for k in 0..2 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+            }
+        }
+        let (w, h) = (hi[0] - lo[0] + 2.0 * r, hi[1] - lo[1] + 2.0 * r);
+        if !(w.is_finite() && h.is_finite()) {
+            return Self::default();
+        }
+        let cell = CANDIDATE_CELL_M.max((w * h / MAX_CANDIDATE_CELLS as f32).sqrt());
+        let dims = [
+            ((w / cell).ceil() as usize).max(1),
+            ((h / cell).ceil() as usize).max(1),
+        ];
+        Self {
+            origin: [lo[0] - r, lo[1] - r],
+            cell,
+            dims,
+            count: config.map_chunks,
+            radius: r,
+            cells: (0..dims[0] * dims[1]).map(|_| OnceLock::new()).collect(),
+        }
     }
 }

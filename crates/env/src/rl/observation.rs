@@ -323,36 +323,46 @@ impl ObsLayout {
         // nearest: every piece with a point within `reach` of the agent is
         // found, so once M of them lie within it they are the nearest.
         let r = self.config.map_radius_m;
-        let mut reach = r.min(scratch.reach[i][1]);
-        loop {
-            top.reset(self.config.map_chunks);
-            chunks.for_each_in_box(
-                [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
-                |c| {
-                    // A piece lies no nearer than its centre's distance minus
-                    // its reach: skip it when that is beyond the search reach
-                    // or the K-th nearest so far (compared squared).
-                    let [cx, cy, rc] = chunks.bound(c);
-                    let far = rc + reach.min(top.bound_sqrt);
-                    if (cx - me.x).powi(2) + (cy - me.y).powi(2) > far * far {
-                        return;
-                    }
-                    let d2 = chunks
-                        .points(c)
-                        .iter()
-                        .map(|q| (q[0] - me.x).powi(2) + (q[1] - me.y).powi(2))
-                        .fold(f32::INFINITY, f32::min);
-                    if d2 <= reach * reach {
-                        top.offer(d2, c as u32);
-                    }
-                },
-            );
-            if top.items.len() >= self.config.map_chunks || reach >= r {
-                break;
+        // A piece lies no nearer than its centre's distance minus its
+        // reach: skip it when that is beyond the search reach or the K-th
+        // nearest so far (compared squared).
+        let offer = |top: &mut TopK, c: usize, reach: f32| {
+            let [cx, cy, rc] = chunks.bound(c);
+            let far = rc + reach.min(top.bound_sqrt);
+            if (cx - me.x).powi(2) + (cy - me.y).powi(2) > far * far {
+                return;
             }
-            reach = (2.0 * reach).min(r);
+            let d2 = chunks.distance2(c, me.x, me.y);
+            if d2 <= reach * reach {
+                top.offer(d2, c as u32);
+            }
+        };
+        if let Some(candidates) = chunks.candidates(me.x, me.y, self.config.map_chunks, r) {
+            // The agent's cell lists every piece that can be among them,
+            // nearest first: past the K-th distance found, none can enter.
+            top.reset(self.config.map_chunks);
+            for &(bound, c) in candidates {
+                if bound > top.bound_sqrt || bound > r {
+                    break;
+                }
+                offer(top, c as usize, r);
+            }
+        } else {
+            let mut reach = r.min(scratch.reach[i][1]);
+            loop {
+                top.reset(self.config.map_chunks);
+                chunks.for_each_in_box(
+                    [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
+                    |c| offer(top, c, reach),
+                );
+                if top.items.len() >= self.config.map_chunks || reach >= r {
+                    break;
+                }
+                reach = (2.0 * reach).min(r);
+            }
+            scratch.reach[i][1] =
+                (top.bound_sqrt + REACH_MARGIN_M).clamp(MAP_SEARCH_START_M.min(r), r);
         }
-        scratch.reach[i][1] = (top.bound_sqrt + REACH_MARGIN_M).clamp(MAP_SEARCH_START_M.min(r), r);
         let signals = sim.map_index().signals.get(sim.t());
         let pts = chunks.points_per_chunk();
         for (k, &(_, c)) in top.items.iter().enumerate() {

@@ -461,3 +461,65 @@ fn sizes_over_the_limits_are_refused_before_allocation() {
         assert!(matches!(err, Error::Config(_)), "{err}");
     }
 }
+
+/// The `count` nearest pieces within `radius` of `(x, y)`, by sorting every piece.
+fn nearest_pieces(chunks: &MapChunks, x: f32, y: f32, count: usize, radius: f32) -> Vec<u32> {
+    let mut all: Vec<(f32, u32)> = (0..chunks.len())
+        .map(|c| (chunks.distance2(c, x, y), c as u32))
+        .filter(|&(d2, _)| d2 <= radius * radius)
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    all.into_iter().take(count).map(|(_, c)| c).collect()
+}
+
+#[test]
+fn a_cells_candidates_hold_the_nearest_pieces_of_every_point_in_it() {
+    let obs = mdgsim_env::rl::ObsConfig::default();
+    let (m, r) = (obs.map_chunks, obs.map_radius_m);
+    let mut rng = mdgsim_env::rng::Rng::new(3, 0);
+    for fam in Family::ALL {
+        let s = generate(fam, 2);
+        let chunks = MapChunks::new(&s.map, &obs);
+        let pts: Vec<[f32; 2]> = s
+            .map
+            .lanes
+            .iter()
+            .flat_map(|l| l.polyline.iter().map(|q| [q.x, q.y]))
+            .collect();
+        for _ in 0..400 {
+            // Near the lanes, and up to past the grid's edge.
+            let q = pts[(rng.unit() * pts.len() as f32) as usize % pts.len()];
+            let spread = if rng.unit() < 0.8 { 15.0 } else { 3.0 * r };
+            let (x, y) = (
+                q[0] + rng.range(-spread, spread),
+                q[1] + rng.range(-spread, spread),
+            );
+            let want = nearest_pieces(&chunks, x, y, m, r);
+            let Some(list) = chunks.candidates(x, y, m, r) else {
+                continue;
+            };
+            // What the observation does: nearest bound first, stop once
+            // the bound passes the K-th distance.
+            let mut top: Vec<(f32, u32)> = Vec::new();
+            for &(bound, c) in list {
+                if top.len() == m && bound > top[m - 1].0.sqrt() {
+                    break;
+                }
+                let d2 = chunks.distance2(c as usize, x, y);
+                if d2 <= r * r {
+                    top.push((d2, c));
+                    top.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    top.truncate(m);
+                }
+            }
+            let got: Vec<u32> = top.into_iter().map(|(_, c)| c).collect();
+            assert_eq!(got, want, "{fam:?} at ({x}, {y})");
+        }
+        // Other settings, a point off the grid or not a number: no list.
+        let [x, y] = pts[0];
+        assert!(chunks.candidates(x, y, m + 1, r).is_none());
+        assert!(chunks.candidates(x, y, m, r + 1.0).is_none());
+        assert!(chunks.candidates(x + 1e5, y, m, r).is_none());
+        assert!(chunks.candidates(f32::NAN, y, m, r).is_none());
+    }
+}
