@@ -55,6 +55,9 @@ pub struct MapChunks {
     candidates: CandidateGrid,
 }
 
+/// A cell's candidate pieces: `(distance bound (m), piece)`, nearest bound first.
+type CellList = Box<[(f32, u32)]>;
+
 /// A grid over the map's extent (grown by the map radius) whose cells each
 /// hold, once first asked for, every piece that can be among the `count`
 /// nearest pieces within `radius` of some point of the cell, with a lower
@@ -71,7 +74,7 @@ struct CandidateGrid {
     count: usize,
     radius: f32,
     /// `[rows * columns]`, row-major.
-    cells: Vec<OnceLock<Box<[(f32, u32)]>>>,
+    cells: Vec<OnceLock<CellList>>,
 }
 
 impl MapChunks {
@@ -229,7 +232,7 @@ impl MapChunks {
     /// a point `q` of the cell lies within `min(d_K(q), r)` of `q`, and
     /// `d_K(q) <= d_K + h`, `|p - q| <= h`. Each with `d(p) - h`, less a
     /// slack for rounding, as its bound.
-    fn cell_candidates(&self, cx: usize, cy: usize) -> Box<[(f32, u32)]> {
+    fn cell_candidates(&self, cx: usize, cy: usize) -> CellList {
         let g = &self.candidates;
         let h = g.cell * std::f32::consts::FRAC_1_SQRT_2;
         let p = [
