@@ -326,7 +326,13 @@ impl MdgController {
         let (n, ta, k) = (c.agents, c.action_steps(), c.levels as u8);
         let builder = self.builder(view.scenario);
         let groups = self.groups(view);
-        let scenes: Vec<_> = groups.iter().map(|g| builder.build_with(view, g)).collect();
+        let scenes: Vec<_> = {
+            use rayon::prelude::*;
+            groups
+                .par_iter()
+                .map(|g| builder.build_with(view, g))
+                .collect()
+        };
         let rows = scenes.len() * n;
         // Known rows: log-replayed agents whose log covers every action step.
         let mut known = KnownRows {

@@ -65,7 +65,36 @@ type Neighbour<'a> = (usize, &'a [[f32; 4]], (f32, f32));
 /// heading, speed]`, after every simulator step) back along its path where
 /// its box would overlap a neighbour's (see the module docs). Headings and
 /// speeds are left for the caller to recompute from the positions.
+///
+/// A row's neighbours are its own scene's rows, so where `rows` come scene
+/// after scene (as the closed-loop controller gives them) the scenes are
+/// kept apart on rayon's threads, each in row order: the same result.
 pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollouts<'_>) {
+    use rayon::prelude::*;
+    let n = rollouts.rows_per_scene.max(1);
+    if !rows.windows(2).all(|w| w[0] / n <= w[1] / n) {
+        keep_apart_in_order(rows, states, rollouts);
+        return;
+    }
+    // Runs of rows of one scene, with their states.
+    let mut runs: Vec<(&[usize], &mut [Vec<[f32; 4]>])> = Vec::new();
+    let (mut rows_left, mut states_left) = (rows, states);
+    while let Some(&first) = rows_left.first() {
+        let len = rows_left
+            .iter()
+            .take_while(|&&r| r / n == first / n)
+            .count();
+        let (r, rest_r) = rows_left.split_at(len);
+        let (st, rest_s) = std::mem::take(&mut states_left).split_at_mut(len);
+        runs.push((r, st));
+        (rows_left, states_left) = (rest_r, rest_s);
+    }
+    runs.into_par_iter()
+        .for_each(|(r, st)| keep_apart_in_order(r, st, rollouts));
+}
+
+/// [`keep_apart`] of `rows` one after the other.
+fn keep_apart_in_order(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollouts<'_>) {
     let n = rollouts.rows_per_scene.max(1);
     for k in 0..rows.len() {
         let row = rows[k];
