@@ -57,6 +57,9 @@ fn point_at(pts: &[[f32; 2]], cum: &[f32], s: f32, fallback: f32) -> ([f32; 2], 
     ([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])], h)
 }
 
+/// States after every simulator step, `[T][x, y, heading, speed]`.
+type Trajectory = Vec<[f32; 4]>;
+
 /// A neighbour of a guided agent: its row, its trajectory and the guided
 /// agent's box (length, width) checked against it.
 type Neighbour<'a> = (usize, &'a [[f32; 4]], (f32, f32));
@@ -77,7 +80,7 @@ pub fn keep_apart(rows: &[usize], states: &mut [Vec<[f32; 4]>], rollouts: &Rollo
         return;
     }
     // Runs of rows of one scene, with their states.
-    let mut runs: Vec<(&[usize], &mut [Vec<[f32; 4]>])> = Vec::new();
+    let mut runs: Vec<(&[usize], &mut [Trajectory])> = Vec::new();
     let (mut rows_left, mut states_left) = (rows, states);
     while let Some(&first) = rows_left.first() {
         let len = rows_left
