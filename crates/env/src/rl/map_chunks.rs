@@ -218,9 +218,6 @@ impl MapChunks {
             return None;
         }
         let (cx, cy) = (fx as usize, fy as usize);
-        if cx >= g.dims[0] || cy >= g.dims[1] {
-            return None;
-        }
         let list = g.cells[cy * g.dims[0] + cx].get_or_init(|| self.cell_candidates(cx, cy));
         Some(list)
     }

@@ -103,9 +103,7 @@ impl DenoiserContext {
             lengths: lengths.clone(),
         })
     }
-}
 
-impl DenoiserContext {
     /// Scenes `B` this context covers.
     pub fn scenes(&self) -> Result<usize> {
         Ok(self.agent_tokens.dim(0)?)

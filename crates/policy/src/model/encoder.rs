@@ -138,9 +138,7 @@ impl SceneBatch {
             valid,
         })
     }
-}
 
-impl SceneBatch {
     /// Scene `i` of the batch on its own (a batch of one).
     pub fn scene(&self, i: usize) -> Result<Self> {
         let one = |t: &Tensor| -> Result<Tensor> { Ok(t.narrow(0, i, 1)?) };

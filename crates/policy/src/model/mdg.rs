@@ -229,15 +229,19 @@ impl Mdg {
     /// The encoder's pass over a prepared batch: what every denoising
     /// step of a sample reads (agent and map tokens, relations, masks).
     pub fn context(&self, p: &Prepared) -> Result<DenoiserContext> {
-        let (tokens, rel) = self.encoder.forward(&p.batch)?;
-        DenoiserContext::new(
-            &tokens,
-            &rel,
-            &p.batch.attend,
-            &p.state,
-            &p.lengths,
-            &self.config,
-        )
+        self.encode(&p.batch, &p.state, &p.lengths)
+    }
+
+    /// The encoder's pass over `batch`, whose agents have states `state`
+    /// `[B * N, 4]` and box lengths `lengths` `[B * N]`.
+    fn encode(
+        &self,
+        batch: &SceneBatch,
+        state: &Tensor,
+        lengths: &Tensor,
+    ) -> Result<DenoiserContext> {
+        let (tokens, rel) = self.encoder.forward(batch)?;
+        DenoiserContext::new(&tokens, &rel, &batch.attend, state, lengths, &self.config)
     }
 
     /// [`Mdg::context`] of each scene of `p` on its own, the scenes spread
@@ -250,15 +254,10 @@ impl Mdg {
         (0..p.scenes)
             .into_par_iter()
             .map(|i| {
-                let batch = p.batch.scene(i)?;
-                let (tokens, rel) = self.encoder.forward(&batch)?;
-                DenoiserContext::new(
-                    &tokens,
-                    &rel,
-                    &batch.attend,
+                self.encode(
+                    &p.batch.scene(i)?,
                     &p.state.narrow(0, i * n, n)?,
                     &p.lengths.narrow(0, i * n, n)?,
-                    &self.config,
                 )
             })
             .collect()
