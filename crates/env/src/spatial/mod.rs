@@ -2,6 +2,7 @@
 //! iteration order never depends on a hash seed.
 
 mod cell_key;
+mod edge_cells;
 mod grid;
 mod road_edges;
 mod segment_grid;

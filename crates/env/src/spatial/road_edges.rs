@@ -6,7 +6,11 @@
 //! right of that segment (off the road). Segments are bucketed in a uniform
 //! grid; a query searches rings of cells outwards until no closer segment
 //! can exist, so its cost depends on the local density, not the map size.
+//! Each cell keeps, once first asked for, the short lists of segments that
+//! such a search from the cell can meet ([`super::edge_cells`]), so that
+//! later queries from the cell read the list instead of the grid.
 
+use super::edge_cells::{EdgeCells, NEAR_RADIUS_M};
 use super::segment_grid::SegmentGrid;
 use crate::geometry::norm;
 use crate::scenario::RoadMap;
@@ -26,6 +30,7 @@ pub struct EdgeIndex {
     /// Segments `[a.x, a.y, b.x, b.y]`.
     segments: Vec<[f32; 4]>,
     grid: SegmentGrid,
+    cells: EdgeCells,
 }
 
 impl EdgeIndex {
@@ -45,7 +50,12 @@ impl EdgeIndex {
     /// Builds the index over explicit segments.
     pub fn from_segments(segments: Vec<[f32; 4]>, cell: f32) -> Self {
         let grid = SegmentGrid::new(&segments, cell);
-        Self { segments, grid }
+        let cells = EdgeCells::new(&grid);
+        Self {
+            segments,
+            grid,
+            cells,
+        }
     }
 
     /// Whether there are no road edges.
@@ -78,9 +88,19 @@ impl EdgeIndex {
         if self.segments.is_empty() {
             return None;
         }
-        let c = self.grid.cell();
         let center = self.grid.cell_of(x, y);
         let mut acc = Nearest::default();
+        match self.cells.lists(&self.grid, &self.segments, center) {
+            Some(lists) => self.search_ring_list(&lists.ring_order, x, y, &mut acc),
+            None => self.search_rings(center, x, y, &mut acc),
+        }
+        Some(self.resolve(&mut acc))
+    }
+
+    /// The ring search: rings of cells around `center` outwards, until no
+    /// segment not yet seen can be nearer than the best one.
+    fn search_rings(&self, center: (i32, i32), x: f32, y: f32, acc: &mut Nearest) {
+        let c = self.grid.cell();
         for ring in 0..=self.grid.max_ring(center) {
             // Every segment not yet seen is at least (ring - 1) * cell away.
             if acc.best < (ring as f32 - 1.0) * c {
@@ -89,7 +109,60 @@ impl EdgeIndex {
             self.grid
                 .for_each_on_ring(center, ring, |i| acc.offer(i, self.seg_distance(i, x, y)));
         }
-        Some(self.resolve(&mut acc))
+    }
+
+    /// [`EdgeIndex::search_rings`] over a cell's ring list: the same
+    /// segments in the same order, with the same stopping rule.
+    fn search_ring_list(&self, list: &[(u32, u32)], x: f32, y: f32, acc: &mut Nearest) {
+        let c = self.grid.cell();
+        let mut ring = 0;
+        for &(i, r) in list {
+            if r != ring {
+                ring = r;
+                if acc.best < (ring as f32 - 1.0) * c {
+                    break;
+                }
+            }
+            acc.offer(i as usize, self.seg_distance(i as usize, x, y));
+        }
+    }
+
+    /// Into `out`, ascending, each once: the segments that the grid cells
+    /// around the disc of `reach` about `(x, y)` hold and that lie within
+    /// `reach` of it.
+    fn segments_within(&self, x: f32, y: f32, reach: f32, out: &mut Vec<u32>) {
+        out.clear();
+        self.grid.for_each_near(x, y, reach, |i| {
+            if self.seg_distance(i, x, y).0 <= reach {
+                out.push(i as u32);
+            }
+        });
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// [`EdgeIndex::segments_within`] from a cell's near list (`reach` at
+    /// most [`NEAR_RADIUS_M`]): the same segments.
+    fn segments_within_list(
+        &self,
+        near: &[(f32, u32)],
+        x: f32,
+        y: f32,
+        reach: f32,
+        out: &mut Vec<u32>,
+    ) {
+        out.clear();
+        let cells = self.grid.cells_near(x, y, reach);
+        for &(lower, i) in near {
+            if lower > reach {
+                break;
+            }
+            let i = i as usize;
+            if self.grid.buckets_meet(i, cells) && self.seg_distance(i, x, y).0 <= reach {
+                out.push(i as u32);
+            }
+        }
+        out.sort_unstable();
     }
 
     /// Signed distances of several `points` that all lie within `radius`
@@ -112,14 +185,16 @@ impl EdgeIndex {
         }
         // The grid's cells hold a superset: keep the segments truly within
         // reach (each once), then search those per point.
-        scratch.clear();
-        self.grid.for_each_near(x, y, reach, |i| {
-            if self.seg_distance(i, x, y).0 <= reach {
-                scratch.push(i as u32);
-            }
-        });
-        scratch.sort_unstable();
-        scratch.dedup();
+        let lists = (reach <= NEAR_RADIUS_M)
+            .then(|| {
+                self.cells
+                    .lists(&self.grid, &self.segments, self.grid.cell_of(x, y))
+            })
+            .flatten();
+        match lists {
+            Some(lists) => self.segments_within_list(&lists.near, x, y, reach, scratch),
+            None => self.segments_within(x, y, reach, scratch),
+        }
         for (p, o) in points.iter().zip(out.iter_mut()) {
             let mut acc = Nearest::default();
             for &i in scratch.iter() {
@@ -262,5 +337,112 @@ mod tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod list_tests {
+    use super::*;
+    use crate::builtin::{Family, generate};
+    use crate::rng::Rng;
+
+    fn bits(acc: &Nearest) -> (u32, Vec<(usize, u32)>) {
+        let ties = acc.ties[..acc.len]
+            .iter()
+            .map(|t| (t.0, t.1.to_bits()))
+            .collect();
+        (acc.best.to_bits(), ties)
+    }
+
+    /// The cell lists against the grid searches they replace, at `points`:
+    /// the same running state of the nearest search (best distance and
+    /// every tie, bit for bit) and the same segments within each reach.
+    fn assert_lists_match_the_grid(idx: &EdgeIndex, points: &[[f32; 2]]) {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let mut listed = 0;
+        for &[x, y] in points {
+            let center = idx.grid.cell_of(x, y);
+            let mut grid = Nearest::default();
+            idx.search_rings(center, x, y, &mut grid);
+            let Some(lists) = idx.cells.lists(&idx.grid, &idx.segments, center) else {
+                continue;
+            };
+            listed += 1;
+            let mut list = Nearest::default();
+            idx.search_ring_list(&lists.ring_order, x, y, &mut list);
+            assert_eq!(bits(&list), bits(&grid), "nearest search at ({x}, {y})");
+            for reach in [0.3f32, 2.0, 5.5, 9.0, NEAR_RADIUS_M] {
+                idx.segments_within(x, y, reach, &mut a);
+                idx.segments_within_list(&lists.near, x, y, reach, &mut b);
+                assert_eq!(a, b, "segments within {reach} m of ({x}, {y})");
+            }
+        }
+        assert!(
+            listed * 2 > points.len(),
+            "{listed} of {} points listed",
+            points.len()
+        );
+    }
+
+    #[test]
+    fn cell_lists_search_like_the_grid_on_every_family() {
+        let mut rng = Rng::new(7, 0);
+        for family in Family::ALL {
+            let map = generate(family, 3).map;
+            let idx = EdgeIndex::new(&map, 4.0);
+            let (ox, oy) = idx.grid.origin();
+            let (w, h) = idx.grid.dims();
+            let side = idx.grid.cell();
+            let mut points = Vec::new();
+            for _ in 0..3000 {
+                let (u, v) = (rng.unit(), rng.unit());
+                points.push([ox + u * w as f32 * side, oy + v * h as f32 * side]);
+            }
+            // On and beside cell boundaries, and on the edges' own vertices.
+            for k in 0..400 {
+                let (cx, cy) = ((k * 7) % w.max(1), (k * 13) % h.max(1));
+                let (x, y) = (ox + cx as f32 * side, oy + cy as f32 * side);
+                for e in [-1e-4f32, 0.0, 1e-4] {
+                    points.push([x + e, y + 0.37 * side]);
+                    points.push([x + 0.61 * side, y + e]);
+                }
+            }
+            for s in idx.segments.iter().step_by(3) {
+                points.push([s[0], s[1]]);
+                points.push([s[0] + 0.3, s[1] - 0.2]);
+            }
+            assert_lists_match_the_grid(&idx, &points);
+        }
+    }
+
+    #[test]
+    fn cell_lists_keep_the_ties_of_a_fine_circle() {
+        // 720 segments of a circle: near its centre every segment lies
+        // within a hair of the nearest, so the ties depend on the order in
+        // which the segments are offered.
+        let (cx, cy, r) = (20.0f32, 20.0f32, 9.0f32);
+        let n = 720;
+        let at = |k: usize| {
+            let a = k as f32 / n as f32 * std::f32::consts::TAU;
+            (cx + r * a.cos(), cy + r * a.sin())
+        };
+        let segments = (0..n)
+            .map(|k| {
+                let (p, q) = (at(k), at(k + 1));
+                [p.0, p.1, q.0, q.1]
+            })
+            .collect();
+        let idx = EdgeIndex::from_segments(segments, 4.0);
+        let mut rng = Rng::new(11, 0);
+        let mut points = vec![[cx, cy]];
+        for _ in 0..2000 {
+            let (u, v) = (rng.unit() - 0.5, rng.unit() - 0.5);
+            points.push([cx + 1e-3 * u, cy + 1e-3 * v]);
+            points.push([cx + 30.0 * u, cy + 30.0 * v]);
+        }
+        assert_lists_match_the_grid(&idx, &points);
+        let mut acc = Nearest::default();
+        idx.search_rings(idx.grid.cell_of(cx, cy), cx, cy, &mut acc);
+        assert!(acc.len > 1, "the circle's centre has ties");
     }
 }

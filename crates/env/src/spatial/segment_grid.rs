@@ -13,6 +13,8 @@ pub struct SegmentGrid {
     dims: (i32, i32),
     starts: Vec<u32>,
     items: Vec<u32>,
+    /// Per segment, the cells it is bucketed in: `[x0, x1, y0, y1]` (inclusive).
+    spans: Vec<[i32; 4]>,
 }
 
 /// Most cells of one grid (about 4 M, 16 MB of counts).
@@ -58,8 +60,14 @@ impl SegmentGrid {
                 index(s[1].max(s[3]), y0, dims.1),
             )
         };
-        for s in segments {
-            let (a, b, c, d) = span(s);
+        let spans: Vec<[i32; 4]> = segments
+            .iter()
+            .map(|s| {
+                let (a, b, c, d) = span(s);
+                [a, b, c, d]
+            })
+            .collect();
+        for &[a, b, c, d] in &spans {
             for cy in c..=d {
                 for cx in a..=b {
                     counts[(cy * dims.0 + cx) as usize + 1] += 1;
@@ -71,8 +79,7 @@ impl SegmentGrid {
         }
         let mut fill = counts.clone();
         let mut items = vec![0u32; counts[ncell] as usize];
-        for (i, s) in segments.iter().enumerate() {
-            let (a, b, c, d) = span(s);
+        for (i, &[a, b, c, d]) in spans.iter().enumerate() {
             for cy in c..=d {
                 for cx in a..=b {
                     let k = (cy * dims.0 + cx) as usize;
@@ -87,7 +94,39 @@ impl SegmentGrid {
             dims,
             starts: counts,
             items,
+            spans,
         }
+    }
+
+    /// Grid size in cells `(columns, rows)`; `(0, 0)` without segments.
+    pub fn dims(&self) -> (i32, i32) {
+        self.dims
+    }
+
+    /// Lower-left corner of cell `(0, 0)` (m).
+    pub fn origin(&self) -> (f32, f32) {
+        self.origin
+    }
+
+    /// The cells `(lo, hi)` (inclusive, inside the grid) that
+    /// [`SegmentGrid::for_each_near`] visits for a disc; empty (`lo > hi`
+    /// on an axis) when the disc misses the grid.
+    pub fn cells_near(&self, x: f32, y: f32, radius: f32) -> ((i32, i32), (i32, i32)) {
+        let (lo, hi) = (
+            self.cell_of(x - radius, y - radius),
+            self.cell_of(x + radius, y + radius),
+        );
+        (
+            (lo.0.max(0), lo.1.max(0)),
+            (hi.0.min(self.dims.0 - 1), hi.1.min(self.dims.1 - 1)),
+        )
+    }
+
+    /// Whether segment `i` is bucketed in a cell of the range `(lo, hi)`
+    /// (inclusive), i.e. whether a search of those cells reports it.
+    pub fn buckets_meet(&self, i: usize, (lo, hi): ((i32, i32), (i32, i32))) -> bool {
+        let [x0, x1, y0, y1] = self.spans[i];
+        x0 <= hi.0 && x1 >= lo.0 && y0 <= hi.1 && y1 >= lo.1
     }
 
     /// Cell side (m).
@@ -140,12 +179,9 @@ impl SegmentGrid {
         if self.starts.is_empty() {
             return;
         }
-        let (lo, hi) = (
-            self.cell_of(x - radius, y - radius),
-            self.cell_of(x + radius, y + radius),
-        );
-        for gy in lo.1.max(0)..=hi.1.min(self.dims.1 - 1) {
-            for gx in lo.0.max(0)..=hi.0.min(self.dims.0 - 1) {
+        let (lo, hi) = self.cells_near(x, y, radius);
+        for gy in lo.1..=hi.1 {
+            for gx in lo.0..=hi.0 {
                 let k = (gy * self.dims.0 + gx) as usize;
                 for &i in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
                     f(i as usize);
