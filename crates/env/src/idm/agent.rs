@@ -163,15 +163,16 @@ impl IdmAgent {
         // sample spacing) of a sample point.
         let [x0, y0, x1, y1] = self.corridor.bounding_box();
         let margin = self.corridor.half_width() + w.max_radius + self.corridor.step();
-        w.grid
-            .for_each_in_box([x0 - margin, y0 - margin, x1 + margin, y1 + margin], |j| {
-                if j == me {
+        let corridor = &self.corridor;
+        w.grid.for_each_in_box_xy(
+            [x0 - margin, y0 - margin, x1 + margin, y1 + margin],
+            |j, x, y| {
+                if j == me || !corridor.may_hold(x, y, w.max_radius) {
                     return;
                 }
                 let o = &w.states[j];
                 if let Some((gap, speed)) =
-                    self.corridor
-                        .gap_to([o.x, o.y, o.heading, o.length, o.width], o.vx, o.vy)
+                    corridor.gap_to([o.x, o.y, o.heading, o.length, o.width], o.vx, o.vy)
                 {
                     offer(Obstacle {
                         gap,
@@ -179,7 +180,8 @@ impl IdmAgent {
                         kind: ObstacleKind::Agent(j),
                     });
                 }
-            });
+            },
+        );
         let b = self.params.comfort_decel;
         // Stop lines and the route's end are seen from further than agents:
         // at least twice the comfortable stopping distance.

@@ -16,6 +16,11 @@ use crate::geometry::{Path, box_corners, norm};
 pub const CORRIDOR_STEP_M: f32 = 2.0;
 /// Extra half-width around the agent's own width (m).
 pub const CORRIDOR_MARGIN_M: f32 = 0.2;
+/// How far (m) a straight corridor's samples may stray from the line of its
+/// first sample in the tests that use that line instead of the nearest
+/// sample: the 1e-3 m its straightness allows, its direction's 1e-5 over
+/// the few tens of metres tested, and rounding, with room to spare.
+const STRAIGHT_SLACK_M: f32 = 0.01;
 
 /// What an obstacle is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,19 +108,28 @@ impl Corridor {
         let last = ((s_center + length) / step).ceil() as i64;
         let key = Some((path.length(), path.points().len()));
         let kept_from = self.first;
+        // Whether the samples kept are the last call's from its first one
+        // on: then its bounding box and straightness carry over, and only
+        // the samples added ahead are folded in (in the same order as a
+        // fold over all of them, so with the same result).
+        let mut carried = !self.samples.is_empty();
         if self.path_key != key || self.step != step || first < kept_from {
             self.samples.clear();
+            carried = false;
         }
         // Drop what is behind, and what is beyond the new end.
         let behind = ((first - kept_from).max(0) as usize).min(self.samples.len());
         self.samples.drain(..behind);
+        carried &= behind == 0;
         if self.samples.is_empty() {
             self.first = first;
         } else {
             self.first = kept_from + behind as i64;
         }
         let wanted = (last - self.first + 1).max(1) as usize;
+        carried &= wanted >= self.samples.len();
         self.samples.truncate(wanted);
+        let added_from = self.samples.len();
         for k in self.samples.len()..wanted {
             let s0 = (self.first + k as i64) as f32 * step;
             let samples = &mut self.samples;
@@ -125,8 +139,13 @@ impl Corridor {
         }
         self.path_key = key;
         self.step = step;
-        let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-        for smp in &self.samples {
+        let from = if carried { added_from } else { 0 };
+        let [mut x0, mut y0, mut x1, mut y1] = if carried {
+            self.bbox
+        } else {
+            [f32::MAX, f32::MAX, f32::MIN, f32::MIN]
+        };
+        for smp in &self.samples[from..] {
             x0 = x0.min(smp.x);
             y0 = y0.min(smp.y);
             x1 = x1.max(smp.x);
@@ -136,11 +155,12 @@ impl Corridor {
         self.bound = (cx, cy, 0.5 * norm(x1 - x0, y1 - y0) + self.half_width);
         self.bbox = [x0, y0, x1, y1];
         let o = self.samples[0];
-        self.straight = self.samples.iter().all(|p| {
-            (p.cos - o.cos).abs() < 1e-5
-                && (p.sin - o.sin).abs() < 1e-5
-                && ((p.y - o.y) * o.cos - (p.x - o.x) * o.sin).abs() < 1e-3
-        });
+        self.straight = (!carried || self.straight)
+            && self.samples[from..].iter().all(|p| {
+                (p.cos - o.cos).abs() < 1e-5
+                    && (p.sin - o.sin).abs() < 1e-5
+                    && ((p.y - o.y) * o.cos - (p.x - o.x) * o.sin).abs() < 1e-3
+            });
     }
 
     /// Axis-aligned box `[x0, y0, x1, y1]` holding the corridor's sample points (m).
@@ -163,12 +183,41 @@ impl Corridor {
         self.bound
     }
 
+    /// Whether an object centred at `(x, y)` whose half diagonal is at
+    /// most `radius` (m) can lie in the corridor ahead: `false` only where
+    /// [`Corridor::gap_to`] is `None` for every such object, tested
+    /// without its box.
+    pub fn may_hold(&self, x: f32, y: f32, radius: f32) -> bool {
+        let reach = self.half_width + radius;
+        let (bx, by, br) = self.bound;
+        norm(x - bx, y - by) <= br + reach && !self.straight_rules_out(x, y, reach)
+    }
+
+    /// On a straight corridor, whether a centre at `(x, y)` lies beside
+    /// the corridor by more than `reach` or behind the agent's centre, by
+    /// the line of the first sample (with [`STRAIGHT_SLACK_M`] to spare):
+    /// then the nearest sample's own tests in [`Corridor::gap_to`] rule it
+    /// out too.
+    fn straight_rules_out(&self, x: f32, y: f32, reach: f32) -> bool {
+        if !self.straight {
+            return false;
+        }
+        let o = &self.samples[0];
+        let (dx, dy) = (x - o.x, y - o.y);
+        let lateral = -dx * o.sin + dy * o.cos;
+        let along = dx * o.cos + dy * o.sin;
+        lateral.abs() > reach + STRAIGHT_SLACK_M || o.s + along < self.s_center - STRAIGHT_SLACK_M
+    }
+
     /// The gap to an object box `(x, y, heading, length, width)` moving at
     /// `(vx, vy)`, when it lies in the corridor ahead: `(gap, speed along route)`.
     pub fn gap_to(&self, b: [f32; 5], vx: f32, vy: f32) -> Option<(f32, f32)> {
         let reach = self.half_width + 0.5 * norm(b[3], b[4]);
         let (bx, by, br) = self.bound;
         if norm(b[0] - bx, b[1] - by) > br + reach {
+            return None;
+        }
+        if self.straight_rules_out(b[0], b[1], reach) {
             return None;
         }
         let d2 = |k: usize| {

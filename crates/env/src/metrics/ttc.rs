@@ -81,15 +81,14 @@ pub fn time_to_collision(
         a.y + r + ((a.vy - vy0) * h).max(0.0),
     ];
     let mut ttc = f32::INFINITY;
-    grid.for_each_in_box(query, |j| {
-        if j == i {
-            return;
+    // The grid holds each valid agent's centre: the ones behind are passed
+    // over without reading their states.
+    grid.for_each_in_box_xy(query, |j, x, y| {
+        let (px, py) = (x - a.x, y - a.y);
+        if j == i || px * cos + py * sin <= 0.0 {
+            return; // itself, or behind
         }
         let b = &states[j];
-        let (px, py) = (b.x - a.x, b.y - a.y);
-        if px * cos + py * sin <= 0.0 {
-            return; // behind
-        }
         let rb = 0.5 * norm(b.length, b.width);
         let (wx, wy) = (b.vx - a.vx, b.vy - a.vy);
         let w2 = wx * wx + wy * wy;
