@@ -26,8 +26,8 @@ struct EdgeCache {
 pub struct OffroadState {
     /// `[num_agents]`, grown as needed.
     cache: Vec<EdgeCache>,
-    /// Candidate segments of the current query.
-    candidates: Vec<u32>,
+    /// Candidate segments of the current query, with their distances from its centre.
+    candidates: Vec<(u32, f32)>,
 }
 
 impl OffroadState {

@@ -15,6 +15,11 @@ use super::segment_grid::SegmentGrid;
 use crate::geometry::norm;
 use crate::scenario::RoadMap;
 
+/// Margin (m) of the triangle-inequality skip in
+/// [`EdgeIndex::signed_distances_near`]: the search's tie band (1e-5 m)
+/// plus far more than the rounding of three `f32` distances.
+const SKIP_SLACK_M: f32 = 1e-3;
+
 /// Signed distance to the nearest road edge.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SignedDistance {
@@ -90,8 +95,8 @@ impl EdgeIndex {
         }
         let center = self.grid.cell_of(x, y);
         let mut acc = Nearest::default();
-        match self.cells.lists(&self.grid, &self.segments, center) {
-            Some(lists) => self.search_ring_list(&lists.ring_order, x, y, &mut acc),
+        match self.cells.ring_order(&self.grid, &self.segments, center) {
+            Some(list) => self.search_ring_list(list, x, y, &mut acc),
             None => self.search_rings(center, x, y, &mut acc),
         }
         Some(self.resolve(&mut acc))
@@ -127,18 +132,19 @@ impl EdgeIndex {
         }
     }
 
-    /// Into `out`, ascending, each once: the segments that the grid cells
-    /// around the disc of `reach` about `(x, y)` hold and that lie within
-    /// `reach` of it.
-    fn segments_within(&self, x: f32, y: f32, reach: f32, out: &mut Vec<u32>) {
+    /// Into `out`, by ascending index, each once with its distance from
+    /// `(x, y)`: the segments that the grid cells around the disc of
+    /// `reach` about `(x, y)` hold and that lie within `reach` of it.
+    fn segments_within(&self, x: f32, y: f32, reach: f32, out: &mut Vec<(u32, f32)>) {
         out.clear();
         self.grid.for_each_near(x, y, reach, |i| {
-            if self.seg_distance(i, x, y).0 <= reach {
-                out.push(i as u32);
+            let d = self.seg_distance(i, x, y).0;
+            if d <= reach {
+                out.push((i as u32, d));
             }
         });
-        out.sort_unstable();
-        out.dedup();
+        out.sort_unstable_by_key(|e| e.0);
+        out.dedup_by_key(|e| e.0);
     }
 
     /// [`EdgeIndex::segments_within`] from a cell's near list (`reach` at
@@ -149,7 +155,7 @@ impl EdgeIndex {
         x: f32,
         y: f32,
         reach: f32,
-        out: &mut Vec<u32>,
+        out: &mut Vec<(u32, f32)>,
     ) {
         out.clear();
         let cells = self.grid.cells_near(x, y, reach);
@@ -157,12 +163,14 @@ impl EdgeIndex {
             if lower > reach {
                 break;
             }
-            let i = i as usize;
-            if self.grid.buckets_meet(i, cells) && self.seg_distance(i, x, y).0 <= reach {
-                out.push(i as u32);
+            if self.grid.buckets_meet(i as usize, cells) {
+                let d = self.seg_distance(i as usize, x, y).0;
+                if d <= reach {
+                    out.push((i, d));
+                }
             }
         }
-        out.sort_unstable();
+        out.sort_unstable_by_key(|e| e.0);
     }
 
     /// Signed distances of several `points` that all lie within `radius`
@@ -171,13 +179,19 @@ impl EdgeIndex {
     /// within `reach` of `(x, y)` (`reach >= |signed distance of (x, y)| +
     /// 2 radius` guarantees it). `scratch` is reused between calls. `None`
     /// without edges.
+    ///
+    /// Each point offers the segments within reach to its nearest search
+    /// by ascending index, passing over those that the triangle
+    /// inequality puts beyond its best distance so far by more than the
+    /// search's tie band (with [`SKIP_SLACK_M`] to spare): the search could
+    /// neither take them nor tie them, so the answer is the same.
     pub fn signed_distances_near(
         &self,
         x: f32,
         y: f32,
         reach: f32,
         points: &[[f32; 2]],
-        scratch: &mut Vec<u32>,
+        scratch: &mut Vec<(u32, f32)>,
         out: &mut [f32],
     ) -> Option<()> {
         if self.segments.is_empty() {
@@ -185,19 +199,24 @@ impl EdgeIndex {
         }
         // The grid's cells hold a superset: keep the segments truly within
         // reach (each once), then search those per point.
-        let lists = (reach <= NEAR_RADIUS_M)
+        let near = (reach <= NEAR_RADIUS_M)
             .then(|| {
                 self.cells
-                    .lists(&self.grid, &self.segments, self.grid.cell_of(x, y))
+                    .near(&self.grid, &self.segments, self.grid.cell_of(x, y))
             })
             .flatten();
-        match lists {
-            Some(lists) => self.segments_within_list(&lists.near, x, y, reach, scratch),
+        match near {
+            Some(near) => self.segments_within_list(near, x, y, reach, scratch),
             None => self.segments_within(x, y, reach, scratch),
         }
         for (p, o) in points.iter().zip(out.iter_mut()) {
             let mut acc = Nearest::default();
-            for &i in scratch.iter() {
+            // A segment at `d` from (x, y) is at least `d - rho` from the point.
+            let rho = norm(p[0] - x, p[1] - y);
+            for &(i, d) in scratch.iter() {
+                if d - rho > acc.best + SKIP_SLACK_M {
+                    continue;
+                }
                 acc.offer(i as usize, self.seg_distance(i as usize, p[0], p[1]));
             }
             *o = if acc.len == 0 {
@@ -364,16 +383,17 @@ mod list_tests {
             let center = idx.grid.cell_of(x, y);
             let mut grid = Nearest::default();
             idx.search_rings(center, x, y, &mut grid);
-            let Some(lists) = idx.cells.lists(&idx.grid, &idx.segments, center) else {
+            let Some(ring_order) = idx.cells.ring_order(&idx.grid, &idx.segments, center) else {
                 continue;
             };
+            let near = idx.cells.near(&idx.grid, &idx.segments, center).unwrap();
             listed += 1;
             let mut list = Nearest::default();
-            idx.search_ring_list(&lists.ring_order, x, y, &mut list);
+            idx.search_ring_list(ring_order, x, y, &mut list);
             assert_eq!(bits(&list), bits(&grid), "nearest search at ({x}, {y})");
             for reach in [0.3f32, 2.0, 5.5, 9.0, NEAR_RADIUS_M] {
                 idx.segments_within(x, y, reach, &mut a);
-                idx.segments_within_list(&lists.near, x, y, reach, &mut b);
+                idx.segments_within_list(near, x, y, reach, &mut b);
                 assert_eq!(a, b, "segments within {reach} m of ({x}, {y})");
             }
         }
@@ -415,11 +435,56 @@ mod list_tests {
         }
     }
 
+    /// [`EdgeIndex::signed_distances_near`] against offering every
+    /// segment within reach to each point, bit for bit.
+    fn assert_near_matches_every_segment(idx: &EdgeIndex, x: f32, y: f32, radius: f32) {
+        let d = idx.signed_distance(x, y).unwrap().distance;
+        let reach = d.abs() + 2.0 * radius + 0.01;
+        let points: Vec<[f32; 2]> = (0..6)
+            .map(|k| {
+                let a = k as f32 * 1.1 + x;
+                [x + radius * a.cos(), y + radius * a.sin()]
+            })
+            .collect();
+        let (mut scratch, mut within) = (Vec::new(), Vec::new());
+        let mut out = [0.0; 6];
+        idx.signed_distances_near(x, y, reach, &points, &mut scratch, &mut out)
+            .unwrap();
+        idx.segments_within(x, y, reach, &mut within);
+        for (p, o) in points.iter().zip(out) {
+            let mut acc = Nearest::default();
+            for &(i, _) in &within {
+                acc.offer(i as usize, idx.seg_distance(i as usize, p[0], p[1]));
+            }
+            assert_eq!(
+                o.to_bits(),
+                idx.resolve(&mut acc).distance.to_bits(),
+                "{p:?}"
+            );
+        }
+    }
+
     #[test]
-    fn cell_lists_keep_the_ties_of_a_fine_circle() {
-        // 720 segments of a circle: near its centre every segment lies
-        // within a hair of the nearest, so the ties depend on the order in
-        // which the segments are offered.
+    fn box_corners_skip_only_segments_their_search_would_pass_over() {
+        let mut rng = Rng::new(5, 0);
+        for family in Family::ALL {
+            let idx = EdgeIndex::new(&generate(family, 1).map, 4.0);
+            for s in idx.segments.clone().iter().step_by(2) {
+                let (x, y) = (s[0] + rng.range(-3.0, 3.0), s[1] + rng.range(-3.0, 3.0));
+                assert_near_matches_every_segment(&idx, x, y, rng.range(0.5, 3.0));
+            }
+        }
+        let circle = fine_circle();
+        for _ in 0..300 {
+            let (x, y) = (20.0 + rng.range(-0.01, 0.01), 20.0 + rng.range(-0.01, 0.01));
+            // At radius 0 the skip's bound is tight: only its tie band keeps the ties.
+            assert_near_matches_every_segment(&circle, x, y, 0.0);
+            assert_near_matches_every_segment(&circle, x, y, rng.range(0.0, 0.02));
+        }
+    }
+
+    /// 720 segments of a circle of 9 m about (20, 20).
+    fn fine_circle() -> EdgeIndex {
         let (cx, cy, r) = (20.0f32, 20.0f32, 9.0f32);
         let n = 720;
         let at = |k: usize| {
@@ -432,7 +497,15 @@ mod list_tests {
                 [p.0, p.1, q.0, q.1]
             })
             .collect();
-        let idx = EdgeIndex::from_segments(segments, 4.0);
+        EdgeIndex::from_segments(segments, 4.0)
+    }
+
+    #[test]
+    fn cell_lists_keep_the_ties_of_a_fine_circle() {
+        // Near the centre of a fine circle every segment lies within a hair
+        // of the nearest, so the ties depend on the order of the offers.
+        let (cx, cy) = (20.0f32, 20.0f32);
+        let idx = fine_circle();
         let mut rng = Rng::new(11, 0);
         let mut points = vec![[cx, cy]];
         for _ in 0..2000 {
