@@ -157,6 +157,20 @@ impl Path {
         self.at_segment(s, *hint, extrapolate)
     }
 
+    /// [`Path::at_near`]'s position alone (clamped to the path), without
+    /// the heading's blend: the same `x` and `y`.
+    pub fn position_near(&self, s: f32, hint: &mut usize) -> [f32; 2] {
+        *hint = self.segment_near(s, *hint);
+        let i = *hint;
+        if self.xy.len() == 1 {
+            return self.xy[0];
+        }
+        let (a, b) = (self.xy[i], self.xy[i + 1]);
+        let seg = self.s[i + 1] - self.s[i];
+        let t = ((s - self.s[i]) / seg).clamp(0.0, 1.0);
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    }
+
     /// The point at `s` on segment `i`, which must be [`Path::segment_at`]`(s)`.
     fn at_segment(&self, s: f32, i: usize, extrapolate: bool) -> PathPoint {
         let n = self.xy.len();
@@ -297,6 +311,9 @@ mod tests {
                 let mut h = hint;
                 assert_eq!(p.at_near(s, &mut h, true), p.at(s, true));
                 assert_eq!(h, i);
+                let mut h = hint;
+                let q = p.at(s, false);
+                assert_eq!(p.position_near(s, &mut h), [q.x, q.y], "s {s} hint {hint}");
             }
         }
         for &s in p.arc_lengths() {

@@ -119,23 +119,21 @@ impl LaneIndex {
     pub fn nearest_lane(&self, x: f32, y: f32, heading: f32) -> Option<(usize, f32)> {
         let mut seen: Vec<(usize, usize)> = Vec::new();
         self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            let key = (self.segs[k].0 as usize, self.segs[k].1 as usize);
-            if !seen.contains(&key) {
-                seen.push(key);
-            }
+            seen.push((self.segs[k].0 as usize, self.segs[k].1 as usize));
         });
         seen.sort_unstable();
+        seen.dedup();
         let mut best: Option<(f32, usize, f32)> = None;
         for (lane, seg) in seen {
             let p = &self.lanes[lane].path;
             let pr = p.project(x, y, Some((seg, seg)));
-            let dh = wrap_angle(p.heading_at(pr.s) - heading).abs();
             let inside = pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5;
             let d = pr.lateral.abs();
+            // The heading, the dearest test, only for a nearer match.
             if d <= MATCH_DISTANCE_M
-                && dh <= MATCH_HEADING_RAD
                 && inside
                 && best.is_none_or(|b| d < b.0)
+                && wrap_angle(p.heading_at(pr.s) - heading).abs() <= MATCH_HEADING_RAD
             {
                 best = Some((d, lane, pr.s));
             }

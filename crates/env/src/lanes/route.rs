@@ -498,6 +498,22 @@ fn ordered(v: f32) -> u32 {
     v.max(0.0).to_bits()
 }
 
+/// A test that is true only for points [`point_in_polygon`] puts outside
+/// `poly`: beside its bounding box in `y` (no edge straddles the point's
+/// row), or beside it in `x` by more than the rounding of an edge's
+/// crossing (every crossing on one side, an even number of them).
+fn polygon_surely_outside(poly: &[[f32; 2]]) -> impl Fn([f32; 2]) -> bool {
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for p in poly {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    let slack = 1e-3 + 1e-5 * x0.abs().max(x1.abs());
+    move |p: [f32; 2]| p[1] < y0 || p[1] >= y1 || p[0] < x0 - slack || p[0] > x1 + slack
+}
+
 /// Where `route` runs through each crosswalk: `(index, s_in, s_out)`, sampled every 0.5 m.
 fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32, f32)> {
     let path = &route.path;
@@ -509,6 +525,8 @@ fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32
         x1 = x1.max(p[0]);
         y1 = y1.max(p[1]);
     }
+    // The samples, taken once for every crosswalk near the route.
+    let mut samples: Vec<(f32, [f32; 2])> = Vec::new();
     let mut out = Vec::new();
     for (k, poly) in crosswalks.iter().enumerate() {
         if poly.len() < 3
@@ -518,12 +536,18 @@ fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32
         {
             continue;
         }
+        if samples.is_empty() {
+            let n = (path.length() / 0.5).ceil() as usize;
+            let mut hint = 0;
+            samples.extend((0..=n).map(|i| {
+                let s = (i as f32 * 0.5).min(path.length());
+                (s, path.position_near(s, &mut hint))
+            }));
+        }
+        let outside = polygon_surely_outside(poly);
         let mut inside: Option<f32> = None;
-        let n = (path.length() / 0.5).ceil() as usize;
-        for i in 0..=n {
-            let s = (i as f32 * 0.5).min(path.length());
-            let p = path.at(s, false);
-            let on = point_in_polygon([p.x, p.y], poly);
+        for &(s, p) in &samples {
+            let on = !outside(p) && point_in_polygon(p, poly);
             match (on, inside) {
                 (true, None) => inside = Some(s),
                 (false, Some(a)) => {
@@ -539,4 +563,48 @@ fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32
     }
     out.sort_by(|a, b| a.1.total_cmp(&b.1));
     out
+}
+
+#[cfg(test)]
+mod crosswalk_tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn points_surely_outside_a_polygon_are_outside_it() {
+        let mut rng = Rng::new(3, 0);
+        let (mut outside, mut tested) = (0, 0);
+        for k in 0..200 {
+            // Crosswalk-like quads and jagged polygons, near and far from the origin.
+            let (cx, cy) = if k % 2 == 0 {
+                (0.0, 0.0)
+            } else {
+                (4_000.0, -7_000.0)
+            };
+            let n = 3 + k % 9;
+            let poly: Vec<[f32; 2]> = (0..n)
+                .map(|i| {
+                    let a = i as f32 / n as f32 * std::f32::consts::TAU;
+                    let r = rng.range(1.0, 8.0);
+                    [cx + r * a.cos(), cy + r * a.sin()]
+                })
+                .collect();
+            let surely = polygon_surely_outside(&poly);
+            for _ in 0..200 {
+                let p = [cx + rng.range(-10.0, 10.0), cy + rng.range(-10.0, 10.0)];
+                tested += 1;
+                if surely(p) {
+                    outside += 1;
+                    assert!(!point_in_polygon(p, &poly), "{p:?} in {poly:?}");
+                }
+            }
+            // On the box's edges and vertices themselves.
+            for v in &poly {
+                for p in [*v, [v[0] + 1e-4, v[1]], [v[0], v[1] - 1e-4]] {
+                    assert!(!surely(p) || !point_in_polygon(p, &poly), "{p:?}");
+                }
+            }
+        }
+        assert!(outside * 4 > tested, "{outside} of {tested} ruled out");
+    }
 }
