@@ -10,4 +10,4 @@ pub use angle::{norm, wrap_angle};
 pub use boxes::{box_corners, boxes_overlap};
 pub use curves::cubic_bezier;
 pub use path::{Path, PathPoint, Projection};
-pub use polygon::{distance_to_polygon, point_in_polygon};
+pub use polygon::{bounding_box, distance_to_polygon, point_in_polygon};

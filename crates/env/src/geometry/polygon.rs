@@ -17,6 +17,19 @@ pub fn point_in_polygon(p: [f32; 2], poly: &[[f32; 2]]) -> bool {
     inside
 }
 
+/// Axis-aligned box `[x0, y0, x1, y1]` of `points` (m); `[f32::MAX,
+/// f32::MAX, f32::MIN, f32::MIN]` for none.
+pub fn bounding_box(points: &[[f32; 2]]) -> [f32; 4] {
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for p in points {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    [x0, y0, x1, y1]
+}
+
 /// Distance from `p` to the polygon (0 inside).
 pub fn distance_to_polygon(p: [f32; 2], poly: &[[f32; 2]]) -> f32 {
     if poly.is_empty() {

@@ -18,7 +18,7 @@
 use std::collections::BinaryHeap;
 
 use super::index::LaneIndex;
-use crate::geometry::{Path, cubic_bezier, point_in_polygon};
+use crate::geometry::{Path, bounding_box, cubic_bezier, point_in_polygon};
 use crate::scenario::Track;
 
 /// Length of the cross-over path of a lane change (m).
@@ -503,13 +503,7 @@ fn ordered(v: f32) -> u32 {
 /// row), or beside it in `x` by more than the rounding of an edge's
 /// crossing (every crossing on one side, an even number of them).
 fn polygon_surely_outside(poly: &[[f32; 2]]) -> impl Fn([f32; 2]) -> bool {
-    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-    for p in poly {
-        x0 = x0.min(p[0]);
-        y0 = y0.min(p[1]);
-        x1 = x1.max(p[0]);
-        y1 = y1.max(p[1]);
-    }
+    let [x0, y0, x1, y1] = bounding_box(poly);
     let slack = 1e-3 + 1e-5 * x0.abs().max(x1.abs());
     move |p: [f32; 2]| p[1] < y0 || p[1] >= y1 || p[0] < x0 - slack || p[0] > x1 + slack
 }
@@ -517,14 +511,7 @@ fn polygon_surely_outside(poly: &[[f32; 2]]) -> impl Fn([f32; 2]) -> bool {
 /// Where `route` runs through each crosswalk: `(index, s_in, s_out)`, sampled every 0.5 m.
 fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32, f32)> {
     let path = &route.path;
-    let pts = path.points();
-    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-    for p in pts {
-        x0 = x0.min(p[0]);
-        y0 = y0.min(p[1]);
-        x1 = x1.max(p[0]);
-        y1 = y1.max(p[1]);
-    }
+    let [x0, y0, x1, y1] = bounding_box(path.points());
     // The samples, taken once for every crosswalk near the route.
     let mut samples: Vec<(f32, [f32; 2])> = Vec::new();
     let mut out = Vec::new();
