@@ -43,7 +43,8 @@ pub type SignalTable = [SignalRow];
 pub struct World<'a> {
     /// Every agent's state at the current step.
     pub states: &'a [TrackState],
-    /// Grid over the valid agents' centres.
+    /// Grid over the valid agents' centres, as in `states` (its copies of
+    /// the centres are read in place of the states').
     pub grid: &'a PointGrid,
     /// The lane graph.
     pub lanes: &'a LaneIndex,
@@ -61,7 +62,8 @@ pub struct World<'a> {
     pub cleared_at: &'a [u32],
     /// The current step (>= 1).
     pub t: u32,
-    /// Largest half diagonal of any agent's box (m).
+    /// Largest half diagonal of any valid agent's box (m): what the
+    /// neighbour search around a corridor allows for.
     pub max_radius: f32,
 }
 
