@@ -553,7 +553,7 @@ fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32
 }
 
 #[cfg(test)]
-mod crosswalk_tests {
+mod tests {
     use super::*;
     use crate::rng::Rng;
 

@@ -34,28 +34,25 @@ pub fn collision_flags(
         }
         let ra = 0.5 * norm(a.length, a.width);
         let reach = ra + max_r;
-        grid.for_each_in_box_xy(
-            [a.x - reach, a.y - reach, a.x + reach, a.y + reach],
-            |j, x, y| {
-                // Beyond any box's reach: passed over without reading its state.
-                if j <= i || norm(a.x - x, a.y - y) > reach {
-                    return;
-                }
-                let b = &states[j];
-                let rb = 0.5 * norm(b.length, b.width);
-                if norm(a.x - b.x, a.y - b.y) > ra + rb {
-                    return;
-                }
-                if boxes_overlap(
-                    [a.x, a.y, a.heading, a.length, a.width],
-                    [b.x, b.y, b.heading, b.length, b.width],
-                ) {
-                    out[i] = true;
-                    out[j] = true;
-                    pairs.push((i, j));
-                }
-            },
-        );
+        grid.for_each_near_xy(a.x, a.y, reach, |j, x, y| {
+            // Beyond any box's reach: passed over without reading its state.
+            if j <= i || norm(a.x - x, a.y - y) > reach {
+                return;
+            }
+            let b = &states[j];
+            let rb = 0.5 * norm(b.length, b.width);
+            if norm(a.x - b.x, a.y - b.y) > ra + rb {
+                return;
+            }
+            if boxes_overlap(
+                [a.x, a.y, a.heading, a.length, a.width],
+                [b.x, b.y, b.heading, b.length, b.width],
+            ) {
+                out[i] = true;
+                out[j] = true;
+                pairs.push((i, j));
+            }
+        });
     }
     pairs.len()
 }

@@ -199,22 +199,22 @@ fn near_list(grid: &SegmentGrid, segments: &[[f32; 4]], c: (i32, i32)) -> Box<[(
     let rect = cell_rect(grid, c);
     let mid = (0.5 * (rect[0] + rect[2]), 0.5 * (rect[1] + rect[3]));
     let half_diagonal = 0.5 * (rect[2] - rect[0]).hypot(rect[3] - rect[1]);
-    let mut seen = Vec::new();
+    let mut seen = Seen::new(segments.len());
+    let mut list = Vec::new();
     grid.for_each_near(
         mid.0 as f32,
         mid.1 as f32,
         (half_diagonal + f64::from(NEAR_RADIUS_M) + BOUND_SLACK_M) as f32,
-        |i| seen.push(i as u32),
+        |i| {
+            if !seen.insert(i) {
+                return;
+            }
+            let lower = lower_bound(rect, segments[i]) - BOUND_SLACK_M;
+            if lower <= f64::from(NEAR_RADIUS_M) {
+                list.push((lower.max(0.0) as f32, i as u32));
+            }
+        },
     );
-    seen.sort_unstable();
-    seen.dedup();
-    let mut list: Vec<(f32, u32)> = seen
-        .into_iter()
-        .filter_map(|i| {
-            let lower = lower_bound(rect, segments[i as usize]) - BOUND_SLACK_M;
-            (lower <= f64::from(NEAR_RADIUS_M)).then_some((lower.max(0.0) as f32, i))
-        })
-        .collect();
     list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     list.into_boxed_slice()
 }

@@ -165,6 +165,12 @@ impl PointGrid {
     pub fn for_each_near(&self, x: f32, y: f32, radius: f32, f: impl FnMut(usize)) {
         self.for_each_in_box([x - radius, y - radius, x + radius, y + radius], f);
     }
+
+    /// [`PointGrid::for_each_near`] with each item's position:
+    /// `f(item, x, y)`, in the same order.
+    pub fn for_each_near_xy(&self, x: f32, y: f32, radius: f32, f: impl FnMut(usize, f32, f32)) {
+        self.for_each_in_box_xy([x - radius, y - radius, x + radius, y + radius], f);
+    }
 }
 
 #[cfg(test)]

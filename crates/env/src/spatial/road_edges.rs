@@ -298,6 +298,8 @@ impl Nearest {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::builtin::{Family, generate};
+    use crate::rng::Rng;
 
     #[test]
     fn sign_follows_road_on_the_left() {
@@ -357,13 +359,6 @@ mod tests {
             }
         }
     }
-}
-
-#[cfg(test)]
-mod list_tests {
-    use super::*;
-    use crate::builtin::{Family, generate};
-    use crate::rng::Rng;
 
     fn bits(acc: &Nearest) -> (u32, Vec<(usize, u32)>) {
         let ties = acc.ties[..acc.len]
