@@ -157,9 +157,9 @@ impl Path {
         self.at_segment(s, *hint, extrapolate)
     }
 
-    /// [`Path::at_near`]'s position alone (clamped to the path), without
-    /// the heading's blend: the same `x` and `y`.
-    pub fn position_near(&self, s: f32, hint: &mut usize) -> [f32; 2] {
+    /// [`Path::at_near`]'s position alone, without the heading's blend:
+    /// the same `x` and `y` for the same `extrapolate`.
+    pub fn position_near(&self, s: f32, hint: &mut usize, extrapolate: bool) -> [f32; 2] {
         *hint = self.segment_near(s, *hint);
         let i = *hint;
         if self.xy.len() == 1 {
@@ -167,7 +167,10 @@ impl Path {
         }
         let (a, b) = (self.xy[i], self.xy[i + 1]);
         let seg = self.s[i + 1] - self.s[i];
-        let t = ((s - self.s[i]) / seg).clamp(0.0, 1.0);
+        let mut t = (s - self.s[i]) / seg;
+        if !extrapolate {
+            t = t.clamp(0.0, 1.0);
+        }
         [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
     }
 
@@ -306,14 +309,21 @@ mod tests {
         for k in -20..900 {
             let s = k as f32 * 0.077;
             let i = p.segment_at(s);
-            for hint in [0usize, 3, 25, 48, 200] {
+            for hint in (0..52).chain([200]) {
                 assert_eq!(p.segment_near(s, hint), i, "s {s} hint {hint}");
                 let mut h = hint;
                 assert_eq!(p.at_near(s, &mut h, true), p.at(s, true));
                 assert_eq!(h, i);
-                let mut h = hint;
-                let q = p.at(s, false);
-                assert_eq!(p.position_near(s, &mut h), [q.x, q.y], "s {s} hint {hint}");
+                for extrapolate in [false, true] {
+                    let mut h = hint;
+                    let q = p.at(s, extrapolate);
+                    assert_eq!(
+                        p.position_near(s, &mut h, extrapolate),
+                        [q.x, q.y],
+                        "s {s} hint {hint} extrapolate {extrapolate}"
+                    );
+                    assert_eq!(h, i);
+                }
             }
         }
         for &s in p.arc_lengths() {

@@ -528,7 +528,7 @@ fn crosswalks_on(route: &Route, crosswalks: &[Vec<[f32; 2]>]) -> Vec<(usize, f32
             let mut hint = 0;
             samples.extend((0..=n).map(|i| {
                 let s = (i as f32 * 0.5).min(path.length());
-                (s, path.position_near(s, &mut hint))
+                (s, path.position_near(s, &mut hint, false))
             }));
         }
         let outside = polygon_surely_outside(poly);

@@ -193,10 +193,12 @@ impl MapChunks {
     /// Squared distance from `(x, y)` to the nearest point of piece `c` (m^2).
     #[inline]
     pub fn distance2(&self, c: usize, x: f32, y: f32) -> f32 {
+        // A comparison instead of `f32::min`: the same answer, as a sum of
+        // squares is never -0 and a NaN term is skipped by both.
         self.points(c)
             .iter()
             .map(|q| (q[0] - x).powi(2) + (q[1] - y).powi(2))
-            .fold(f32::INFINITY, f32::min)
+            .fold(f32::INFINITY, |m, d| if d < m { d } else { m })
     }
 
     /// The pieces among which the `count` nearest pieces within `radius` of

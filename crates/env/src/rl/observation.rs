@@ -115,7 +115,12 @@ impl TopK {
                 _ => return,
             }
         }
-        let at = self.items.partition_point(|x| less(x, &key));
+        // The kept items are sorted and offers come nearly in order: the
+        // key's place, after every item below it, is found from the end.
+        let mut at = self.items.len();
+        while at > 0 && less(&key, &self.items[at - 1]) {
+            at -= 1;
+        }
         self.items.insert(at, key);
         if self.items.len() == self.k {
             self.bound_sqrt = self.bound().sqrt();
@@ -261,9 +266,9 @@ impl ObsLayout {
         // Route ahead.
         if let Some((path, s, mut hint)) = sim.route_of(i) {
             for (k, d) in self.config.route_lookahead_m.iter().enumerate() {
-                let q = path.at_near(s + d, &mut hint, true);
+                let [x, y] = path.position_near(s + d, &mut hint, true);
                 let o = self.route + ROUTE_FEATURES * k;
-                (out[o], out[o + 1]) = local(q.x, q.y);
+                (out[o], out[o + 1]) = local(x, y);
                 out[o + 2] = 1.0;
             }
         }
@@ -369,8 +374,12 @@ impl ObsLayout {
             let base = self.map + self.map_features * k;
             let f = &mut out[base..base + self.map_features];
             f[0] = 1.0;
-            for (n, q) in chunks.points(c as usize).iter().enumerate() {
-                (f[1 + 2 * n], f[2 + 2 * n]) = local(q[0], q[1]);
+            // Pairs of slots zipped with the points: no bounds checks.
+            for (xy, q) in f[1..1 + 2 * pts]
+                .chunks_exact_mut(2)
+                .zip(chunks.points(c as usize))
+            {
+                (xy[0], xy[1]) = local(q[0], q[1]);
             }
             let t = 1 + 2 * pts;
             match chunks.kind(c as usize) {
@@ -402,6 +411,59 @@ impl ObsLayout {
         // max / min rather than clamp: no bounds check, so the loop vectorises.
         for ((v, l), h) in out.iter_mut().zip(lo).zip(hi) {
             *v = v.max(*l).min(*h);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::TopK;
+    use crate::rng::Rng;
+
+    /// The kept items are the `k` smallest `(d2, index)` offered, in
+    /// order, whatever the order of offers (nearly sorted, shuffled, ties).
+    #[test]
+    fn top_k_keeps_the_smallest_in_order() {
+        let mut rng = Rng::new(5, 1);
+        for case in 0..400 {
+            let k = 1 + case % 17;
+            let n = (rng.next_u64() % 40) as usize;
+            let mut offers: Vec<(f32, u32)> = (0..n as u32)
+                .map(|i| {
+                    // Few distinct values, so that ties by index occur.
+                    let d2 = (rng.next_u64() % 9) as f32 * 0.5;
+                    (d2, i)
+                })
+                .collect();
+            if case % 2 == 0 {
+                // Nearly in order, as the cell lists offer them.
+                offers.sort_by(|a, b| a.0.total_cmp(&b.0));
+                for w in 0..n.saturating_sub(1) {
+                    if rng.chance(0.2) {
+                        offers.swap(w, w + 1);
+                    }
+                }
+            }
+            let mut top = TopK {
+                k: 0,
+                items: Vec::new(),
+                bound_sqrt: 0.0,
+            };
+            top.reset(k);
+            for &(d2, i) in &offers {
+                top.offer(d2, i);
+            }
+            let mut want = offers.clone();
+            want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            want.truncate(k);
+            assert_eq!(top.items, want, "case {case}");
+            let bound = if want.len() == k {
+                want[k - 1].0
+            } else {
+                f32::INFINITY
+            };
+            assert_eq!(top.bound(), bound, "case {case}");
+            assert_eq!(top.bound_sqrt, bound.sqrt(), "case {case}");
         }
     }
 }
