@@ -16,15 +16,17 @@ pub fn read_row<T: numpy::Element + Copy + Into<f64>>(
     let Ok(a) = value.cast::<numpy::PyArray1<T>>() else {
         return false;
     };
-    let a = a.readonly();
-    let Ok(s) = a.as_slice() else {
-        return false;
-    };
-    if s.len() != row.len() || !s.iter().all(|&v| v.into().is_finite()) {
+    if !a.is_contiguous() || a.len() != row.len() {
         return false;
     }
-    for (r, &v) in row.iter_mut().zip(s) {
-        *r = v.into().clamp(-1.0, 1.0) as f32;
+    // Element by element with the GIL held, instead of through a borrow
+    // (`readonly`), whose registration and release cost more than the
+    // read: nothing else runs between the reads.
+    for (k, r) in row.iter_mut().enumerate() {
+        match a.get_owned(k).map(Into::into) {
+            Some(v) if v.is_finite() => *r = v.clamp(-1.0, 1.0) as f32,
+            _ => return false,
+        }
     }
     true
 }

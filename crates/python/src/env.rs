@@ -45,6 +45,18 @@ pub struct Env {
     /// What infos hold for measures that do not apply (flags: false), or
     /// `None` for `None` in both; NaN is [`NOT_APPLICABLE`].
     info_fill: Option<Py<PyAny>>,
+    /// The keys of an info dict, `track_id` then [`INFO_NAMES`], and a
+    /// dict of them all (values `None`) that each info dict starts as a
+    /// copy of: a copy takes the keys' table whole, where inserting them
+    /// one by one grows it twice.
+    info_keys: Vec<Py<PyString>>,
+    info_template: Py<PyDict>,
+    /// The names of the agents live at the start of the last step, in row
+    /// order (values `None`), and which rows they were: the step's output
+    /// dicts start as copies of it.
+    live_template: Option<(Vec<bool>, Py<PyDict>)>,
+    /// Scratch for the observations of [`Env::step_named`], `[num_agents * obs_dim]`.
+    obs_rows: Vec<f32>,
 }
 
 /// The per-step outputs of [`Env::step_named`]: dicts keyed by agent name
@@ -92,25 +104,52 @@ impl Env {
     /// flags false), for clients that build tensors from infos, or `None`
     /// without a fill.
     fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let keys: Vec<Bound<'py, PyString>> =
-            INFO_NAMES.iter().map(|k| PyString::new(py, k)).collect();
         let out = PyList::empty(py);
-        let tracks = &self.inner.sim().scenario().tracks;
-        for (k, &i) in self.inner.agents().iter().enumerate() {
-            let d = PyDict::new(py);
-            d.set_item("track_id", tracks[i].id)?;
-            for ((key, v), is_flag) in keys.iter().zip(self.inner.info(k)).zip(INFO_IS_FLAG) {
-                match (v.is_nan(), &self.info_fill, is_flag) {
-                    (true, None, _) => d.set_item(key, py.None())?,
-                    (true, Some(_), true) => d.set_item(key, false)?,
-                    (true, Some(fill), false) => d.set_item(key, fill.bind(py))?,
-                    (false, _, true) => d.set_item(key, v != 0.0)?,
-                    (false, _, false) => d.set_item(key, v)?,
-                }
-            }
-            out.append(d)?;
+        for k in 0..self.inner.agents().len() {
+            out.append(self.info(py, k)?)?;
         }
         Ok(out)
+    }
+
+    /// The info dict of agent `k` (see [`Env::infos`]).
+    fn info<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+        let (track, keys) = (self.inner.agents()[k], &self.info_keys);
+        let d = self.info_template.bind(py).copy()?;
+        d.set_item(
+            keys[0].bind(py),
+            self.inner.sim().scenario().tracks[track].id,
+        )?;
+        for ((key, v), is_flag) in keys[1..].iter().zip(self.inner.info(k)).zip(INFO_IS_FLAG) {
+            let key = key.bind(py);
+            match (v.is_nan(), &self.info_fill, is_flag) {
+                (true, None, _) => d.set_item(key, py.None())?,
+                (true, Some(_), true) => d.set_item(key, false)?,
+                (true, Some(fill), false) => d.set_item(key, fill.bind(py))?,
+                (false, _, true) => d.set_item(key, v != 0.0)?,
+                (false, _, false) => d.set_item(key, v)?,
+            }
+        }
+        Ok(d)
+    }
+
+    /// The names of the agents with `running` rows, in row order, as a dict
+    /// (values `None`) to copy: kept while the same agents are live.
+    fn live_template<'py>(
+        &mut self,
+        py: Python<'py>,
+        running: &[bool],
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if let Some((rows, d)) = &self.live_template
+            && rows.as_slice() == running
+        {
+            return Ok(d.bind(py).clone());
+        }
+        let d = PyDict::new(py);
+        for (name, _) in self.names.iter().zip(running).filter(|(_, r)| **r) {
+            d.set_item(name.bind(py), py.None())?;
+        }
+        self.live_template = Some((running.to_vec(), d.clone().unbind()));
+        Ok(d)
     }
 }
 
@@ -171,12 +210,24 @@ impl Env {
                 Ok(env)
             })
             .map_err(to_py)?;
+        let info_keys: Vec<Py<PyString>> = std::iter::once("track_id")
+            .chain(INFO_NAMES)
+            .map(|k| PyString::new(py, k).unbind())
+            .collect();
+        let info_template = PyDict::new(py);
+        for key in &info_keys {
+            info_template.set_item(key.bind(py), py.None())?;
+        }
         Ok(Self {
             inner,
             names: Vec::new(),
             rows: Default::default(),
             batch: Vec::new(),
             info_fill,
+            info_keys,
+            info_template: info_template.unbind(),
+            live_template: None,
+            obs_rows: Vec::new(),
         })
     }
 
@@ -198,6 +249,7 @@ impl Env {
             .map(|n| PyString::new(py, n).unbind())
             .collect();
         self.rows = names.into_iter().enumerate().map(|(k, n)| (n, k)).collect();
+        self.live_template = None;
         Ok(())
     }
 
@@ -264,17 +316,24 @@ impl Env {
                 &name,
             ));
         }
-        let batch = std::mem::take(&mut self.batch);
-        let obs = self.run_and_observe(py, |e| e.step(&batch));
-        self.batch = batch;
-        let obs = obs?;
-        let infos = self.infos(py)?;
+        // Observed into scratch rows, each live agent's then copied into an
+        // array of its own: no zeroed `[n, dim]` array and no view per row.
+        let d = self.inner.layout().dim;
+        self.obs_rows.resize(n * d, 0.0);
+        let (inner, batch, rows) = (&mut self.inner, &self.batch, &mut self.obs_rows);
+        py.detach(|| {
+            inner.step(batch)?;
+            inner.observe(rows);
+            Ok(())
+        })
+        .map_err(to_py)?;
+        let template = self.live_template(py, &running)?;
         let (o, r, te, tr, inf, still) = (
-            PyDict::new(py),
-            PyDict::new(py),
-            PyDict::new(py),
-            PyDict::new(py),
-            PyDict::new(py),
+            template.copy()?,
+            template.copy()?,
+            template.copy()?,
+            template.copy()?,
+            template.copy()?,
             PyList::empty(py),
         );
         let (rew, term, trunc) = (
@@ -285,11 +344,14 @@ impl Env {
         let now = self.inner.running();
         for k in (0..n).filter(|&k| running[k]) {
             let name = self.names[k].bind(py);
-            o.set_item(name, obs.get_item(k)?)?;
+            o.set_item(
+                name,
+                PyArray1::from_slice(py, &self.obs_rows[k * d..(k + 1) * d]),
+            )?;
             r.set_item(name, rew[k] as f64)?;
             te.set_item(name, term[k])?;
             tr.set_item(name, trunc[k])?;
-            inf.set_item(name, infos.get_item(k)?)?;
+            inf.set_item(name, self.info(py, k)?)?;
             if now[k] {
                 still.append(name)?;
             }
@@ -464,6 +526,11 @@ impl Env {
             rows: self.rows.clone(),
             batch: Vec::new(),
             info_fill: self.info_fill.as_ref().map(|f| f.clone_ref(py)),
+            // Templates are only ever copied, never changed: shared.
+            info_keys: self.info_keys.iter().map(|k| k.clone_ref(py)).collect(),
+            info_template: self.info_template.clone_ref(py),
+            live_template: None,
+            obs_rows: Vec::new(),
         }
     }
 
