@@ -55,8 +55,21 @@ pub struct MapChunks {
     candidates: CandidateGrid,
 }
 
-/// A cell's candidate pieces: `(distance bound (m), piece)`, nearest bound first.
-type CellList = Box<[(f32, u32)]>;
+/// One of a cell's candidate pieces, with a copy of the piece's
+/// [`MapChunks::bound`] so that a scan of the list reads one array.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// Lower bound of the piece's distance from any point of the cell (m).
+    pub bound: f32,
+    /// The piece.
+    pub piece: u32,
+    /// The piece's centre x, y and the largest distance from it to one of
+    /// its points (m), as [`MapChunks::bound`] gives them.
+    pub centre: [f32; 3],
+}
+
+/// A cell's candidate pieces, nearest bound first.
+type CellList = Box<[Candidate]>;
 
 /// A grid over the map's extent (grown by the map radius) whose cells each
 /// hold, once first asked for, every piece that can be among the `count`
@@ -209,7 +222,7 @@ impl MapChunks {
     /// observation settings the pieces were cut with: `None` for others or
     /// a point off the grid (the caller searches instead). A cell's list is
     /// made when first asked for.
-    pub fn candidates(&self, x: f32, y: f32, count: usize, radius: f32) -> Option<&[(f32, u32)]> {
+    pub fn candidates(&self, x: f32, y: f32, count: usize, radius: f32) -> Option<&[Candidate]> {
         let g = &self.candidates;
         if g.cells.is_empty() || count != g.count || radius != g.radius {
             return None;
@@ -268,7 +281,13 @@ impl MapChunks {
             .map(|(d2, c)| (d2.sqrt() - h - CANDIDATE_SLACK_M, c))
             .collect();
         list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        list.into_boxed_slice()
+        list.into_iter()
+            .map(|(bound, piece)| Candidate {
+                bound,
+                piece,
+                centre: self.bounds[piece as usize],
+            })
+            .collect()
     }
 }
 

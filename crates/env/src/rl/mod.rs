@@ -22,7 +22,7 @@ pub mod vector;
 
 pub use actions::ActionScale;
 pub use config::{EnvConfig, ObsConfig, RewardConfig, TerminationConfig, limits};
-pub use map_chunks::{ChunkKind, MapChunks};
+pub use map_chunks::{Candidate, ChunkKind, MapChunks};
 pub use multi_agent::{INFO_IS_FLAG, INFO_NAMES, MultiAgentEnv, STATE_FEATURES};
 pub use observation::ObsLayout;
 pub use spec::EnvSpec;

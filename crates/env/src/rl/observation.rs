@@ -331,8 +331,7 @@ impl ObsLayout {
         // A piece lies no nearer than its centre's distance minus its
         // reach: skip it when that is beyond the search reach or the K-th
         // nearest so far (compared squared).
-        let offer = |top: &mut TopK, c: usize, reach: f32| {
-            let [cx, cy, rc] = chunks.bound(c);
+        let offer = |top: &mut TopK, c: usize, [cx, cy, rc]: [f32; 3], reach: f32| {
             let far = rc + reach.min(top.bound_sqrt);
             if (cx - me.x).powi(2) + (cy - me.y).powi(2) > far * far {
                 return;
@@ -346,11 +345,11 @@ impl ObsLayout {
             // The agent's cell lists every piece that can be among them,
             // nearest first: past the K-th distance found, none can enter.
             top.reset(self.config.map_chunks);
-            for &(bound, c) in candidates {
-                if bound > top.bound_sqrt || bound > r {
+            for c in candidates {
+                if c.bound > top.bound_sqrt || c.bound > r {
                     break;
                 }
-                offer(top, c as usize, r);
+                offer(top, c.piece as usize, c.centre, r);
             }
         } else {
             let mut reach = r.min(scratch.reach[i][1]);
@@ -358,7 +357,7 @@ impl ObsLayout {
                 top.reset(self.config.map_chunks);
                 chunks.for_each_in_box(
                     [me.x - reach, me.y - reach, me.x + reach, me.y + reach],
-                    |c| offer(top, c, reach),
+                    |c| offer(top, c, chunks.bound(c), reach),
                 );
                 if top.items.len() >= self.config.map_chunks || reach >= r {
                     break;

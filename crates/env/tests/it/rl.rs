@@ -7,7 +7,7 @@ use std::sync::Arc;
 use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::render::{Colour, RenderConfig, View, render};
 use mdgsim_env::rl::vector::VecOutputs;
-use mdgsim_env::rl::{EnvConfig, MapChunks, MultiAgentEnv, VecEnv};
+use mdgsim_env::rl::{Candidate, EnvConfig, MapChunks, MultiAgentEnv, VecEnv};
 use mdgsim_env::sim::{BackgroundMode, Controller, MapIndex, Selector, SimConfig};
 use mdgsim_env::{Error, Scenario};
 
@@ -501,7 +501,13 @@ fn a_cells_candidates_hold_the_nearest_pieces_of_every_point_in_it() {
             // What the observation does: nearest bound first, stop once
             // the bound passes the K-th distance.
             let mut top: Vec<(f32, u32)> = Vec::new();
-            for &(bound, c) in list {
+            for &Candidate {
+                bound,
+                piece: c,
+                centre,
+            } in list
+            {
+                assert_eq!(centre, chunks.bound(c as usize));
                 if top.len() == m && bound > top[m - 1].0.sqrt() {
                     break;
                 }
