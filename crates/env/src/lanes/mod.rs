@@ -8,5 +8,5 @@
 pub mod index;
 pub mod route;
 
-pub use index::{IndexedLane, LaneIndex};
+pub use index::{IndexedLane, LaneIndex, MATCH_DISTANCE_M, MATCH_HEADING_RAD};
 pub use route::{LaneSpan, Route, RouteSource};

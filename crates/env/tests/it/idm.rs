@@ -246,6 +246,133 @@ fn lane_context_agrees_with_the_separate_queries() {
     }
 }
 
+/// The lane queries (grid, then a box test before each projection) give
+/// what projecting onto every segment of every lane gives: at the tracks'
+/// poses, at random points near the lanes, and at points placed at about
+/// the match distance or a half width from a segment, on its normal.
+#[test]
+fn lane_queries_agree_with_projecting_onto_every_segment() {
+    use mdgsim_env::builtin::{Family, generate};
+    use mdgsim_env::geometry::wrap_angle;
+    use mdgsim_env::lanes::{LaneIndex, MATCH_DISTANCE_M, MATCH_HEADING_RAD};
+    use mdgsim_env::rng::Rng;
+    // Also far from the origin, where f32 spacing is 6 cm.
+    for (fam, shift) in Family::ALL
+        .into_iter()
+        .flat_map(|f| [(f, 0.0f32), (f, 9.0e5)])
+    {
+        let s = generate(fam, 1);
+        let mut map = s.map.clone();
+        for l in &mut map.lanes {
+            for q in &mut l.polyline {
+                q.x += shift;
+            }
+        }
+        let lanes = LaneIndex::new(&map);
+        // Every (lane, segment) with its projection, in index order.
+        let all = |x: f32, y: f32| {
+            let mut out = Vec::new();
+            for (lane, l) in lanes.lanes.iter().enumerate() {
+                for seg in 0..l.path.points().len().saturating_sub(1) {
+                    out.push((lane, seg, l.path.project(x, y, Some((seg, seg)))));
+                }
+            }
+            out
+        };
+        let inside = |lane: usize, pr: &mdgsim_env::geometry::Projection| {
+            let p = &lanes.lanes[lane].path;
+            pr.s > 0.0 && pr.s < p.length() || pr.lateral.abs() < 0.5
+        };
+        let mut rng = Rng::new(11, fam as u64);
+        let mut points: Vec<[f32; 3]> = s
+            .tracks
+            .iter()
+            .flat_map(|t| t.states.iter().filter(|st| st.valid).step_by(7))
+            .map(|st| [st.x + shift, st.y, st.heading])
+            .collect();
+        for l in &lanes.lanes {
+            let pts = l.path.points();
+            for w in pts.windows(2).step_by(3) {
+                let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+                let len = dx.hypot(dy);
+                let t = rng.unit();
+                let (mx, my) = (w[0][0] + t * dx, w[0][1] + t * dy);
+                let h = dy.atan2(dx);
+                for off in [
+                    MATCH_DISTANCE_M - 1e-4,
+                    MATCH_DISTANCE_M,
+                    MATCH_DISTANCE_M + 1e-4,
+                    1.8,
+                    -MATCH_DISTANCE_M,
+                    rng.range(-8.0, 8.0),
+                ] {
+                    points.push([
+                        mx - off * dy / len,
+                        my + off * dx / len,
+                        h + rng.range(-1.0, 1.0),
+                    ]);
+                }
+            }
+        }
+        let (mut out, mut checked) = (Vec::new(), 0);
+        for &[x, y, h] in &points {
+            let segs = all(x, y);
+            // lane_context: the smallest (distance, lane, segment) within
+            // the match distance, and among them the heading-matched ones
+            // inside the lane.
+            let mut any: Option<(f32, usize, usize)> = None;
+            let mut matched: Option<(f32, usize, usize)> = None;
+            for &(lane, seg, pr) in &segs {
+                let d = pr.lateral.abs();
+                if d > MATCH_DISTANCE_M {
+                    continue;
+                }
+                if any.is_none_or(|b| (d, lane, seg) < b) {
+                    any = Some((d, lane, seg));
+                }
+                let dh = wrap_angle(lanes.lanes[lane].path.heading_on(pr.s, seg) - h).abs();
+                if inside(lane, &pr)
+                    && matched.is_none_or(|b| (d, lane, seg) < b)
+                    && dh <= MATCH_HEADING_RAD
+                {
+                    matched = Some((d, lane, seg));
+                }
+            }
+            let want = (
+                matched.map(|b| b.1),
+                any.map(|b| lanes.lanes[b.1].path.segment_direction(b.2)),
+            );
+            assert_eq!(lanes.lane_context(x, y, h), want, "{fam:?} at ({x}, {y})");
+            checked += 1;
+            assert_eq!(
+                lanes.nearest_centreline(x, y).map(|c| (c.0, c.2)),
+                any.map(|b| (b.1, lanes.lanes[b.1].path.segment_direction(b.2))),
+                "{fam:?} at ({x}, {y})"
+            );
+            // lanes_containing: per lane its smallest (distance, s) within
+            // the half width and inside the lane.
+            for half in [1.75f32, MATCH_DISTANCE_M] {
+                let mut want: Vec<(usize, f32, f32)> = Vec::new();
+                for &(lane, _, pr) in &segs {
+                    let d = pr.lateral.abs();
+                    if d > half || !inside(lane, &pr) {
+                        continue;
+                    }
+                    match want.iter_mut().find(|e| e.0 == lane) {
+                        Some(e) if (d, pr.s) < (e.1, e.2) => *e = (lane, d, pr.s),
+                        Some(_) => {}
+                        None => want.push((lane, d, pr.s)),
+                    }
+                }
+                want.sort_unstable_by_key(|e| e.0);
+                lanes.lanes_containing(x, y, half, &mut out);
+                assert_eq!(out, want, "{fam:?} at ({x}, {y}), half width {half}");
+            }
+        }
+        assert!(checked > 500, "{fam:?}: {checked} points");
+    }
+}
+
 /// `Route::toward` follows the lane graph to the reachable lane nearest a
 /// goal and on past it: from the southern approach of the built-in
 /// intersection, a goal in the western exit is reached through the left
