@@ -7,9 +7,10 @@ use std::sync::Arc;
 use mdgsim_env::render::{RenderConfig, View, render};
 use mdgsim_env::rl::{INFO_IS_FLAG, INFO_NAMES, MapChunks, MultiAgentEnv, STATE_FEATURES};
 use mdgsim_env::sim::MapIndex;
-use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::ndarray::{Array1, Array2, Array3, ArrayView2};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3,
+    ToPyArray,
 };
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -55,7 +56,7 @@ pub struct Env {
     /// order (values `None`), and which rows they were: the step's output
     /// dicts start as copies of it.
     live_template: Option<(Vec<bool>, Py<PyDict>)>,
-    /// Scratch for the observations of [`Env::step_named`], `[num_agents * obs_dim]`.
+    /// Scratch for the observations, `[num_agents * obs_dim]`.
     obs_rows: Vec<f32>,
 }
 
@@ -75,27 +76,38 @@ fn action_error(message: String, agent: &Bound<'_, PyAny>) -> PyErr {
 }
 
 impl Env {
-    /// Runs `f` and then observes every agent, all in one release of the
-    /// GIL (each release and re-acquisition costs a thread hand-off when
-    /// several Python threads step envs).
+    /// Runs `f` and then observes every agent into `obs_rows`
+    /// (`[num_agents * obs_dim]`), all in one release of the GIL (each
+    /// release and re-acquisition costs a thread hand-off when several
+    /// Python threads step envs).
+    fn run_and_observe_rows(
+        &mut self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut MultiAgentEnv) -> mdgsim_env::Result<()> + Send,
+    ) -> PyResult<()> {
+        let len = self.inner.agents().len() * self.inner.layout().dim;
+        self.obs_rows.resize(len, 0.0);
+        let (inner, rows) = (&mut self.inner, &mut self.obs_rows);
+        py.detach(|| {
+            f(inner)?;
+            inner.observe(rows);
+            Ok(())
+        })
+        .map_err(to_py)
+    }
+
+    /// [`Env::run_and_observe_rows`], the observations then copied into a
+    /// fresh array `[num_agents, obs_dim]`.
     fn run_and_observe<'py>(
         &mut self,
         py: Python<'py>,
         f: impl FnOnce(&mut MultiAgentEnv) -> mdgsim_env::Result<()> + Send,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        self.run_and_observe_rows(py, f)?;
         let (n, d) = (self.inner.agents().len(), self.inner.layout().dim);
-        let inner = &mut self.inner;
-        let buf = py
-            .detach(|| {
-                f(inner)?;
-                let mut buf = vec![0.0f32; n * d];
-                inner.observe(&mut buf);
-                Ok(buf)
-            })
-            .map_err(to_py)?;
-        Ok(Array2::from_shape_vec((n, d), buf)
+        Ok(ArrayView2::from_shape((n, d), &self.obs_rows)
             .expect("n x d values")
-            .into_pyarray(py))
+            .to_pyarray(py))
     }
 
     /// One fresh dict per agent: `track_id`, booleans for the flag
@@ -316,17 +328,13 @@ impl Env {
                 &name,
             ));
         }
-        // Observed into scratch rows, each live agent's then copied into an
-        // array of its own: no zeroed `[n, dim]` array and no view per row.
+        // Each live agent's row is then copied into an array of its own:
+        // no `[n, dim]` array and no view per row.
+        let batch = std::mem::take(&mut self.batch);
+        let stepped = self.run_and_observe_rows(py, |e| e.step(&batch));
+        self.batch = batch;
+        stepped?;
         let d = self.inner.layout().dim;
-        self.obs_rows.resize(n * d, 0.0);
-        let (inner, batch, rows) = (&mut self.inner, &self.batch, &mut self.obs_rows);
-        py.detach(|| {
-            inner.step(batch)?;
-            inner.observe(rows);
-            Ok(())
-        })
-        .map_err(to_py)?;
         let template = self.live_template(py, &running)?;
         let (o, r, te, tr, inf, still) = (
             template.copy()?,

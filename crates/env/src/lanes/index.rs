@@ -11,7 +11,7 @@ pub const MATCH_DISTANCE_M: f32 = 2.5;
 /// Largest heading difference for a match (rad, 45 degrees).
 pub const MATCH_HEADING_RAD: f32 = std::f32::consts::FRAC_PI_4;
 
-/// Slack of [`LaneIndex::beyond`]: an absolute part (m) and a part
+/// Slack of [`LaneIndex::for_each_segment_near`]: an absolute part (m) and a part
 /// per metre of the coordinates involved, together far above the rounding
 /// of a projection's distance in `f32` (a few units of 2^-24 of them).
 const BEYOND_SLACK_M: f32 = 1e-3;
@@ -38,7 +38,7 @@ pub struct LaneIndex {
     /// `(lane index, segment index)` of every grid segment.
     segs: Vec<(u32, u32)>,
     /// Every grid segment's end points `[x0, y0, x1, y1]` (m) and its
-    /// part of [`LaneIndex::beyond`]'s slack.
+    /// part of [`LaneIndex::for_each_segment_near`]'s slack.
     seg_xy: Vec<([f32; 4], f32)>,
     grid: SegmentGrid,
     /// `(lane id, lane index)` sorted by id.
@@ -92,23 +92,25 @@ impl LaneIndex {
         }
     }
 
-    /// A test of whether grid segment `k` lies surely farther than `r` (m)
-    /// from `(x, y)`: its bounding box does, by more than the slack. Then
-    /// [`Path::project`] onto it gives a distance above `r` too, so the
-    /// queries below skip it before projecting. Plain comparisons (they
-    /// round monotonically, as `min` and `max` of the box would), false
-    /// for a point that is not a number.
-    #[inline]
-    fn beyond(&self, x: f32, y: f32, r: f32) -> impl Fn(usize) -> bool + '_ {
+    /// Calls `f(k)` for the grid segments near `(x, y)` that may lie within
+    /// `r` (m): those whose bounding box is farther than `r` by more than
+    /// the slack are skipped, as [`Path::project`] onto them would give a
+    /// distance above `r` too. Plain comparisons (they round monotonically,
+    /// as `min` and `max` of the box would); a point that is not a number
+    /// skips nothing.
+    fn for_each_segment_near(&self, x: f32, y: f32, r: f32, mut f: impl FnMut(usize)) {
         let base = r + BEYOND_SLACK_PER_M * (x.abs() + y.abs());
-        move |k| {
+        self.grid.for_each_near(x, y, r, |k| {
             let ([ax, ay, bx, by], slack) = self.seg_xy[k];
             let t = base + slack;
-            (ax - x > t && bx - x > t)
+            let beyond = (ax - x > t && bx - x > t)
                 || (x - ax > t && x - bx > t)
                 || (ay - y > t && by - y > t)
-                || (y - ay > t && y - by > t)
-        }
+                || (y - ay > t && y - by > t);
+            if !beyond {
+                f(k);
+            }
+        });
     }
 
     /// Whether the map has no lanes.
@@ -153,11 +155,8 @@ impl LaneIndex {
     /// measured.
     pub fn nearest_lane(&self, x: f32, y: f32, heading: f32) -> Option<(usize, f32)> {
         let mut seen: Vec<(usize, usize)> = Vec::new();
-        let beyond = self.beyond(x, y, MATCH_DISTANCE_M);
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            if !beyond(k) {
-                seen.push((self.segs[k].0 as usize, self.segs[k].1 as usize));
-            }
+        self.for_each_segment_near(x, y, MATCH_DISTANCE_M, |k| {
+            seen.push((self.segs[k].0 as usize, self.segs[k].1 as usize));
         });
         seen.sort_unstable();
         seen.dedup();
@@ -190,11 +189,7 @@ impl LaneIndex {
         let better = |b: Option<(f32, usize, usize)>, c: (f32, usize, usize)| {
             b.is_none_or(|b| (c.0, c.1, c.2) < (b.0, b.1, b.2))
         };
-        let beyond = self.beyond(x, y, MATCH_DISTANCE_M);
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            if beyond(k) {
-                return;
-            }
+        self.for_each_segment_near(x, y, MATCH_DISTANCE_M, |k| {
             let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
             let p = &self.lanes[lane].path;
             let pr = p.project(x, y, Some((seg, seg)));
@@ -231,11 +226,7 @@ impl LaneIndex {
         out: &mut Vec<(usize, f32, f32)>,
     ) {
         out.clear();
-        let beyond = self.beyond(x, y, half_width);
-        self.grid.for_each_near(x, y, half_width, |k| {
-            if beyond(k) {
-                return;
-            }
+        self.for_each_segment_near(x, y, half_width, |k| {
             let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
             let p = &self.lanes[lane].path;
             let pr = p.project(x, y, Some((seg, seg)));
@@ -257,11 +248,7 @@ impl LaneIndex {
     /// direction: `(lane, s, direction [cos, sin] there)`.
     pub fn nearest_centreline(&self, x: f32, y: f32) -> Option<(usize, f32, [f32; 2])> {
         let mut best: Option<(f32, usize, usize)> = None;
-        let beyond = self.beyond(x, y, MATCH_DISTANCE_M);
-        self.grid.for_each_near(x, y, MATCH_DISTANCE_M, |k| {
-            if beyond(k) {
-                return;
-            }
+        self.for_each_segment_near(x, y, MATCH_DISTANCE_M, |k| {
             let (lane, seg) = (self.segs[k].0 as usize, self.segs[k].1 as usize);
             let pr = self.lanes[lane].path.project(x, y, Some((seg, seg)));
             let d = pr.lateral.abs();

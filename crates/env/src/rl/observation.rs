@@ -443,11 +443,7 @@ mod tests {
                     }
                 }
             }
-            let mut top = TopK {
-                k: 0,
-                items: Vec::new(),
-                bound_sqrt: 0.0,
-            };
+            let mut top = TopK::default();
             top.reset(k);
             for &(d2, i) in &offers {
                 top.offer(d2, i);
