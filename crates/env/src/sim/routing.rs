@@ -25,9 +25,13 @@ impl Simulator {
             .iter()
             .find(|g| g.0 == track.id)
             .map(|g| g.1);
-        // Routes depend only on the scenario and the start step: reuse them across resets.
-        if let Some((_, route)) = self.route_cache[i].iter().find(|c| c.0 == t) {
-            self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.idm_params(track.id)));
+        // Routes, and where an agent starts on its route, depend only on the
+        // scenario and the start step: reuse the agent as first built, with
+        // the parameters of now (`IdmAgent::new` only stores them).
+        if let Some((_, fresh)) = self.route_cache[i].iter().find(|c| c.0 == t) {
+            let mut agent = fresh.clone();
+            agent.params = self.idm_params(track.id);
+            self.idm[i] = Some(agent);
             return Ok(());
         }
         let route = match goal {
@@ -48,8 +52,9 @@ impl Simulator {
         };
         // Computed now so that the cached copy carries it into every episode.
         route.crosswalk_ranges(&self.map.crosswalks);
-        self.idm[i] = Some(IdmAgent::new(route.clone(), st, self.idm_params(track.id)));
-        self.route_cache[i].push((t, route));
+        let agent = IdmAgent::new(route, st, self.idm_params(track.id));
+        self.route_cache[i].push((t, agent.clone()));
+        self.idm[i] = Some(agent);
         Ok(())
     }
 

@@ -13,7 +13,6 @@ use crate::dynamics::{Action, DT, DynamicsModel};
 use crate::error::{Error, Result};
 use crate::geometry::Path;
 use crate::idm::IdmAgent;
-use crate::lanes::Route;
 use crate::metrics::{AgentSummary, OffroadState, StepMetrics};
 use crate::scenario::{ObjectType, Scenario, TrackState};
 use crate::spatial::PointGrid;
@@ -48,9 +47,10 @@ pub struct Simulator {
     pub(super) plan: Option<PlanCache>,
     pub(super) scratch_off: Vec<(bool, bool)>,
     pub(super) offroad: OffroadState,
-    /// Routes built so far per agent, by start step (an agent can start
-    /// several times per episode when it reappears in the log).
-    pub(super) route_cache: Vec<Vec<(usize, Route)>>,
+    /// IDM agents as first started, with their routes, per agent by start
+    /// step (an agent can start several times per episode when it
+    /// reappears in the log).
+    pub(super) route_cache: Vec<Vec<(usize, IdmAgent)>>,
     /// Reference routes built so far per agent, by start step (likewise).
     pub(super) reference_cache: Vec<Vec<(usize, Option<Reference>)>>,
     /// Metrics after every step since the start, `[steps]`.
