@@ -10,7 +10,7 @@
 //! intersection (whose speed along the route is near zero, so the agent
 //! yields).
 
-use crate::geometry::{Path, box_corners, norm};
+use crate::geometry::{Path, box_corners, ceil_f32, ceil_i64, floor_i64, norm, round_index};
 
 /// Smallest spacing of corridor samples (m); long corridors use about 30 samples.
 pub const CORRIDOR_STEP_M: f32 = 2.0;
@@ -103,9 +103,9 @@ impl Corridor {
         self.s_front = s_center + 0.5 * agent_length;
         // About 30 samples, never closer than CORRIDOR_STEP_M, spacing in
         // whole metres (so that it rarely changes).
-        let step = (length / 30.0).max(CORRIDOR_STEP_M).ceil();
-        let first = (s_center / step).floor() as i64;
-        let last = ((s_center + length) / step).ceil() as i64;
+        let step = ceil_f32((length / 30.0).max(CORRIDOR_STEP_M));
+        let first = floor_i64(s_center / step);
+        let last = ceil_i64((s_center + length) / step);
         let key = Some((path.length(), path.points().len()));
         let kept_from = self.first;
         // Whether the samples kept are the last call's from its first one
@@ -230,7 +230,7 @@ impl Corridor {
             // arc length is nearest the object's.
             let o = &self.samples[0];
             let along = (b[0] - o.x) * o.cos + (b[1] - o.y) * o.sin;
-            ((along / self.step).round().max(0.0) as usize).min(n - 1)
+            round_index(along / self.step).min(n - 1)
         } else {
             // Coarse scan every 4th sample, then refine around the best.
             let mut best = (f32::INFINITY, 0usize);
