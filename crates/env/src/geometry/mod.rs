@@ -8,7 +8,7 @@ mod polygon;
 mod rounding;
 
 pub use angle::{norm, wrap_angle};
-pub use boxes::{box_corners, boxes_overlap};
+pub use boxes::{box_corners, boxes_apart_moving, boxes_overlap};
 pub use curves::cubic_bezier;
 pub use path::{Path, PathPoint, Projection};
 pub use polygon::{bounding_box, distance_to_polygon, point_in_polygon};

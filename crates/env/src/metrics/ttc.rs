@@ -6,7 +6,7 @@
 //! [`super::nuplan::ttc`]'s. Pairs whose centres never come within the sum of
 //! their circumradii over the horizon are skipped without box tests.
 
-use crate::geometry::{boxes_overlap, norm};
+use crate::geometry::{boxes_apart_moving, boxes_overlap, norm};
 use crate::scenario::TrackState;
 use crate::spatial::PointGrid;
 
@@ -98,6 +98,16 @@ pub fn time_to_collision(
             0.0
         };
         if norm(px + wx * t_star, py + wy * t_star) > ra + rb {
+            return;
+        }
+        // Apart along one of a's axes over the whole horizon (side by side
+        // in the next lane, or well ahead): every overlap test below would
+        // say apart, so none is made.
+        let (ba, bb) = (
+            [a.x, a.y, a.heading, a.length, a.width],
+            [b.x, b.y, b.heading, b.length, b.width],
+        );
+        if boxes_apart_moving(ba, (sin, cos), bb, [wx, wy], TTC_HORIZON_S) {
             return;
         }
         let boxes = |t: f32| {

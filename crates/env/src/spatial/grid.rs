@@ -24,11 +24,10 @@ pub struct PointGrid {
     dims: (i32, i32),
     /// `[columns * rows + 1]`: where each cell's items begin in `items`.
     starts: Vec<u32>,
-    /// Item indices, cell after cell, in the order they were given within a cell.
-    items: Vec<u32>,
-    /// The position of each of `items`, `[items]`, so that a query can
-    /// test distances without reading the caller's states.
-    items_xy: Vec<[f32; 2]>,
+    /// `(item index, x, y)`, cell after cell, in the order they were given
+    /// within a cell: the positions ride along so that a query can test
+    /// distances without reading the caller's states.
+    items: Vec<(u32, f32, f32)>,
     /// The points of the last rebuild: `(item, x, y)`.
     points: Vec<(u32, f32, f32)>,
 }
@@ -91,16 +90,14 @@ impl PointGrid {
         for k in 1..=ncell {
             self.starts[k] += self.starts[k - 1];
         }
-        self.items.resize(self.points.len(), 0);
-        self.items_xy.resize(self.points.len(), [0.0; 2]);
+        self.items.resize(self.points.len(), (0, 0.0, 0.0));
         // Fill each cell from its end backwards, walking the points in
         // reverse, so that a cell keeps the points' order.
         for p in (0..self.points.len()).rev() {
             let (i, x, y) = self.points[p];
             let k = self.flat(self.key(x, y)) + 1;
             self.starts[k] -= 1;
-            self.items[self.starts[k] as usize] = i;
-            self.items_xy[self.starts[k] as usize] = [x, y];
+            self.items[self.starts[k] as usize] = (i, x, y);
         }
         // starts[k + 1] now holds where cell k begins; shift back by one.
         self.starts.rotate_left(1);
@@ -110,15 +107,30 @@ impl PointGrid {
     /// [`PointGrid::for_each_in_box`] with each item's position:
     /// `f(item, x, y)`, in the same order.
     pub fn for_each_in_box_xy(&self, b: [f32; 4], mut f: impl FnMut(usize, f32, f32)) {
+        self.for_each_column(b, |column| {
+            for &(i, x, y) in column {
+                f(i as usize, x, y);
+            }
+        });
+    }
+
+    /// Calls `f` with the items of each column of cells that box `b`
+    /// touches, column by column, each slice its cells from the lowest
+    /// touched row up: one contiguous run per column in the column-major
+    /// layout, from where its first touched cell begins to where the cell
+    /// after its last touched one begins (`rows` apart between columns).
+    #[inline]
+    fn for_each_column(&self, b: [f32; 4], mut f: impl FnMut(&[(u32, f32, f32)])) {
         let Some((gx0, gx1, gy0, gy1)) = self.columns(b) else {
             return;
         };
-        for gx in gx0..=gx1 {
-            let (a, z) = (self.flat((gx, gy0)), self.flat((gx, gy1)));
-            let range = self.starts[a] as usize..self.starts[z + 1] as usize;
-            for (&i, &[x, y]) in self.items[range.clone()].iter().zip(&self.items_xy[range]) {
-                f(i as usize, x, y);
-            }
+        let rows = self.dims.1 as usize;
+        let span = (gy1 - gy0) as usize + 1;
+        let mut a = self.flat((gx0, gy0));
+        for _ in gx0..=gx1 {
+            let (begin, end) = (self.starts[a] as usize, self.starts[a + span] as usize);
+            f(&self.items[begin..end]);
+            a += rows;
         }
     }
 
@@ -143,15 +155,11 @@ impl PointGrid {
     /// `[x0, y0, x1, y1]` touches (a superset of the items inside it), in a
     /// deterministic order (column by column, rows upwards).
     pub fn for_each_in_box(&self, b: [f32; 4], mut f: impl FnMut(usize)) {
-        let Some((gx0, gx1, gy0, gy1)) = self.columns(b) else {
-            return;
-        };
-        for gx in gx0..=gx1 {
-            let (a, z) = (self.flat((gx, gy0)), self.flat((gx, gy1)));
-            for &i in &self.items[self.starts[a] as usize..self.starts[z + 1] as usize] {
+        self.for_each_column(b, |column| {
+            for &(i, _, _) in column {
                 f(i as usize);
             }
-        }
+        });
     }
 
     /// Cell side (m).
