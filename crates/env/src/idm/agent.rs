@@ -155,11 +155,6 @@ impl IdmAgent {
         self.corridor
             .rebuild(&self.route.path, self.s, st.length, st.width, lookahead);
         let mut best: Option<Obstacle> = None;
-        let mut offer = |o: Obstacle| {
-            if best.is_none_or(|b| o.gap < b.gap) {
-                best = Some(o);
-            }
-        };
         // Any object overlapping the corridor has its centre within the
         // corridor's half width plus its own half diagonal (plus half a
         // sample spacing) of a sample point.
@@ -172,11 +167,18 @@ impl IdmAgent {
                 if j == me || !corridor.may_hold(x, y, w.max_radius) {
                     return;
                 }
+                // One that cannot come nearer than the nearest so far is
+                // passed over: only a smaller gap replaces it (a tie keeps
+                // the first found).
+                if best.is_some_and(|b| corridor.gap_lower_bound(x, y, w.max_radius) >= b.gap) {
+                    return;
+                }
                 let o = &w.states[j];
                 if let Some((gap, speed)) =
                     corridor.gap_to([o.x, o.y, o.heading, o.length, o.width], o.vx, o.vy)
+                    && best.is_none_or(|b| gap < b.gap)
                 {
-                    offer(Obstacle {
+                    best = Some(Obstacle {
                         gap,
                         speed,
                         kind: ObstacleKind::Agent(j),
@@ -184,6 +186,11 @@ impl IdmAgent {
                 }
             },
         );
+        let mut offer = |o: Obstacle| {
+            if best.is_none_or(|b| o.gap < b.gap) {
+                best = Some(o);
+            }
+        };
         let b = self.params.comfort_decel;
         // Stop lines and the route's end are seen from further than agents:
         // at least twice the comfortable stopping distance.

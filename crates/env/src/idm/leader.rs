@@ -209,6 +209,23 @@ impl Corridor {
         lateral.abs() > reach + STRAIGHT_SLACK_M || o.s + along < self.s_center - STRAIGHT_SLACK_M
     }
 
+    /// A lower bound (m) of [`Corridor::gap_to`]'s gap for any object
+    /// centred at `(x, y)` whose half diagonal is at most `radius`: on a
+    /// straight corridor, the centre's arc length by the line of the first
+    /// sample less `radius`, less a slack for the corridor's allowed stray
+    /// and the rounding of coordinates of this magnitude;
+    /// `f32::NEG_INFINITY` on a bent one.
+    pub fn gap_lower_bound(&self, x: f32, y: f32, radius: f32) -> f32 {
+        if !self.straight {
+            return f32::NEG_INFINITY;
+        }
+        let o = &self.samples[0];
+        let along = (x - o.x) * o.cos + (y - o.y) * o.sin;
+        let slack =
+            STRAIGHT_SLACK_M + 1e-4 * along.abs() + 1e-6 * (o.x.abs() + o.y.abs() + o.s.abs());
+        o.s + along - radius - self.s_front - slack
+    }
+
     /// The gap to an object box `(x, y, heading, length, width)` moving at
     /// `(vx, vy)`, when it lies in the corridor ahead: `(gap, speed along route)`.
     pub fn gap_to(&self, b: [f32; 5], vx: f32, vy: f32) -> Option<(f32, f32)> {
@@ -282,5 +299,81 @@ impl Corridor {
     /// Gap from the front bumper to a stop line at route arc length `s_line`.
     pub fn gap_to_line(&self, s_line: f32) -> f32 {
         s_line - self.s_front
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The corridor's shortcuts against its exact test, for objects all
+    /// around it: `may_hold` is false only where `gap_to` finds nothing,
+    /// and `gap_lower_bound` never exceeds a gap `gap_to` finds. Straight
+    /// paths (along an axis and slanted, with several points, at the origin
+    /// and 900 km from it) and a bent one; corridors of many lengths and
+    /// starts, so that samples are both carried and rebuilt.
+    #[test]
+    fn shortcuts_never_contradict_the_exact_gap() {
+        let mut s = 0x51ed_270bu32;
+        let mut unit = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32
+        };
+        let straight = |x0: f32, y0: f32, angle: f32| {
+            let (sn, cs) = angle.sin_cos();
+            Path::new((0..200).map(|k| [x0 + 2.0 * k as f32 * cs, y0 + 2.0 * k as f32 * sn]))
+                .unwrap()
+        };
+        let bent = Path::new((0..200).map(|k| {
+            let a = k as f32 * 0.01;
+            [300.0 * a.sin(), 300.0 * (1.0 - a.cos())]
+        }))
+        .unwrap();
+        let paths = [
+            straight(0.0, 0.0, 0.0),
+            straight(-40.0, 12.0, 0.7),
+            straight(9.0e5, -3.0e5, -2.1),
+            bent,
+        ];
+        let (mut found, mut bounded) = (0, 0);
+        for (p, path) in paths.iter().enumerate() {
+            let mut c = Corridor::default();
+            let mut s_center = 5.0;
+            for _ in 0..300 {
+                s_center += 3.0 * unit();
+                let length = 30.0 + 90.0 * unit();
+                c.rebuild(path, s_center, 4.5, 1.9, length);
+                let at = path.at(s_center, true);
+                let (sn, cs) = at.heading.sin_cos();
+                for _ in 0..40 {
+                    let (lon, lat) = (-10.0 + 140.0 * unit(), (unit() - 0.5) * 14.0);
+                    let b = [
+                        at.x + lon * cs - lat * sn,
+                        at.y + lon * sn + lat * cs,
+                        at.heading + (unit() - 0.5) * 1.5,
+                        1.0 + 9.0 * unit(),
+                        0.5 + 2.5 * unit(),
+                    ];
+                    let radius = 0.5 * norm(b[3], b[4]);
+                    let r = radius + 2.0 * unit();
+                    let gap = c.gap_to(b, 1.0, 0.0);
+                    if !c.may_hold(b[0], b[1], r) {
+                        assert!(gap.is_none(), "path {p}: may_hold ruled out {b:?}");
+                    }
+                    if let Some((g, _)) = gap {
+                        found += 1;
+                        let lb = c.gap_lower_bound(b[0], b[1], r);
+                        bounded += lb.is_finite() as usize;
+                        assert!(lb <= g, "path {p}: bound {lb} above gap {g} for {b:?}");
+                    }
+                }
+            }
+        }
+        assert!(
+            found > 1000 && bounded * 2 > found,
+            "{found} gaps, {bounded} bounded"
+        );
     }
 }
