@@ -145,22 +145,24 @@ impl Corridor {
         } else {
             [f32::MAX, f32::MAX, f32::MIN, f32::MIN]
         };
-        for smp in &self.samples[from..] {
-            x0 = x0.min(smp.x);
-            y0 = y0.min(smp.y);
-            x1 = x1.max(smp.x);
-            y1 = y1.max(smp.y);
+        // One pass folds the box and tests straightness against the first
+        // sample (without stopping early: the same answer as stopping at the
+        // first bent sample, in a loop without branches).
+        let o = self.samples[0];
+        let mut straight = !carried || self.straight;
+        for p in &self.samples[from..] {
+            x0 = x0.min(p.x);
+            y0 = y0.min(p.y);
+            x1 = x1.max(p.x);
+            y1 = y1.max(p.y);
+            straight &= ((p.cos - o.cos).abs() < 1e-5)
+                & ((p.sin - o.sin).abs() < 1e-5)
+                & (((p.y - o.y) * o.cos - (p.x - o.x) * o.sin).abs() < 1e-3);
         }
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         self.bound = (cx, cy, 0.5 * norm(x1 - x0, y1 - y0) + self.half_width);
         self.bbox = [x0, y0, x1, y1];
-        let o = self.samples[0];
-        self.straight = (!carried || self.straight)
-            && self.samples[from..].iter().all(|p| {
-                (p.cos - o.cos).abs() < 1e-5
-                    && (p.sin - o.sin).abs() < 1e-5
-                    && ((p.y - o.y) * o.cos - (p.x - o.x) * o.sin).abs() < 1e-3
-            });
+        self.straight = straight;
     }
 
     /// Axis-aligned box `[x0, y0, x1, y1]` holding the corridor's sample points (m).

@@ -34,6 +34,9 @@ pub struct SignedDistance {
 pub struct EdgeIndex {
     /// Segments `[a.x, a.y, b.x, b.y]`.
     segments: Vec<[f32; 4]>,
+    /// Per segment `[a.x, a.y, dx, dy, dx^2 + dy^2]` (`d = b - a`), what a
+    /// distance query reads, computed once by the same expressions.
+    frames: Vec<[f32; 5]>,
     grid: SegmentGrid,
     cells: EdgeCells,
 }
@@ -56,8 +59,16 @@ impl EdgeIndex {
     pub fn from_segments(segments: Vec<[f32; 4]>, cell: f32) -> Self {
         let grid = SegmentGrid::new(&segments, cell);
         let cells = EdgeCells::new(&grid);
+        let frames = segments
+            .iter()
+            .map(|&[ax, ay, bx, by]| {
+                let (dx, dy) = (bx - ax, by - ay);
+                [ax, ay, dx, dy, dx * dx + dy * dy]
+            })
+            .collect();
         Self {
             segments,
+            frames,
             grid,
             cells,
         }
@@ -74,9 +85,8 @@ impl EdgeIndex {
     }
 
     fn seg_distance(&self, i: usize, x: f32, y: f32) -> (f32, f32) {
-        let [ax, ay, bx, by] = self.segments[i];
-        let (dx, dy) = (bx - ax, by - ay);
-        let t = (((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+        let [ax, ay, dx, dy, len2] = self.frames[i];
+        let t = (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0);
         let d = norm(x - ax - t * dx, y - ay - t * dy);
         // Right of the direction of travel: negative cross product.
         let cross = dx * (y - ay) - dy * (x - ax);
