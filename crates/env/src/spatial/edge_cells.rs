@@ -11,7 +11,7 @@
 //!   the segments that are farther than an earlier segment's farthest
 //!   point (plus the tie band) left out;
 //! - the near list holds every segment within [`NEAR_RADIUS_M`] of the
-//!   cell with a lower bound of its distance, nearest first, for the
+//!   cell with a lower bound of its distance, by segment index, for the
 //!   searches of a disc around a point of the cell.
 
 use std::sync::OnceLock;
@@ -38,7 +38,7 @@ pub struct CellLists {
     /// `(segment, ring)` in the ring search's order around the cell.
     ring_order: OnceLock<Box<[(u32, u32)]>>,
     /// `(lower bound of the distance from the cell (m), segment)` of the
-    /// segments within [`NEAR_RADIUS_M`] of the cell, ascending.
+    /// segments within [`NEAR_RADIUS_M`] of the cell, by segment.
     near: OnceLock<Box<[(f32, u32)]>>,
 }
 
@@ -215,6 +215,8 @@ fn near_list(grid: &SegmentGrid, segments: &[[f32; 4]], c: (i32, i32)) -> Box<[(
             }
         },
     );
-    list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    // By index: a disc search keeps those within its reach in the order
+    // the nearest-segment searches need, without sorting them.
+    list.sort_unstable_by_key(|e| e.1);
     list.into_boxed_slice()
 }

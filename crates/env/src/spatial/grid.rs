@@ -30,6 +30,8 @@ pub struct PointGrid {
     items: Vec<(u32, f32, f32)>,
     /// The points of the last rebuild: `(item, x, y)`.
     points: Vec<(u32, f32, f32)>,
+    /// Scratch of the rebuild: each point's flat cell index, `[points]`.
+    cells: Vec<u32>,
 }
 
 impl PointGrid {
@@ -83,24 +85,26 @@ impl PointGrid {
         }
         let ncell = (self.dims.0 * self.dims.1) as usize;
         self.starts.resize(ncell + 1, 0);
+        // Count each cell's points into its own slot, keeping each point's
+        // cell for the fill.
+        self.cells.clear();
         for &(_, x, y) in &self.points {
             let k = self.flat(self.key(x, y));
-            self.starts[k + 1] += 1;
+            self.cells.push(k as u32);
+            self.starts[k] += 1;
         }
-        for k in 1..=ncell {
+        // Running sums: starts[k] is now where cell k ends ...
+        for k in 1..ncell {
             self.starts[k] += self.starts[k - 1];
         }
         self.items.resize(self.points.len(), (0, 0.0, 0.0));
-        // Fill each cell from its end backwards, walking the points in
-        // reverse, so that a cell keeps the points' order.
-        for p in (0..self.points.len()).rev() {
-            let (i, x, y) = self.points[p];
-            let k = self.flat(self.key(x, y)) + 1;
+        // ... and, filling each cell from its end backwards with the points
+        // in reverse (so that a cell keeps the points' order), where it begins.
+        for (&p, &k) in self.points.iter().zip(&self.cells).rev() {
+            let k = k as usize;
             self.starts[k] -= 1;
-            self.items[self.starts[k] as usize] = (i, x, y);
+            self.items[self.starts[k] as usize] = p;
         }
-        // starts[k + 1] now holds where cell k begins; shift back by one.
-        self.starts.rotate_left(1);
         self.starts[ncell] = self.points.len() as u32;
     }
 

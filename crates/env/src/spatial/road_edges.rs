@@ -169,18 +169,15 @@ impl EdgeIndex {
     ) {
         out.clear();
         let cells = self.grid.cells_near(x, y, reach);
+        // The list is by index, so `out` is too.
         for &(lower, i) in near {
-            if lower > reach {
-                break;
-            }
-            if self.grid.buckets_meet(i as usize, cells) {
+            if lower <= reach && self.grid.buckets_meet(i as usize, cells) {
                 let d = self.seg_distance(i as usize, x, y).0;
                 if d <= reach {
                     out.push((i, d));
                 }
             }
         }
-        out.sort_unstable_by_key(|e| e.0);
     }
 
     /// Signed distances of several `points` that all lie within `radius`
