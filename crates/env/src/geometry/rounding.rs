@@ -48,7 +48,7 @@ pub(crate) fn ceil_f32(x: f32) -> f32 {
 /// from zero, as an index.
 #[inline]
 pub(crate) fn round_index(x: f32) -> usize {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         // Negative, zero or NaN: round gives at most zero, and max(0) then 0.
         0
     } else if x < 8_388_608.0 {
