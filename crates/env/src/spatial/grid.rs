@@ -130,11 +130,15 @@ impl PointGrid {
         };
         let rows = self.dims.1 as usize;
         let span = (gy1 - gy0) as usize + 1;
-        let mut a = self.flat((gx0, gy0));
-        for _ in gx0..=gx1 {
-            let (begin, end) = (self.starts[a] as usize, self.starts[a + span] as usize);
+        let columns = (gx1 - gx0) as usize + 1;
+        let first = self.flat((gx0, gy0));
+        // Every start the walk reads, from the first column's first cell to
+        // the cell after the last column's last one.
+        let starts = &self.starts[first..=first + (columns - 1) * rows + span];
+        for c in 0..columns {
+            let a = c * rows;
+            let (begin, end) = (starts[a] as usize, starts[a + span] as usize);
             f(&self.items[begin..end]);
-            a += rows;
         }
     }
 
