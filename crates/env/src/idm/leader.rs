@@ -150,11 +150,16 @@ impl Corridor {
         // first bent sample, in a loop without branches).
         let o = self.samples[0];
         let mut straight = !carried || self.straight;
+        // The box by comparisons rather than `f32::min` / `max`: both pass
+        // over NaN and agree on every value but the sign of a zero bound
+        // (either may keep -0 or +0), which nothing downstream can tell: the
+        // box is only offset by margins, and the disc's centre and radius
+        // come from sums and differences of the bounds that are +-0 alike.
         for p in &self.samples[from..] {
-            x0 = x0.min(p.x);
-            y0 = y0.min(p.y);
-            x1 = x1.max(p.x);
-            y1 = y1.max(p.y);
+            x0 = if p.x < x0 { p.x } else { x0 };
+            y0 = if p.y < y0 { p.y } else { y0 };
+            x1 = if p.x > x1 { p.x } else { x1 };
+            y1 = if p.y > y1 { p.y } else { y1 };
             straight &= ((p.cos - o.cos).abs() < 1e-5)
                 & ((p.sin - o.sin).abs() < 1e-5)
                 & (((p.y - o.y) * o.cos - (p.x - o.x) * o.sin).abs() < 1e-3);

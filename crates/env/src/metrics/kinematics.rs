@@ -70,20 +70,22 @@ pub fn motion(states: &[TrackState]) -> Motion {
     }
     let s = &states[n - run..];
     let last = s[run - 1];
+    // Each state's speed once (it takes a sin_cos), newest first.
+    let v = |k: usize| (k < run).then(|| speed(&s[run - 1 - k])).unwrap_or(0.0);
+    let (v0, v1, v2) = (v(0), v(1), v(2));
     let mut m = Motion {
-        speed: speed(&last),
+        speed: v0,
         depth: (run - 1) as u8,
         ..Default::default()
     };
-    let accel = |a: &TrackState, b: &TrackState| (speed(b) - speed(a)) / DT;
     let yaw = |a: &TrackState, b: &TrackState| wrap_angle(b.heading - a.heading) / DT;
     if run >= 2 {
-        m.lon_accel = accel(&s[run - 2], &last);
+        m.lon_accel = (v0 - v1) / DT;
         m.yaw_rate = yaw(&s[run - 2], &last);
         m.lat_accel = m.speed * m.yaw_rate;
     }
     if run >= 3 {
-        m.lon_jerk = (m.lon_accel - accel(&s[run - 3], &s[run - 2])) / DT;
+        m.lon_jerk = (m.lon_accel - (v1 - v2) / DT) / DT;
         m.yaw_accel = (m.yaw_rate - yaw(&s[run - 3], &s[run - 2])) / DT;
     }
     m
