@@ -236,7 +236,23 @@ impl EdgeIndex {
         Some(())
     }
 
+    #[inline]
     fn resolve(&self, acc: &mut Nearest) -> SignedDistance {
+        if acc.len == 1 {
+            // One nearest segment (nearly always): its side decides.
+            let (segment, cross) = acc.ties[0];
+            return SignedDistance {
+                distance: if cross < 0.0 { acc.best } else { -acc.best },
+                segment,
+            };
+        }
+        self.resolve_ties(acc)
+    }
+
+    /// [`EdgeIndex::resolve`] with several segments tied at the nearest
+    /// distance: the lowest index answers, unless two consecutive ones
+    /// share the nearest vertex, whose turn decides.
+    fn resolve_ties(&self, acc: &mut Nearest) -> SignedDistance {
         let ties = &mut acc.ties[..acc.len];
         ties.sort_unstable_by_key(|t| t.0);
         let (segment, cross) = ties[0];
