@@ -71,7 +71,7 @@ pub fn motion(states: &[TrackState]) -> Motion {
     let s = &states[n - run..];
     let last = s[run - 1];
     // Each state's speed once (it takes a sin_cos), newest first.
-    let v = |k: usize| (k < run).then(|| speed(&s[run - 1 - k])).unwrap_or(0.0);
+    let v = |k: usize| if k < run { speed(&s[run - 1 - k]) } else { 0.0 };
     let (v0, v1, v2) = (v(0), v(1), v(2));
     let mut m = Motion {
         speed: v0,
