@@ -98,6 +98,13 @@ pub struct IdmAgent {
     seg: usize,
 }
 
+/// Keeps `o` when it is nearer than `best` (a tie keeps the one found first).
+fn offer_nearer(best: &mut Option<Obstacle>, o: Obstacle) {
+    if best.is_none_or(|b| o.gap < b.gap) {
+        *best = Some(o);
+    }
+}
+
 impl IdmAgent {
     /// Starts an agent at `state` on `route`.
     pub fn new(route: Route, state: &TrackState, params: IdmParams) -> Self {
@@ -176,21 +183,19 @@ impl IdmAgent {
                 let o = &w.states[j];
                 if let Some((gap, speed)) =
                     corridor.gap_to([o.x, o.y, o.heading, o.length, o.width], o.vx, o.vy)
-                    && best.is_none_or(|b| gap < b.gap)
                 {
-                    best = Some(Obstacle {
-                        gap,
-                        speed,
-                        kind: ObstacleKind::Agent(j),
-                    });
+                    offer_nearer(
+                        &mut best,
+                        Obstacle {
+                            gap,
+                            speed,
+                            kind: ObstacleKind::Agent(j),
+                        },
+                    );
                 }
             },
         );
-        let mut offer = |o: Obstacle| {
-            if best.is_none_or(|b| o.gap < b.gap) {
-                best = Some(o);
-            }
-        };
+        let mut offer = |o: Obstacle| offer_nearer(&mut best, o);
         let b = self.params.comfort_decel;
         // Stop lines and the route's end are seen from further than agents:
         // at least twice the comfortable stopping distance.

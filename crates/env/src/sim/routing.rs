@@ -28,7 +28,7 @@ impl Simulator {
         // Routes, and where an agent starts on its route, depend only on the
         // scenario and the start step: reuse the agent as first built, with
         // the parameters of now (`IdmAgent::new` only stores them).
-        if let Some((_, fresh)) = self.route_cache[i].iter().find(|c| c.0 == t) {
+        if let Some((_, fresh)) = self.start_cache[i].iter().find(|c| c.0 == t) {
             let mut agent = fresh.clone();
             agent.params = self.idm_params(track.id);
             self.idm[i] = Some(agent);
@@ -53,7 +53,7 @@ impl Simulator {
         // Computed now so that the cached copy carries it into every episode.
         route.crosswalk_ranges(&self.map.crosswalks);
         let agent = IdmAgent::new(route, st, self.idm_params(track.id));
-        self.route_cache[i].push((t, agent.clone()));
+        self.start_cache[i].push((t, agent.clone()));
         self.idm[i] = Some(agent);
         Ok(())
     }

@@ -50,7 +50,7 @@ pub struct Simulator {
     /// IDM agents as first started, with their routes, per agent by start
     /// step (an agent can start several times per episode when it
     /// reappears in the log).
-    pub(super) route_cache: Vec<Vec<(usize, IdmAgent)>>,
+    pub(super) start_cache: Vec<Vec<(usize, IdmAgent)>>,
     /// Reference routes built so far per agent, by start step (likewise).
     pub(super) reference_cache: Vec<Vec<(usize, Option<Reference>)>>,
     /// Metrics after every step since the start, `[steps]`.
@@ -125,7 +125,7 @@ impl Simulator {
             plan: None,
             scratch_off: Vec::new(),
             offroad: OffroadState::default(),
-            route_cache: vec![Vec::new(); n],
+            start_cache: vec![Vec::new(); n],
             reference_cache: vec![Vec::new(); n],
             metrics_history: Vec::new(),
             spare_metrics: Vec::new(),
