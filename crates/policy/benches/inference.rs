@@ -9,6 +9,13 @@
 //! checkpoint at its batch shape for 64 driven vehicles (4 scenes of 32
 //! rows) into the encoder's pass and one denoising step.
 //!
+//! The `matmul_precision` group times the denoiser's dense products at the
+//! shipped checkpoint's shapes (one scene: 32 agents x 40 action steps =
+//! 1,280 rows, width 64, feed-forward 128) in f32, bf16 and f16 (candle's
+//! CPU products) and with the weights quantised to Q8_0 and Q4_0 (candle's
+//! `QMatMul`): whether lower precision would buy MDG speed on this CPU.
+//! Throughput is in floating-point operations (2 m k n per product).
+//!
 //! `cargo bench -p mdgsim-policy --bench inference`
 
 mod common;
@@ -112,7 +119,46 @@ fn bench_training(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_inference, bench_replan, bench_training);
+/// The denoiser's dense products `[rows, k] x [k, n]` in each precision.
+fn bench_matmul_precision(c: &mut Criterion) {
+    use candle_core::Module;
+    use candle_core::quantized::{GgmlDType, QMatMul, QTensor};
+    let dev = Device::Cpu;
+    let mut group = c.benchmark_group("matmul_precision");
+    group.sample_size(20);
+    // Attention projections, then the feed-forward's two products.
+    for (m, k, n) in [
+        (1280usize, 64usize, 64usize),
+        (1280, 64, 128),
+        (1280, 128, 64),
+    ] {
+        let x = candle_core::Tensor::randn(0f32, 1.0, (m, k), &dev).unwrap();
+        let w = candle_core::Tensor::randn(0f32, 1.0, (n, k), &dev).unwrap();
+        group.throughput(Throughput::Elements((2 * m * k * n) as u64));
+        let shape = format!("{m}x{k}x{n}");
+        for dtype in [DType::F32, DType::BF16, DType::F16] {
+            let (x, w) = (x.to_dtype(dtype).unwrap(), w.to_dtype(dtype).unwrap());
+            group.bench_function(format!("{shape}/{dtype:?}"), |b| {
+                b.iter(|| black_box(x.matmul(&w.t().unwrap()).unwrap()))
+            });
+        }
+        for q in [GgmlDType::Q8_0, GgmlDType::Q4_0] {
+            let qm = QMatMul::from_qtensor(QTensor::quantize(&w, q).unwrap()).unwrap();
+            group.bench_function(format!("{shape}/{q:?}"), |b| {
+                b.iter(|| black_box(qm.forward(&x).unwrap()))
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_inference,
+    bench_replan,
+    bench_matmul_precision,
+    bench_training
+);
 
 /// Runs in the extension's environment ([`common::run_in_extension_env`]).
 fn main() {
