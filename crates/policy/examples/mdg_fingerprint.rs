@@ -10,8 +10,11 @@
 //! built-in scenes (64 of an intersection, 48 of an arterial, 40 of a
 //! roundabout) for 30 steps with the controller's defaults (1 Hz, reuse,
 //! route guidance, keeping apart). The states after every step are hashed
-//! by their bits (FNV-1a), with the wall time of the whole run.
+//! by their bits with std's `DefaultHasher`, as `sim_fingerprint` does in
+//! crates/env (comparable between builds of one Rust release); the wall
+//! time of the whole run is printed beside it.
 
+use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -25,7 +28,7 @@ fn run() -> Result<(), String> {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../python/mdgsim/weights/mdg_cpu_small.safetensors");
     let model = Arc::new(checkpoint::load_model(&file).map_err(|e| e.to_string())?.0);
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = DefaultHasher::new();
     let start = std::time::Instant::now();
     for (family, seed, vehicles) in [
         (Family::Intersection, 1_000_000u64, 64usize),
@@ -51,13 +54,13 @@ fn run() -> Result<(), String> {
                 .map_err(|e| err(&e))?;
             for s in sim.states() {
                 for v in [s.x, s.y, s.heading, s.vx, s.vy] {
-                    h ^= u64::from(v.to_bits());
-                    h = h.wrapping_mul(0x0100_0000_01b3);
+                    v.to_bits().hash(&mut h);
                 }
+                s.valid.hash(&mut h);
             }
         }
     }
-    println!("fingerprint {h:016x} in {:.2?}", start.elapsed());
+    println!("fingerprint {:016x} in {:.2?}", h.finish(), start.elapsed());
     Ok(())
 }
 
