@@ -133,6 +133,24 @@ def test_bad_input_names_what_is_wrong(tmp_path):
         mdgsim.benchmark(planners=[3], scenes=1)
 
 
+def test_an_mdg_background_named_mdg_r_replans_every_r_steps():
+    kw = dict(planners=["idm"], scenes=2, horizon_s=3.0, workers=1, seed=3)
+    got = as_list(rows(backgrounds=["mdg", "mdg:10", "mdg:40"], **kw))
+    by = {b: [{**r, "background": None} for r in got if r["background"] == b] for b in ("mdg", "mdg:10", "mdg:40")}
+    # Ten steps (1 Hz) is MDG traffic's default: the same rows under either name.
+    assert len(by["mdg"]) == 2 and by["mdg:10"] == by["mdg"] and len(by["mdg:40"]) == 2
+    summaries = as_list(mdgsim.benchmark(backgrounds=["mdg:40"], **{**SMALL, **kw}))
+    assert [s["background"] for s in summaries] == ["mdg:40"]
+    # A Python planner meets the same traffic (Ego-v0 with MDGTraffic(replan_every=40)).
+    py = as_list(rows(planners=[lambda obs: np.zeros(2, np.float32)], backgrounds=["mdg:40"], scenes=1, horizon_s=1.0))
+    assert [r["background"] for r in py] == ["mdg:40"]
+    for name, message in [("mdg:0", "a positive integer"), ("mdg:x", 'got "x"'),
+                          ("mdg:81", r"background 'mdg:81': replan_every must be an int in \[1, 80\]"),
+                          ("idm:40", "unknown background 'idm:40'")]:
+        with pytest.raises(mdgsim.ConfigError, match=message):
+            mdgsim.benchmark(backgrounds=[name], **SMALL)
+
+
 def test_an_interrupted_run_resumes_to_the_same_results(tmp_path):
     kw = dict(planners=["idm", "constant_velocity"], backgrounds=["log", "idm"], scenes=6, horizon_s=2.0, workers=1, chunk=2)
     full = as_list(mdgsim.benchmark(per_scenario=True, **kw))

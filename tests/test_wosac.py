@@ -123,6 +123,17 @@ def test_the_benchmark_gains_wosac_rows_for_its_backgrounds(tmp_path):
         mdgsim.benchmark(planners=["idm"], backgrounds=["log"], scenes=1, wosac=0)
 
 
+def test_mdg_policies_and_backgrounds_take_a_replan_interval():
+    got = mdgsim.wosac("builtin", policy="mdg:40", scenes=1, workers=2)
+    assert got["policy"] == "mdg:40" and got["valid_sim_agent"] is True
+    table = mdgsim.benchmark(planners=["idm"], backgrounds=["mdg:40"], scenes=1, horizon_s=1.0, quiet=True, workers=2, wosac=1)
+    rows = table.to_dict("records") if hasattr(table, "to_dict") else table
+    # The benchmark's MDG traffic reads the logged future (its routes and logged rows) at any rate.
+    assert rows[0]["wosac_policy"] == "mdg_traffic:40" and rows[0]["wosac_valid_sim_agent"] is False
+    with pytest.raises(mdgsim.ConfigError, match="a positive integer"):
+        mdgsim.wosac("builtin", policy="mdg_unguided:0", scenes=1)
+
+
 def test_a_python_policy_drives_every_sim_agent(tmp_path):
     import numpy as np
 

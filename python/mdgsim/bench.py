@@ -35,7 +35,7 @@ from .policy import MDGPolicy
 
 #: Planner names besides checkpoint files and Python planners.
 PLANNERS = ("log", "constant_velocity", "idm", "mdg")
-#: Background names.
+#: Background names (besides ``"mdg:R"``, MDG replanning every R steps).
 BACKGROUNDS = ("log", "idm", "mdg")
 #: First built-in seed of a benchmark (past the training seeds).
 HELD_OUT_SEED = 1_000_000
@@ -89,10 +89,33 @@ def _planner(spec: Any) -> tuple[str, Any]:
     raise ConfigError(f"a planner is a name, a checkpoint path, a callable or an object with act(env); got {type(spec).__name__}")
 
 
+def _mdg_background(spec: str) -> dict[str, int] | None:
+    """The :class:`MDGTraffic` settings of an MDG background: none for
+    ``"mdg"``, ``replan_every=R`` for ``"mdg:R"``; ``None`` for the other
+    backgrounds."""
+    if spec == "mdg":
+        return {}
+    suffix = _core.replan_suffix(spec, ["mdg"])
+    return None if suffix is None else {"replan_every": suffix[1]}
+
+
 def _background(spec: Any) -> tuple[str, Any]:
-    if spec not in BACKGROUNDS:
-        raise ConfigError(f"unknown background {spec!r}: expected one of {', '.join(BACKGROUNDS)}")
-    return (spec, MDGPolicy.pretrained()._core if spec == "mdg" else None)
+    settings = _mdg_background(spec) if isinstance(spec, str) else None
+    if settings is None:
+        if spec not in BACKGROUNDS:
+            raise ConfigError(
+                f"unknown background {spec!r}: expected one of {', '.join(BACKGROUNDS)} "
+                "or mdg:R (MDG replanning every R simulator steps, e.g. mdg:40 at 0.25 Hz)"
+            )
+        return (spec, None)
+    from .policy import MDGTraffic
+
+    policy = MDGPolicy.pretrained()
+    try:
+        MDGTraffic(policy, **settings)  # checks R against the model's horizon
+    except ConfigError as e:
+        raise ConfigError(f"background {spec!r}: {e}") from None
+    return (spec, policy._core)
 
 
 def _scenario_specs(scenarios: Any, first_seed: int, scenes: int | None) -> list[tuple[str, Any]]:
@@ -180,7 +203,11 @@ def _run_python(
 
     env = EgoEnv(
         scenarios=[scenario],
-        background=MDGTraffic(seed=(seed * 1_000_003 + index) % 2**63) if background == "mdg" else background,
+        background=(
+            MDGTraffic(seed=(seed * 1_000_003 + index) % 2**63, **settings)
+            if (settings := _mdg_background(background)) is not None
+            else background
+        ),
         horizon=horizon,
         terminate_on_collision=False,
         terminate_on_offroad=False,
@@ -297,7 +324,9 @@ def benchmark(
       action`` or an object with ``act(env)``, called once per step on
       ``mdgsim/Ego-v0`` (its observation and action spaces).
     - ``backgrounds``: ``"log"`` (non-reactive), ``"idm"``, ``"mdg"``
-      (reactive; :class:`MDGTraffic` with its defaults).
+      (reactive; :class:`MDGTraffic` with its defaults, 1 Hz) or
+      ``"mdg:R"`` (the same replanning every R simulator steps, e.g.
+      ``"mdg:40"`` at 0.25 Hz).
     - ``scenarios``: ``"builtin"`` or ``"builtin:FAMILY,..."`` (``scenes``
       seeds from ``first_seed``, families cycled), WOMD TFRecord or
       GPUDrive / Nocturne JSON files or globs, or a list of those.
@@ -375,7 +404,7 @@ def benchmark(
 
     todo = [k for k in range(len(specs)) if k not in done]
     # Chunks of about a second of work: MDG runs take seconds, the others milliseconds.
-    learned = any(p[0] != "log" and p[0] not in PLANNERS[:3] for p in rust_planners) or "mdg" in bg_names
+    learned = any(p[0] != "log" and p[0] not in PLANNERS[:3] for p in rust_planners) or any(_mdg_background(b) is not None for b in bg_names)
     if chunk is None:
         chunk = (2 if learned else 16) * threads
     elif not isinstance(chunk, int) or chunk < 1:

@@ -41,8 +41,16 @@ POLICIES = ("log", "constant_velocity", "idm", "mdg", "mdg_unguided", "mdg_no_re
 #: IDM (routes to the logged end) and MDG traffic (route guidance along the
 #: logged path, as the benchmark's MDG background drives).
 READS_LOG = ("log", "idm", "mdg_traffic")
-#: The sim-agent policy of each benchmark background.
+#: The sim-agent policy of each benchmark background (``"mdg:R"``: ``"mdg_traffic:R"``).
 BACKGROUND_POLICIES = {"log": "log", "idm": "idm", "mdg": "mdg_traffic"}
+#: The MDG policies, which also take a replan suffix (``"mdg:40"``: every 40 steps, 0.25 Hz).
+MDG_POLICIES = ("mdg", "mdg_unguided", "mdg_no_reuse", "mdg_traffic")
+
+
+def _base(name: str) -> str:
+    """The policy of ``name`` without its replan suffix."""
+    suffix = _core.replan_suffix(name, list(MDG_POLICIES))
+    return name if suffix is None else suffix[0]
 #: Metrics configs by name, and the official names the results use.
 CONFIGS = {"2024": "challenge_2024", "2025": "challenge_2025", "testdata": "testdata_test_config"}
 #: Rollouts per scenario the challenge scores.
@@ -110,7 +118,7 @@ def _policy(spec: Any) -> tuple[str, str, Any]:
             f"f(observations) -> actions or an object with act(env); got {type(spec).__name__}"
         )
     text = os.fspath(spec)
-    if text in ("mdg", "mdg_unguided", "mdg_no_reuse", "mdg_traffic"):
+    if _base(text) in MDG_POLICIES:
         return (text, text, MDGPolicy.pretrained()._core)
     if text in POLICIES:
         return (text, text, None)
@@ -119,7 +127,10 @@ def _policy(spec: Any) -> tuple[str, str, Any]:
         if not path.is_file():
             raise ConfigError(f"policy checkpoint {text!r} does not exist")
         return (path.stem, path.stem, MDGPolicy.load(path)._core)
-    raise ConfigError(f"unknown sim-agent policy {text!r}: expected one of {', '.join(POLICIES)} or a checkpoint file")
+    raise ConfigError(
+        f"unknown sim-agent policy {text!r}: expected one of {', '.join(POLICIES)} (the MDG ones also as NAME:R, "
+        "replanning every R simulator steps) or a checkpoint file"
+    )
 
 
 def _files(scenarios: Any) -> list[str]:
@@ -184,11 +195,12 @@ def background_rows(specs: list[tuple[str, Any]], backgrounds: Iterable[str], *,
     cfg = _config_name(config)
     out = []
     for b in backgrounds:
-        policy = BACKGROUND_POLICIES[b]
+        replan = _core.replan_suffix(b, ["mdg"])
+        policy = BACKGROUND_POLICIES[b] if replan is None else f"{BACKGROUND_POLICIES[replan[0]]}:{replan[1]}"
         name, core_name, model = _policy(policy)
         rows = _simulate(_items(list(specs)), name, core_name, model, ROLLOUTS, seed, cfg, workers, None, quiet)
         agg = _core.wosac_aggregate([r["metrics"] for r in rows], cfg)
-        out.append({"background": b, "policy": policy, "valid_sim_agent": core_name not in READS_LOG, "scenarios": len(rows),
+        out.append({"background": b, "policy": policy, "valid_sim_agent": _base(core_name) not in READS_LOG, "scenarios": len(rows),
                     "config": CONFIGS[cfg], **agg["bucketed"]})
     return out
 
@@ -249,7 +261,7 @@ def wosac(
             rows = _python_rows(py, specs, rollouts, seed, cfg, keep, quiet)
         else:
             name, core_name, model = _policy(policy)
-            valid = core_name not in READS_LOG
+            valid = _base(core_name) not in READS_LOG
             rows = _simulate(_items(specs), name, core_name, model, rollouts, seed, cfg, threads, keep, quiet)
         if write_submission is not None:
             _core.wosac_write_submission(os.fspath(write_submission), parts, name, valid)

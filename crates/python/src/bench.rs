@@ -139,3 +139,17 @@ pub fn bench_row<'py>(
     );
     pythonize::pythonize(py, &row).map_err(|e| config_error(format!("benchmark row: {e}")))
 }
+
+/// `(base, R)` when `name` is one of `bases` with a replan suffix (`"mdg:40"`:
+/// MDG replanning every 40 simulator steps), else `None`; a suffix that is not
+/// a positive integer raises `ConfigError`
+/// (`mdgsim_policy::closed_loop::controller::replan_suffix`).
+#[pyfunction]
+pub fn replan_suffix(name: &str, bases: Vec<String>) -> PyResult<Option<(String, usize)>> {
+    let bases: Vec<&str> = bases.iter().map(String::as_str).collect();
+    Ok(
+        mdgsim_policy::closed_loop::controller::replan_suffix(name, &bases)
+            .map_err(policy_err)?
+            .map(|(base, r)| (base.to_string(), r)),
+    )
+}

@@ -61,6 +61,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bench::bench_summarise, m)?)?;
     m.add_function(wrap_pyfunction!(bench::bench_plots, m)?)?;
     m.add_function(wrap_pyfunction!(bench::bench_row, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::replan_suffix, m)?)?;
     m.add_function(wrap_pyfunction!(wosac::wosac_score, m)?)?;
     m.add_function(wrap_pyfunction!(wosac::wosac_simulate, m)?)?;
     m.add_function(wrap_pyfunction!(wosac::wosac_aggregate, m)?)?;

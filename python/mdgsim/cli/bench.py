@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 def add_commands(sub: Any) -> None:
     p = sub.add_parser("bench", help="benchmark planners against log (non-reactive), IDM and MDG (reactive) traffic by nuPlan's CLS")
     p.add_argument("--planners", default=",".join(PLANNERS), help=f"comma-separated: {', '.join(PLANNERS)} or checkpoint files (default: all)")
-    p.add_argument("--backgrounds", default=",".join(BACKGROUNDS), help=f"comma-separated: {', '.join(BACKGROUNDS)} (default: all)")
+    p.add_argument("--backgrounds", default=",".join(BACKGROUNDS), help=f"comma-separated: {', '.join(BACKGROUNDS)} or mdg:R (MDG replanning every R steps, e.g. mdg:40 at 0.25 Hz; default: all three)")
     p.add_argument("--scenarios", nargs="+", default=["builtin"], help="builtin[:FAMILY,...] or WOMD / GPUDrive files or globs (default: builtin)")
     p.add_argument("--first-seed", type=bounded(0, 2**63), default=HELD_OUT_SEED, help=f"first built-in seed (default {HELD_OUT_SEED}, held out from training)")
     p.add_argument("--scenes", type=bounded(1, 10**7), default=None, help=f"scenarios to run (built-in default {DEFAULT_SCENES}; files: all)")

@@ -61,7 +61,7 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("wosac", help="Waymo Sim Agents realism metrics of a submission, or of rollouts simulated here")
     p.add_argument("scenarios", nargs="+", help="WOMD scenario files or globs (or builtin[:FAMILY,...] with --policy)")
     p.add_argument("--submission", default=None, help="a SimAgentsChallengeSubmission file to score")
-    p.add_argument("--policy", default=None, help=f"simulate the rollouts: {', '.join(POLICIES)} or a checkpoint file")
+    p.add_argument("--policy", default=None, help=f"simulate the rollouts: {', '.join(POLICIES)} (the MDG ones also as NAME:R, replanning every R steps) or a checkpoint file")
     p.add_argument("--rollouts", type=bounded(1, 1024), default=ROLLOUTS, help=f"rollouts per scenario (the challenge's {ROLLOUTS})")
     p.add_argument("--write-submission", default=None, metavar="OUT", help="save the simulated rollouts as a submission file")
     p.add_argument("--config", default="2025", choices=sorted(CONFIGS), help="metrics config (default 2025)")

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use mdgsim_env::sim::{BackgroundMode, Controller, Plan, Policy, SceneView};
 
-use crate::closed_loop::controller::{ControllerOptions, MdgController};
+use crate::closed_loop::controller::{ControllerOptions, MdgController, replan_suffix};
 use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
 
@@ -34,7 +34,8 @@ pub enum Planner {
 
 /// The planner names [`Planner::from_name`] takes besides a checkpoint.
 pub const PLANNER_NAMES: [&str; 4] = ["log", "constant_velocity", "idm", "mdg"];
-/// The background names [`Background::from_name`] takes.
+/// The background names [`Background::from_name`] takes (besides `mdg:R`,
+/// MDG replanning every R simulator steps).
 pub const BACKGROUND_NAMES: [&str; 3] = ["log", "idm", "mdg"];
 
 impl Planner {
@@ -98,8 +99,11 @@ pub enum Background {
     Idm,
     /// MDG traffic for vehicles with [`ControllerOptions`]' defaults
     /// (reactive, learned; its route guidance follows each vehicle's
-    /// logged path matched to the lanes); others replay the log.
+    /// logged path matched to the lanes), or `mdg:R` the same replanning
+    /// every R steps; others replay the log.
     Mdg {
+        /// Name in tables: `mdg`, or `mdg:R`.
+        name: String,
         /// The model.
         model: Arc<Mdg>,
         /// Closed-loop settings (the seed is replaced per scenario).
@@ -108,29 +112,49 @@ pub enum Background {
 }
 
 impl Background {
-    /// The background called `name` (one of [`BACKGROUND_NAMES`]); `mdg` needs `model`.
+    /// The background called `name` (one of [`BACKGROUND_NAMES`], or
+    /// `mdg:R`: MDG replanning every R simulator steps, 1 up to the model's
+    /// horizon); `mdg` needs `model`.
     pub fn from_name(name: &str, model: Option<Arc<Mdg>>) -> Result<Self> {
-        match (name, model) {
+        let (base, replan_every) = match replan_suffix(name, &["mdg"])? {
+            Some((base, r)) => (base, Some(r)),
+            None => (name, None),
+        };
+        match (base, model) {
             ("log", None) => Ok(Self::Log),
             ("idm", None) => Ok(Self::Idm),
-            ("mdg", Some(model)) => Ok(Self::Mdg {
-                model,
-                options: ControllerOptions::default(),
-            }),
-            ("mdg", None) => Err(Error::Config("the mdg background needs a model".into())),
-            (n, _) => Err(Error::Config(format!(
-                "unknown background {n:?}: expected one of {}",
+            ("mdg", Some(model)) => {
+                let defaults = ControllerOptions::default();
+                let options = ControllerOptions {
+                    replan_every: replan_every.unwrap_or(defaults.replan_every),
+                    ..defaults
+                };
+                options.validate(&model.config).map_err(|e| match e {
+                    Error::Config(why) => Error::Config(format!("background {name:?}: {why}")),
+                    other => other,
+                })?;
+                Ok(Self::Mdg {
+                    name: name.to_string(),
+                    model,
+                    options,
+                })
+            }
+            ("mdg", None) => Err(Error::Config(format!(
+                "the {name} background needs a model"
+            ))),
+            _ => Err(Error::Config(format!(
+                "unknown background {name:?}: expected one of {} or mdg:R (R steps between replans)",
                 BACKGROUND_NAMES.join(", ")
             ))),
         }
     }
 
-    /// Name in tables: `log`, `idm` or `mdg`.
-    pub fn name(&self) -> &'static str {
+    /// Name in tables: `log`, `idm`, `mdg` or `mdg:R`.
+    pub fn name(&self) -> &str {
         match self {
             Self::Log => "log",
             Self::Idm => "idm",
-            Self::Mdg { .. } => "mdg",
+            Self::Mdg { name, .. } => name,
         }
     }
 
@@ -177,6 +201,7 @@ pub fn episode_policy(
             Background::Mdg {
                 model: b,
                 options: ob,
+                ..
             },
         ) => {
             if Arc::ptr_eq(a, b) && oa == ob {
@@ -190,7 +215,7 @@ pub fn episode_policy(
                 }))
             }
         }
-        (Planner::Mdg { model, options, .. }, _) | (_, Background::Mdg { model, options }) => {
+        (Planner::Mdg { model, options, .. }, _) | (_, Background::Mdg { model, options, .. }) => {
             Some(Box::new(make(model, options)?))
         }
         _ => None,

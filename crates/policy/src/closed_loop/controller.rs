@@ -167,6 +167,28 @@ impl ControllerOptions {
     }
 }
 
+/// The replan interval a policy name asks for: `"mdg:40"` is `Some(("mdg",
+/// 40))`, MDG replanning every 40 simulator steps (0.25 Hz) instead of its
+/// default 10 (1 Hz). Only names whose part before the last `:` is one of
+/// `bases` carry a suffix (others, e.g. checkpoint names, are `None`); a
+/// suffix that is not a positive integer is an error naming it. The interval
+/// is checked against the model's horizon by [`ControllerOptions::validate`].
+pub fn replan_suffix<'a>(name: &'a str, bases: &[&str]) -> crate::Result<Option<(&'a str, usize)>> {
+    let Some((base, steps)) = name.rsplit_once(':') else {
+        return Ok(None);
+    };
+    if !bases.contains(&base) {
+        return Ok(None);
+    }
+    match steps.parse::<usize>() {
+        Ok(r) if r >= 1 => Ok(Some((base, r))),
+        _ => Err(crate::Error::Config(format!(
+            "{name:?}: the part after ':' is the number of simulator steps between MDG's \
+             replans, a positive integer (e.g. {base}:40, 0.25 Hz), got {steps:?}"
+        ))),
+    }
+}
+
 impl Default for ControllerOptions {
     fn default() -> Self {
         Self {

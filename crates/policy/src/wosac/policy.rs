@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use crate::closed_loop::controller::{ControllerOptions, RouteFrom};
+use crate::closed_loop::controller::{ControllerOptions, RouteFrom, replan_suffix};
 use crate::error::{Error, Result};
 use crate::model::mdg::Mdg;
 
@@ -28,7 +28,7 @@ pub enum SimAgentPolicy {
     /// The simulator's IDM for vehicles, routed to each vehicle's last
     /// logged position (reads the future); other agents at constant velocity.
     Idm,
-    /// MDG for vehicles in closed loop, 1 Hz, no logged rows; other agents
+    /// MDG for vehicles in closed loop, 1 Hz (`NAME:R`: every R steps), no logged rows; other agents
     /// at constant velocity. `mdg`: with reuse and route guidance along
     /// lane-graph routes to its own predicted endpoints (reads only the
     /// history); `mdg_unguided` and `mdg_no_reuse`: no route guidance, with
@@ -58,36 +58,52 @@ pub fn sim_agent_options(reuse: bool, lane_graph_routes: bool) -> ControllerOpti
 }
 
 impl SimAgentPolicy {
-    /// The policy called `name`: one of [`SIM_AGENT_POLICY_NAMES`], or
-    /// (with a model) a checkpoint's name, driven as `mdg`; the MDG ones
-    /// need `model`.
+    /// The policy called `name`: one of [`SIM_AGENT_POLICY_NAMES`], one of
+    /// the MDG ones with `:R` (replanning every R simulator steps instead
+    /// of 10, e.g. `mdg:40` at 0.25 Hz), or (with a model) a checkpoint's
+    /// name, driven as `mdg`; the MDG ones need `model`.
     pub fn from_name(name: &str, model: Option<Arc<Mdg>>) -> Result<Self> {
         const BUILTIN: [&str; 3] = ["log", "constant_velocity", "idm"];
-        match (name, model) {
-            ("log", None) => Ok(Self::Log),
-            ("constant_velocity", None) => Ok(Self::ConstantVelocity),
-            ("idm", None) => Ok(Self::Idm),
-            ("mdg" | "mdg_unguided" | "mdg_no_reuse" | "mdg_traffic", None) => {
-                Err(Error::Config(format!("the {name} policy needs a model")))
+        const MDG: [&str; 4] = ["mdg", "mdg_unguided", "mdg_no_reuse", "mdg_traffic"];
+        let (base, replan_every) = match replan_suffix(name, &MDG)? {
+            Some((base, r)) => (base, Some(r)),
+            None => (name, None),
+        };
+        let (mut options, model) = match (base, model) {
+            ("log", None) => return Ok(Self::Log),
+            ("constant_velocity", None) => return Ok(Self::ConstantVelocity),
+            ("idm", None) => return Ok(Self::Idm),
+            (n, None) if MDG.contains(&n) => {
+                return Err(Error::Config(format!("the {name} policy needs a model")));
             }
-            ("mdg_traffic", Some(model)) => Ok(Self::Mdg {
-                name: name.to_string(),
-                model,
-                options: ControllerOptions::default(),
-            }),
-            (n, Some(model)) if !n.is_empty() && !BUILTIN.contains(&n) => Ok(Self::Mdg {
-                name: n.to_string(),
-                model,
-                options: sim_agent_options(
+            ("mdg_traffic", Some(model)) => (ControllerOptions::default(), model),
+            (n, Some(model)) if !n.is_empty() && !BUILTIN.contains(&n) => (
+                sim_agent_options(
                     n != "mdg_no_reuse",
                     n != "mdg_no_reuse" && n != "mdg_unguided",
                 ),
-            }),
-            (n, _) => Err(Error::Config(format!(
-                "unknown sim-agent policy {n:?}: expected one of {} or a checkpoint file",
-                SIM_AGENT_POLICY_NAMES.join(", ")
-            ))),
+                model,
+            ),
+            _ => {
+                return Err(Error::Config(format!(
+                    "unknown sim-agent policy {name:?}: expected one of {} (the MDG ones also \
+                     as NAME:R, R steps between replans) or a checkpoint file",
+                    SIM_AGENT_POLICY_NAMES.join(", ")
+                )));
+            }
+        };
+        if let Some(r) = replan_every {
+            options.replan_every = r;
+            options.validate(&model.config).map_err(|e| match e {
+                Error::Config(why) => Error::Config(format!("sim-agent policy {name:?}: {why}")),
+                other => other,
+            })?;
         }
+        Ok(Self::Mdg {
+            name: name.to_string(),
+            model,
+            options,
+        })
     }
 
     /// Name in tables.

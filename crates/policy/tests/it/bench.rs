@@ -9,7 +9,7 @@ use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::sim::{Controller, Selector, SimConfig, Simulator};
 use mdgsim_policy::Mdg;
 use mdgsim_policy::bench::{Background, BenchOptions, Planner, ScenarioJob, run, summarise};
-use mdgsim_policy::closed_loop::controller::ControllerOptions;
+use mdgsim_policy::closed_loop::controller::{ControllerOptions, replan_suffix};
 use mdgsim_policy::model::checkpoint;
 
 fn pretrained() -> Arc<Mdg> {
@@ -44,6 +44,7 @@ fn every_planner_runs_against_every_background_and_threads_do_not_matter() {
         Background::Log,
         Background::Idm,
         Background::Mdg {
+            name: "mdg".into(),
             model,
             options: ControllerOptions::default(),
         },
@@ -152,6 +153,7 @@ fn mdg_planner_and_background_of_different_action_spaces_share_a_simulation() {
         options: ControllerOptions::default(),
     };
     let background = Background::Mdg {
+        name: "mdg".into(),
         model: curvature.clone(),
         options: ControllerOptions::default(),
     };
@@ -184,4 +186,49 @@ fn mdg_planner_and_background_of_different_action_spaces_share_a_simulation() {
             assert!(dh < 0.05, "agent {i} turned {dh} rad on the spot");
         }
     }
+}
+
+/// `mdg:R` is MDG traffic replanning every R steps, named so in tables;
+/// `mdg:10` is `mdg` (its default), and a bad or too long interval is an
+/// error naming the background.
+#[test]
+fn an_mdg_background_replans_every_r_steps_of_its_name() {
+    let model = pretrained();
+    let options = |name: &str| match Background::from_name(name, Some(model.clone())).unwrap() {
+        Background::Mdg {
+            name: n, options, ..
+        } => {
+            assert_eq!(n, name);
+            options
+        }
+        other => panic!("{name}: {other:?}"),
+    };
+    assert_eq!(options("mdg:40").replan_every, 40);
+    assert_eq!(options("mdg:10"), options("mdg"));
+    assert_eq!(options("mdg").replan_every, 10);
+    let quarter = Background::from_name("mdg:40", Some(model.clone())).unwrap();
+    assert_eq!(quarter.name(), "mdg:40");
+    assert!(quarter.reactive());
+    for (name, want) in [
+        ("mdg:0", "a positive integer"),
+        ("mdg:x", "got \"x\""),
+        ("mdg:", "got \"\""),
+        (
+            "mdg:81",
+            "background \"mdg:81\": replan_every must be between 1 and the model's horizon of 80 steps, got 81",
+        ),
+        ("idm:40", "unknown background \"idm:40\""),
+    ] {
+        let e = Background::from_name(name, Some(model.clone()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{name}: {e}");
+    }
+    // Only the named bases take a suffix: a checkpoint's name keeps its colon.
+    assert_eq!(replan_suffix("run:3", &["mdg"]).unwrap(), None);
+    assert_eq!(replan_suffix("mdg", &["mdg"]).unwrap(), None);
+    let e = Background::from_name("mdg:40", None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("the mdg:40 background needs a model"), "{e}");
 }

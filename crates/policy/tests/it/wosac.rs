@@ -9,6 +9,7 @@ use std::sync::Arc;
 use mdgsim_env::builtin::{Family, generate};
 use mdgsim_env::wosac::{self, LogScene, MetricsConfig, scene::CURRENT};
 use mdgsim_policy::Mdg;
+use mdgsim_policy::closed_loop::controller::ControllerOptions;
 use mdgsim_policy::model::checkpoint;
 use mdgsim_policy::wosac::{SimAgentPolicy, WosacJob, WosacOptions, scenario_rollouts, score_jobs};
 
@@ -185,6 +186,49 @@ fn bad_settings_are_clear_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("unknown sim-agent policy \"walk\""), "{e}");
+}
+
+/// The MDG policies take a replan suffix: `mdg:40` is `mdg` (a valid sim
+/// agent, lane-graph routes) replanning every 40 steps, `mdg_traffic:20`
+/// the benchmark's traffic (reads the log) every 20; a bad suffix is an error.
+#[test]
+fn mdg_policies_replan_every_r_steps_of_their_name() {
+    let model = pretrained();
+    let options = |name: &str| match SimAgentPolicy::from_name(name, Some(model.clone())).unwrap() {
+        p @ SimAgentPolicy::Mdg { .. } => {
+            assert_eq!(p.name(), name);
+            let reads = p.reads_logged_future();
+            let SimAgentPolicy::Mdg { options, .. } = p else {
+                unreachable!()
+            };
+            (options, reads)
+        }
+        other => panic!("{name}: {other:?}"),
+    };
+    let (quarter, reads) = options("mdg:40");
+    let (plain, plain_reads) = options("mdg");
+    assert_eq!(quarter.replan_every, 40);
+    assert!(!reads && !plain_reads);
+    assert_eq!(
+        ControllerOptions {
+            replan_every: 10,
+            ..quarter
+        },
+        plain
+    );
+    let (traffic, reads) = options("mdg_traffic:20");
+    assert_eq!(traffic.replan_every, 20);
+    assert!(reads);
+    assert_eq!(options("mdg_no_reuse:10").0, options("mdg_no_reuse").0);
+    for (name, want) in [
+        ("mdg:0", "a positive integer"),
+        ("mdg_unguided:81", "horizon of 80 steps, got 81"),
+    ] {
+        let e = SimAgentPolicy::from_name(name, Some(model.clone()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{name}: {e}");
+    }
 }
 
 /// A car the log shows only after the current step, standing across the
