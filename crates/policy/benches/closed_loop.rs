@@ -1,10 +1,12 @@
 //! MDG in the loop: simulator steps per second of wall time with MDG
 //! (the shipped `cpu-small` checkpoint) driving 64 vehicles of a dense
 //! built-in intersection, and 256 vehicles of three dense arterials side
-//! by side, at 1 Hz with reuse and route guidance, its defaults; 20 steps
-//! (two plans) per iteration, so the latency per replan is half an
-//! iteration. IDM driving the same vehicles is measured beside it.
-//! Throughput is in agent-steps.
+//! by side, with reuse and route guidance, its defaults, replanning at
+//! 1 Hz (the default), 0.5 Hz and 0.25 Hz (`replan_every` 10, 20 and 40
+//! steps); each iteration runs two plans' worth of steps (20, 40 or 80),
+//! so the latency per replan is at most half an iteration. IDM driving
+//! the same vehicles is measured beside it (20 steps). Throughput is in
+//! agent-steps.
 //!
 //! `cargo bench -p mdgsim-policy --bench closed_loop`
 
@@ -23,7 +25,8 @@ use mdgsim_policy::model::checkpoint;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-const STEPS: usize = 20;
+/// Plans per iteration.
+const PLANS: usize = 2;
 
 fn bench_closed_loop(c: &mut Criterion) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -40,13 +43,19 @@ fn bench_closed_loop(c: &mut Criterion) {
     let mut group = c.benchmark_group("mdg_closed_loop");
     group.sample_size(10);
     for (scenario, agents) in [(intersection, 64usize), (arterials, 256)] {
-        group.throughput(Throughput::Elements((agents * STEPS) as u64));
-        for (name, controller) in [("mdg_1hz", Controller::Policy), ("idm", Controller::Idm)] {
+        for (name, controller, replan_every) in [
+            ("mdg_1hz", Controller::Policy, 10),
+            ("mdg_0.5hz", Controller::Policy, 20),
+            ("mdg_0.25hz", Controller::Policy, 40),
+            ("idm", Controller::Idm, 10),
+        ] {
+            let steps = PLANS * replan_every;
+            group.throughput(Throughput::Elements((agents * steps) as u64));
             let config = SimConfig {
                 controlled: vec![Selector::Vehicles],
                 max_controlled: Some(agents),
                 controller,
-                horizon: Some(STEPS),
+                horizon: Some(steps),
                 keep_metrics_history: false,
                 ..Default::default()
             };
@@ -56,7 +65,11 @@ fn bench_closed_loop(c: &mut Criterion) {
                 agents,
                 "the scene must hold {agents} vehicles"
             );
-            let mut mdg = MdgController::new(model.clone(), ControllerOptions::default()).unwrap();
+            let options = ControllerOptions {
+                replan_every,
+                ..Default::default()
+            };
+            let mut mdg = MdgController::new(model.clone(), options).unwrap();
             group.bench_function(format!("{name}/{agents}_agents"), |b| {
                 b.iter(|| {
                     sim.reset().unwrap();
