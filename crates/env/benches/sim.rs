@@ -9,7 +9,12 @@
 //! - (d) the batched stepper on 1 and 2 threads (16 built-in scenes);
 //! - (e) observations alone: every vehicle of a scene observed once, with
 //!   the default settings, at a step of an IDM rollout (the RL envs'
-//!   largest cost).
+//!   largest cost);
+//! - (f) the Rust work under one step of the PettingZoo env that
+//!   `benches/python_env.py` times: 64 controlled vehicles of the dense
+//!   built-in highway (density 6), IDM background, no terminations; the
+//!   step and the observations, without the Python layer (resets excluded,
+//!   as there).
 //!
 //! On the WOMD fixture (83 tracks, 19,628 map points; skipped when
 //! `../shared/data` is absent), a dense built-in highway (71 tracks) and two
@@ -211,12 +216,63 @@ fn bench_observe(c: &mut Criterion) {
     group.finish();
 }
 
+fn bench_pettingzoo_core(c: &mut Criterion) {
+    use mdgsim_env::rl::{EnvSpec, MapChunks, MultiAgentEnv};
+    use mdgsim_env::sim::{MapIndex, Selector};
+    use std::time::{Duration, Instant};
+    let mut group = c.benchmark_group("pettingzoo_core");
+    let spec = EnvSpec {
+        controlled: vec![Selector::Vehicles],
+        max_agents: Some(64),
+        background: "idm".into(),
+        terminate_on_collision: false,
+        terminate_on_offroad: false,
+        terminate_on_goal: false,
+        ..Default::default()
+    };
+    let config = spec.into_config().unwrap();
+    let s = Arc::new(generate_with_density(Family::Highway, 1, 6.0));
+    let map = Arc::new(MapIndex::new(&s));
+    let chunks = Arc::new(MapChunks::new(&s.map, &config.obs));
+    let mut env = MultiAgentEnv::new(s.clone(), map, chunks, config).unwrap();
+    let n = env.agents().len();
+    let dim = env.action_scale().dim();
+    // The bench's random actions in [-0.3, 0.3], from a fixed stream.
+    let mut rng = mdgsim_env::rng::Rng::new(0, 0);
+    let actions: Vec<f32> = (0..n * dim)
+        .map(|_| (rng.next_u64() % 601) as f32 / 1000.0 - 0.3)
+        .collect();
+    let mut out = vec![0f32; n * env.layout().dim];
+    group.throughput(Throughput::Elements(n as u64));
+    group.bench_function(
+        format!("highway_{}tracks_{n}_agents", s.tracks.len()),
+        |b| {
+            b.iter_custom(|iters| {
+                let mut spent = Duration::ZERO;
+                for _ in 0..iters {
+                    if env.episode_over() {
+                        env.reset().unwrap();
+                    }
+                    let t = Instant::now();
+                    env.step(&actions).unwrap();
+                    env.observe(&mut out);
+                    spent += t.elapsed();
+                    black_box(&out);
+                }
+                spent
+            })
+        },
+    );
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_modes,
     bench_scaling,
     bench_map_scaling,
     bench_batch,
-    bench_observe
+    bench_observe,
+    bench_pettingzoo_core
 );
 criterion_main!(benches);
