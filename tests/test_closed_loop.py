@@ -175,6 +175,13 @@ def test_mdg_background_drives_the_traffic_in_rust(policy: mdgsim.MDGPolicy) -> 
     assert np.array_equal(mdg, again), "the same seed gives the same rollout"
     assert not np.allclose(mdg, log), "MDG moves the background"
     assert np.isfinite(run("mdg")).all()
+    # "mdg:R" names the shipped model's traffic replanning every R steps.
+    assert np.array_equal(run("mdg:20"), run(mdgsim.MDGTraffic(replan_every=20)))
+    assert not np.array_equal(run("mdg:20"), run("mdg"))
+    for name, says in [("mdg:81", "background 'mdg:81': replan_every"), ("mdg:x", "positive integer"),
+                       ("idm:3", "'mdg:R' or an MDGTraffic, got 'idm:3'")]:
+        with pytest.raises(mdgsim.ConfigError, match=says):
+            mdgsim.parallel_env(scenarios="intersection", background=name)
     traffic = mdgsim.MDGTraffic(policy, replan_every=1, reuse=False, schedule="time", steps=2, route_guidance=False)
     o = traffic.options
     assert (o["replan_every"], o["schedule"], o["reuse"], o["route_guidance"]) == (1, "time", False, False)

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Union
 
+from . import _core
 from ._core import Scenario
 from .dataset import ScenarioDataset
 from .errors import ConfigError
@@ -18,7 +19,8 @@ from .policy import MDGTraffic
 from .selectors import LIMITS, NAMES, Selector, choice, core_selectors, count, number, selectors
 
 #: What ``background`` names: Rust's log and IDM modes, and ``"mdg"`` for
-#: an :class:`MDGTraffic` with its defaults (Rust's ``policy`` mode).
+#: an :class:`MDGTraffic` with its defaults (Rust's ``policy`` mode), or
+#: ``"mdg:R"`` for one replanning every R steps.
 BACKGROUNDS = tuple(b for b in NAMES["backgrounds"] if b != "policy")
 #: The dynamics an env can normalise actions of (the simulator also has ``state``).
 DYNAMICS = NAMES["env_dynamics"]
@@ -84,7 +86,8 @@ class EnvConfig:
         background: ``"idm"`` (reactive: vehicles follow lane-aware IDM),
             ``"log"`` (non-reactive replay), ``"mdg"`` (reactive learned
             traffic: the shipped MDG model drives the vehicles in Rust at
-            1 Hz with reuse and route guidance) or an
+            1 Hz with reuse and route guidance), ``"mdg:R"`` (the same
+            replanning every R steps: ``"mdg:40"`` at 0.25 Hz) or an
             :class:`mdgsim.MDGTraffic` (a model and its closed-loop settings).
         dynamics: ``"unicycle"`` (acceleration, yaw rate), ``"bicycle"``
             (acceleration, steering angle), ``"curvature"`` (acceleration,
@@ -159,14 +162,22 @@ class EnvConfig:
         set_("max_agents", count("max_agents", self.max_agents, minimum=1, optional=True, limit="agents_per_scene"))
         if isinstance(self.background, str) and self.background == "mdg":
             set_("background", MDGTraffic())
+        elif isinstance(self.background, str) and (suffix := _core.replan_suffix(self.background, ["mdg"])):
+            try:
+                set_("background", MDGTraffic(replan_every=suffix[1]))
+            except ConfigError as e:
+                raise ConfigError(f"background {self.background!r}: {e}") from None
         if not isinstance(self.background, (str, MDGTraffic)):
             raise ConfigError(
-                f"background must be one of {', '.join(map(repr, BACKGROUNDS))}, 'mdg' or an MDGTraffic, "
+                f"background must be one of {', '.join(map(repr, BACKGROUNDS))}, 'mdg', 'mdg:R' or an MDGTraffic, "
                 f"got {self.background!r}"
             )
         choices = [("dynamics", DYNAMICS), ("scenario_order", SCENARIO_ORDERS), ("render_view", RENDER_VIEWS)]
-        if isinstance(self.background, str):
-            choices.append(("background", BACKGROUNDS))
+        if isinstance(self.background, str) and self.background not in BACKGROUNDS:
+            raise ConfigError(
+                f"background must be one of {', '.join(map(repr, BACKGROUNDS))}, 'mdg', 'mdg:R' or an MDGTraffic, "
+                f"got {self.background!r}"
+            )
         for name, allowed in choices:
             choice(name, getattr(self, name), allowed)
         if self.render_mode not in RENDER_MODES:
