@@ -124,15 +124,11 @@ impl Background {
             ("log", None) => Ok(Self::Log),
             ("idm", None) => Ok(Self::Idm),
             ("mdg", Some(model)) => {
-                let defaults = ControllerOptions::default();
-                let options = ControllerOptions {
-                    replan_every: replan_every.unwrap_or(defaults.replan_every),
-                    ..defaults
-                };
-                options.validate(&model.config).map_err(|e| match e {
-                    Error::Config(why) => Error::Config(format!("background {name:?}: {why}")),
-                    other => other,
-                })?;
+                let options = ControllerOptions::default().with_replan_every(
+                    replan_every,
+                    &model.config,
+                    &format!("background {name:?}"),
+                )?;
                 Ok(Self::Mdg {
                     name: name.to_string(),
                     model,

@@ -165,6 +165,30 @@ impl ControllerOptions {
         }
         named_schedule(c, self.schedule.name(), self.steps, None, None)
     }
+
+    /// These settings replanning every `replan_every` steps when it is
+    /// given (the interval of a name's `:R` suffix, [`replan_suffix`]),
+    /// checked against a model of `c`; an error starts with `what` (the
+    /// name that asked for it).
+    pub fn with_replan_every(
+        self,
+        replan_every: Option<usize>,
+        c: &MdgConfig,
+        what: &str,
+    ) -> crate::Result<Self> {
+        let Some(replan_every) = replan_every else {
+            return Ok(self);
+        };
+        let options = Self {
+            replan_every,
+            ..self
+        };
+        options.validate(c).map_err(|e| match e {
+            crate::Error::Config(why) => crate::Error::Config(format!("{what}: {why}")),
+            other => other,
+        })?;
+        Ok(options)
+    }
 }
 
 /// The replan interval a policy name asks for: `"mdg:40"` is `Some(("mdg",

@@ -69,7 +69,7 @@ impl SimAgentPolicy {
             Some((base, r)) => (base, Some(r)),
             None => (name, None),
         };
-        let (mut options, model) = match (base, model) {
+        let (options, model) = match (base, model) {
             ("log", None) => return Ok(Self::Log),
             ("constant_velocity", None) => return Ok(Self::ConstantVelocity),
             ("idm", None) => return Ok(Self::Idm),
@@ -92,13 +92,11 @@ impl SimAgentPolicy {
                 )));
             }
         };
-        if let Some(r) = replan_every {
-            options.replan_every = r;
-            options.validate(&model.config).map_err(|e| match e {
-                Error::Config(why) => Error::Config(format!("sim-agent policy {name:?}: {why}")),
-                other => other,
-            })?;
-        }
+        let options = options.with_replan_every(
+            replan_every,
+            &model.config,
+            &format!("sim-agent policy {name:?}"),
+        )?;
         Ok(Self::Mdg {
             name: name.to_string(),
             model,
