@@ -31,7 +31,7 @@ from .loading import FAMILIES
 from .errors import ConfigError, MdgsimError
 from .dataset import ScenarioDataset
 from .loading import embedded
-from .policy import MDGPolicy
+from .policy import MDGPolicy, traffic_named
 
 #: Planner names besides checkpoint files and Python planners.
 PLANNERS = ("log", "constant_velocity", "idm", "mdg")
@@ -89,33 +89,17 @@ def _planner(spec: Any) -> tuple[str, Any]:
     raise ConfigError(f"a planner is a name, a checkpoint path, a callable or an object with act(env); got {type(spec).__name__}")
 
 
-def _mdg_background(spec: str) -> dict[str, int] | None:
-    """The :class:`MDGTraffic` settings of an MDG background: none for
-    ``"mdg"``, ``replan_every=R`` for ``"mdg:R"``; ``None`` for the other
-    backgrounds."""
-    if spec == "mdg":
-        return {}
-    suffix = _core.replan_suffix(spec, ["mdg"])
-    return None if suffix is None else {"replan_every": suffix[1]}
-
-
 def _background(spec: Any) -> tuple[str, Any]:
-    settings = _mdg_background(spec) if isinstance(spec, str) else None
-    if settings is None:
-        if spec not in BACKGROUNDS:
-            raise ConfigError(
-                f"unknown background {spec!r}: expected one of {', '.join(BACKGROUNDS)} "
-                "or mdg:R (MDG replanning every R simulator steps, e.g. mdg:40 at 0.25 Hz)"
-            )
-        return (spec, None)
-    from .policy import MDGTraffic
-
-    policy = MDGPolicy.pretrained()
-    try:
-        MDGTraffic(policy, **settings)  # checks R against the model's horizon
-    except ConfigError as e:
-        raise ConfigError(f"background {spec!r}: {e}") from None
-    return (spec, policy._core)
+    # Checks an "mdg:R" background's R against the model's horizon.
+    traffic = traffic_named(spec) if isinstance(spec, str) else None
+    if traffic is not None:
+        return (spec, traffic.policy._core)
+    if spec not in BACKGROUNDS:
+        raise ConfigError(
+            f"unknown background {spec!r}: expected one of {', '.join(BACKGROUNDS)} "
+            "or mdg:R (MDG replanning every R simulator steps, e.g. mdg:40 at 0.25 Hz)"
+        )
+    return (spec, None)
 
 
 def _scenario_specs(scenarios: Any, first_seed: int, scenes: int | None) -> list[tuple[str, Any]]:
@@ -199,15 +183,10 @@ def _run_python(
     """One scenario with a Python planner driving the SDC through ``Ego-v0``
     (MDG traffic seeded by the run's seed and the scenario's index)."""
     from .ego import EgoEnv
-    from .policy import MDGTraffic
 
     env = EgoEnv(
         scenarios=[scenario],
-        background=(
-            MDGTraffic(seed=(seed * 1_000_003 + index) % 2**63, **settings)
-            if (settings := _mdg_background(background)) is not None
-            else background
-        ),
+        background=traffic_named(background, seed=(seed * 1_000_003 + index) % 2**63) or background,
         horizon=horizon,
         terminate_on_collision=False,
         terminate_on_offroad=False,
@@ -404,7 +383,7 @@ def benchmark(
 
     todo = [k for k in range(len(specs)) if k not in done]
     # Chunks of about a second of work: MDG runs take seconds, the others milliseconds.
-    learned = any(p[0] != "log" and p[0] not in PLANNERS[:3] for p in rust_planners) or any(_mdg_background(b) is not None for b in bg_names)
+    learned = any(p[0] != "log" and p[0] not in PLANNERS[:3] for p in rust_planners) or any(model is not None for _, model in bg_specs)
     if chunk is None:
         chunk = (2 if learned else 16) * threads
     elif not isinstance(chunk, int) or chunk < 1:

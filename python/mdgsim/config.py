@@ -9,13 +9,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Union
 
-from . import _core
 from ._core import Scenario
 from .dataset import ScenarioDataset
 from .errors import ConfigError
 from .infos import NOT_APPLICABLE
 from .loading import FAMILIES
-from .policy import MDGTraffic
+from .policy import MDGTraffic, traffic_named
 from .selectors import LIMITS, NAMES, Selector, choice, core_selectors, count, number, selectors
 
 #: What ``background`` names: Rust's log and IDM modes, and ``"mdg"`` for
@@ -160,24 +159,15 @@ class EnvConfig:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("controlled", selectors(self.controlled, "controlled"))
         set_("max_agents", count("max_agents", self.max_agents, minimum=1, optional=True, limit="agents_per_scene"))
-        if isinstance(self.background, str) and self.background == "mdg":
-            set_("background", MDGTraffic())
-        elif isinstance(self.background, str) and (suffix := _core.replan_suffix(self.background, ["mdg"])):
-            try:
-                set_("background", MDGTraffic(replan_every=suffix[1]))
-            except ConfigError as e:
-                raise ConfigError(f"background {self.background!r}: {e}") from None
-        if not isinstance(self.background, (str, MDGTraffic)):
+        if isinstance(self.background, str) and (traffic := traffic_named(self.background)) is not None:
+            set_("background", traffic)
+        named = isinstance(self.background, str) and self.background in BACKGROUNDS
+        if not named and not isinstance(self.background, MDGTraffic):
             raise ConfigError(
                 f"background must be one of {', '.join(map(repr, BACKGROUNDS))}, 'mdg', 'mdg:R' or an MDGTraffic, "
                 f"got {self.background!r}"
             )
         choices = [("dynamics", DYNAMICS), ("scenario_order", SCENARIO_ORDERS), ("render_view", RENDER_VIEWS)]
-        if isinstance(self.background, str) and self.background not in BACKGROUNDS:
-            raise ConfigError(
-                f"background must be one of {', '.join(map(repr, BACKGROUNDS))}, 'mdg', 'mdg:R' or an MDGTraffic, "
-                f"got {self.background!r}"
-            )
         for name, allowed in choices:
             choice(name, getattr(self, name), allowed)
         if self.render_mode not in RENDER_MODES:

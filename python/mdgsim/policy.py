@@ -389,6 +389,22 @@ class MDGTraffic:
         return f"MDGTraffic(replan_every={o['replan_every']}, reuse={o['reuse']}, schedule={o['schedule']!r})"
 
 
+def traffic_named(name: str, policy: MDGPolicy | None = None, **settings: Any) -> MDGTraffic | None:
+    """The :class:`MDGTraffic` a background name asks for, with
+    ``settings``: ``"mdg"`` its defaults, ``"mdg:R"`` replanning every R
+    simulator steps (a bad R is a :class:`ConfigError` naming the
+    background); ``None`` for any other name."""
+    if name == "mdg":
+        return MDGTraffic(policy, **settings)
+    suffix = _core.replan_suffix(name, ["mdg"])
+    if suffix is None:
+        return None
+    try:
+        return MDGTraffic(policy, replan_every=suffix[1], **settings)
+    except ConfigError as e:
+        raise ConfigError(f"background {name!r}: {e}") from None
+
+
 def _env_core(env: Any) -> Any:
     """The core ``Env`` of an mdgsim parallel env or ``Ego-v0`` (unwrapped)."""
     core = getattr(env, "_core", None)
